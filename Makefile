@@ -1,0 +1,33 @@
+# Every target creates .venv on first use (fresh machine: only python3 is needed).
+VENV    ?= .venv
+PY      := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+export AMENT_PREFIX_PATH := $(abspath $(VENV))
+export PYTHONUNBUFFERED := 1
+
+.PHONY: demo test bench figures lint clean
+
+$(STAMP): requirements.txt requirements-dev.txt setup.py
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q -r requirements-dev.txt
+	$(PY) -m pip install -q --no-deps -e .
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/fuzzy-hdc demo -o out/demo
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) -m fuzzy_hdc_ros.bench
+
+figures: $(STAMP)
+	$(VENV)/bin/fuzzy-hdc figures -o docs/figures
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+clean:
+	rm -rf $(VENV) build install log out .pytest_cache

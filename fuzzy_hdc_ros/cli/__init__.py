@@ -1,0 +1,1 @@
+"""The ``fuzzy-hdc`` command-line tool."""

@@ -23,7 +23,7 @@ def share_dir() -> Path:
             path = Path(get_package_share_directory(PACKAGE))
             if (path / "config").is_dir():
                 return path
-        except (PackageNotFoundError, LookupError, ValueError, EnvironmentError):
+        except (PackageNotFoundError, LookupError, ValueError, OSError):
             pass
     except ImportError:
         pass

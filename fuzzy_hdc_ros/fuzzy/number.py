@@ -1,0 +1,163 @@
+"""FuzzyNumber: a validated, immutable Python face of the level-wise kernels."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.fuzzy import kernels
+from fuzzy_hdc_ros.fuzzy.levels import alpha_levels, check_levels
+from fuzzy_hdc_ros.fuzzy.signum import sgn
+
+
+def trapezoid_cuts(a: float, b: float, c: float, d: float, k: int) -> np.ndarray:
+    """(K, 2) cuts of the trapezoid (a, b, c, d): ``[a + (b-a) r, d - (d-c) r]``.
+
+    Raises InvalidInputError unless a <= b <= c <= d are finite.
+    """
+    vals = np.array([a, b, c, d], dtype=float)
+    if not np.all(np.isfinite(vals)) or not (a <= b <= c <= d):
+        raise InvalidInputError(
+            f"a trapezoid (a, b, c, d) needs finite a <= b <= c <= d, got ({a}, {b}, {c}, {d})"
+        )
+    r = alpha_levels(k)
+    return np.ascontiguousarray(np.stack([a + (b - a) * r, d - (d - c) * r], axis=1))
+
+
+class FuzzyNumber:
+    """A fuzzy number held by its alpha-cuts at K levels r_0 = 0 < ... < r_{K-1} = 1."""
+
+    __slots__ = ("_cuts",)
+
+    def __init__(self, cuts: np.ndarray | Sequence[Sequence[float]], *, check: bool = True):
+        arr = np.array(cuts, dtype=np.float64, order="C")
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise InvalidInputError(f"cuts must have shape (K, 2), got {arr.shape}")
+        check_levels(arr.shape[0])
+        if check and not kernels.is_valid(arr):
+            raise InvalidInputError("cuts are not a fuzzy number (need lower <= upper, nested)")
+        arr.flags.writeable = False
+        self._cuts = arr
+
+    # constructors
+    @classmethod
+    def trapezoid(cls, a: float, b: float, c: float, d: float, k: int) -> FuzzyNumber:
+        return cls(trapezoid_cuts(a, b, c, d, k), check=False)
+
+    @classmethod
+    def triangle(cls, a: float, b: float, c: float, k: int) -> FuzzyNumber:
+        return cls.trapezoid(a, b, b, c, k)
+
+    @classmethod
+    def crisp(cls, x: float, k: int) -> FuzzyNumber:
+        return cls.trapezoid(x, x, x, x, k)
+
+    @classmethod
+    def signum(cls, vbar: float, eps: float, delta: float, k: int) -> FuzzyNumber:
+        """Sgn_{eps,delta} of equation (1) at the crisp point vbar."""
+        out = np.empty((check_levels(k), 2))
+        sgn(np.array([[vbar, vbar]] * k), eps, delta, alpha_levels(k), out)
+        return cls(out, check=False)
+
+    # views
+    @property
+    def cuts(self) -> np.ndarray:
+        return self._cuts
+
+    @property
+    def k(self) -> int:
+        return self._cuts.shape[0]
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self._cuts[:, 0]
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self._cuts[:, 1]
+
+    @property
+    def levels(self) -> np.ndarray:
+        return alpha_levels(self.k)
+
+    def width(self, level: int = 0) -> float:
+        return float(self._cuts[level, 1] - self._cuts[level, 0])
+
+    def core_mid(self) -> float:
+        return float(kernels.core_mid(self._cuts))
+
+    def is_crisp(self) -> bool:
+        return bool(np.all(self._cuts[:, 0] == self._cuts[:, 1]))
+
+    # arithmetic
+    def _other(self, y: FuzzyNumber | float) -> np.ndarray:
+        if isinstance(y, FuzzyNumber):
+            if y.k != self.k:
+                raise InvalidInputError(f"level counts differ: {self.k} and {y.k}")
+            return y._cuts
+        return np.full((self.k, 2), float(y))
+
+    def _new(self, fn: Callable[..., object], *args: object) -> FuzzyNumber:
+        out = np.empty_like(self._cuts)
+        fn(*args, out)
+        return FuzzyNumber(out, check=False)
+
+    def __add__(self, y: FuzzyNumber | float) -> FuzzyNumber:
+        return self._new(kernels.add, self._cuts, self._other(y))
+
+    __radd__ = __add__
+
+    def __sub__(self, y: FuzzyNumber | float) -> FuzzyNumber:
+        """x - y = x + (-1) y (widths add), never the Hukuhara difference."""
+        return self._new(kernels.sub, self._cuts, self._other(y))
+
+    def __rsub__(self, y: float) -> FuzzyNumber:
+        return self._new(kernels.sub, self._other(y), self._cuts)
+
+    def __neg__(self) -> FuzzyNumber:
+        return self * -1.0
+
+    def __mul__(self, y: FuzzyNumber | float) -> FuzzyNumber:
+        if isinstance(y, FuzzyNumber):
+            return self._new(kernels.mul, self._cuts, self._other(y))
+        return self._new(kernels.scale, float(y), self._cuts)
+
+    __rmul__ = __mul__
+
+    def __abs__(self) -> FuzzyNumber:
+        return self._new(kernels.fabs, self._cuts)
+
+    def hdiff(self, y: FuzzyNumber) -> FuzzyNumber | None:
+        """The Hukuhara difference self ⊖ y, or None when it does not exist."""
+        out = np.empty_like(self._cuts)
+        return FuzzyNumber(out, check=False) if kernels.hdiff(self._cuts, y._cuts, out) else None
+
+    def ghdiff(self, y: FuzzyNumber) -> tuple[np.ndarray, bool]:
+        """Generalized Hukuhara difference cuts and whether they are a fuzzy number."""
+        out = np.empty_like(self._cuts)
+        ok = kernels.ghdiff(self._cuts, self._other(y), out)
+        return out, bool(ok)
+
+    def distance(self, y: FuzzyNumber) -> float:
+        """Hausdorff distance D(self, y)."""
+        return float(kernels.hausdorff(self._cuts, self._other(y)))
+
+    def map(self, f: Callable[[np.ndarray], np.ndarray], increasing: bool = True) -> FuzzyNumber:
+        """Apply a monotone map level-wise (endpoints swap when f is decreasing)."""
+        lo = np.asarray(f(self._cuts[:, 0]), dtype=float)
+        hi = np.asarray(f(self._cuts[:, 1]), dtype=float)
+        cuts = np.stack([lo, hi] if increasing else [hi, lo], axis=1)
+        return FuzzyNumber(cuts)
+
+    def __eq__(self, y: object) -> bool:
+        return isinstance(y, FuzzyNumber) and np.array_equal(self._cuts, y._cuts)
+
+    def __hash__(self) -> int:
+        return hash(self._cuts.tobytes())
+
+    def __repr__(self) -> str:
+        lo, hi = self._cuts[0]
+        clo, chi = self._cuts[-1]
+        return f"FuzzyNumber(K={self.k}, support=[{lo:.6g}, {hi:.6g}], core=[{clo:.6g}, {chi:.6g}])"

@@ -1,0 +1,36 @@
+"""The continuous fuzzy signum of the seed paper's equation (1), with the corrected trapezoid.
+
+``Sgn(v) = A ⊖ B * vbar`` with ``A = (-1, -1+delta, 1-delta, 1)`` and
+``B = (-2/eps, -(2-delta)/eps, -delta/eps, 0)`` for ``|vbar| < eps`` (docs/MODEL.md), crisp
+-1 for ``vbar <= -eps`` and crisp +1 for ``vbar >= eps``. ``vbar`` is the midpoint of the
+argument's core. With ``eps == 0`` it is the crisp sign of equation (1): -1 for vbar <= 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def sgn_cut(vbar: float, eps: float, delta: float, r: float) -> tuple[float, float]:
+    """(lower, upper) of the r-cut of Sgn_{eps,delta} at the crisp point vbar (closed form)."""
+    if vbar <= -eps:
+        return -1.0, -1.0
+    if vbar >= eps:
+        return 1.0, 1.0
+    s = vbar / eps
+    if s >= 0.0:
+        w = delta * r * (1.0 - s)
+        return -1.0 + 2.0 * s + w, 1.0 - w
+    w = delta * r * (1.0 + s)
+    return -1.0 + w, 1.0 + 2.0 * s - w
+
+
+@njit(cache=True)
+def sgn(v: np.ndarray, eps: float, delta: float, r: np.ndarray, out: np.ndarray) -> None:
+    """out = Sgn_{eps,delta}(v) for a fuzzy v, evaluated at the midpoint of v's core."""
+    kc = v.shape[0] - 1
+    vbar = 0.5 * (v[kc, 0] + v[kc, 1])
+    for j in range(r.shape[0]):
+        out[j, 0], out[j, 1] = sgn_cut(vbar, eps, delta, r[j])

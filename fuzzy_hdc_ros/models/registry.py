@@ -1,0 +1,21 @@
+"""Models by name (CLI ``--model``, node parameter ``model``)."""
+
+from __future__ import annotations
+
+import importlib
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.models.base import ModelSpec
+
+#: name -> module defining ``MODEL`` (imported on first use)
+MODULES = {"dry_friction": "fuzzy_hdc_ros.models.dry_friction"}
+
+
+def names() -> list[str]:
+    return list(MODULES)
+
+
+def get(name: str) -> ModelSpec:
+    if name not in MODULES:
+        raise InvalidInputError(f"unknown model {name!r}; known: {', '.join(MODULES)}")
+    return importlib.import_module(MODULES[name]).MODEL

@@ -1,0 +1,1 @@
+"""The fuzzy Euler solver: problem (a model's right-hand side) separate from method."""

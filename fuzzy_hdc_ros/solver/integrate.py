@@ -1,0 +1,180 @@
+"""Python driver of the kernel: problem set-up, chunked runs with progress, results."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
+from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
+from fuzzy_hdc_ros.fuzzy.number import trapezoid_cuts
+from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.signals import Signal, pack
+from fuzzy_hdc_ros.solver import choice as choices
+from fuzzy_hdc_ros.solver.kernel import DIVERGED, EXPLICIT, SEMI_IMPLICIT, integrate
+
+METHODS = {"explicit": EXPLICIT, "semi-implicit": SEMI_IMPLICIT}
+
+#: a fuzzy initial value: a crisp float or a trapezoid (a, b, c, d)
+Initial = float | Sequence[float]
+
+
+def check_step(dt: float) -> float:
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise InvalidInputError(f"dt must be a finite number > 0, got {dt}")
+    return float(dt)
+
+
+def method_code(method: str) -> int:
+    if method not in METHODS:
+        raise InvalidInputError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+    return METHODS[method]
+
+
+def initial_state(model: ModelSpec, k: int, values: Mapping[str, Initial]) -> np.ndarray:
+    """(n, K, 2) state from crisp values or trapezoids per state name (missing: 0)."""
+    unknown = set(values) - set(model.state_names)
+    if unknown:
+        raise InvalidInputError(
+            f"unknown state(s) {sorted(unknown)}; model has {model.state_names}"
+        )
+    x = np.empty((model.n_states, k, 2))
+    for i, name in enumerate(model.state_names):
+        v = values.get(name, 0.0)
+        abcd = [v] * 4 if np.isscalar(v) else list(v)
+        if len(abcd) != 4:
+            raise InvalidInputError(f"initial {name}: give one value or a trapezoid a,b,c,d")
+        x[i] = trapezoid_cuts(*abcd, k)
+    return x
+
+
+@dataclass
+class Solution:
+    """Sampled trajectory: ``x[s, i, k] = [lower, upper]`` of state i at level k, time t[s]."""
+
+    t: np.ndarray
+    x: np.ndarray
+    branches: np.ndarray  # (S, n) branch of the step ending at t[s]; -1 for the initial row
+    counts: np.ndarray  # (n, 3): branch (i), branch (ii), (ii) wanted but missing
+    levels: np.ndarray
+    state_names: tuple[str, ...]
+    failure: DivergenceError | None = None
+
+    def state(self, name: str) -> np.ndarray:
+        return self.x[:, self.state_names.index(name)]
+
+    def width(self, name: str, level: int = 0) -> np.ndarray:
+        s = self.state(name)
+        return s[:, level, 1] - s[:, level, 0]
+
+    def core_mid(self, name: str) -> np.ndarray:
+        s = self.state(name)
+        return 0.5 * (s[:, -1, 0] + s[:, -1, 1])
+
+
+@dataclass
+class Stepper:
+    """A model instance advanced on demand (the node's ticks, or chunks of a long run)."""
+
+    model: ModelSpec
+    params: object
+    x: np.ndarray
+    dt: float
+    rule: choices.ChoiceRule
+    cparams: np.ndarray
+    method: str = "explicit"
+    step_index: int = 0
+    t0: float = 0.0
+    counts: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.dt = check_step(self.dt)
+        self._method = method_code(self.method)
+        self.x = np.ascontiguousarray(self.x, dtype=np.float64)
+        self.levels = alpha_levels(self.x.shape[1])
+        self._packed = self.params.pack(self.levels)
+        self._order = np.array(self.model.update_order, dtype=np.int64)
+        self.counts = np.zeros((self.model.n_states, 3), dtype=np.int64)
+        self._none_s = np.zeros((0, *self.x.shape))
+        self._none_b = np.zeros((0, self.model.n_states), dtype=np.int8)
+        self._work = np.zeros((2, *self.x.shape))
+
+    @property
+    def t(self) -> float:
+        return self.t0 + self.step_index * self.dt
+
+    def advance(
+        self,
+        n_steps: int,
+        signals: Sequence[Signal],
+        sample_every: int = 0,
+        samples: np.ndarray | None = None,
+        branches: np.ndarray | None = None,
+    ) -> DivergenceError | None:
+        """Run n_steps; on divergence the state stays at the last finite value."""
+        kinds, spar = pack(list(signals))
+        status, done, bad = integrate(
+            self.model.rhs, self.rule.code, self.rule.func, self.model.post,
+            self.x, self.t, self.dt, int(n_steps), kinds, spar, self._packed, self.cparams,
+            self._method, self._order,
+            int(sample_every),
+            self._none_s if samples is None else samples,
+            self._none_b if branches is None else branches,
+            self.counts, self._work, np.zeros(len(kinds)),
+        )  # fmt: skip
+        t_fail = self.t + done * self.dt
+        self.step_index += done
+        if status == DIVERGED:
+            return DivergenceError(t_fail, self.model.state_names[bad])
+        return None
+
+
+def simulate(
+    stepper: Stepper,
+    t_end: float,
+    signals: Sequence[Signal],
+    sample_every: int = 1,
+    progress: bool = False,
+    chunk_steps: int = 500_000,
+) -> Solution:
+    """Run a stepper from its current time to t_end, sampling every ``sample_every`` steps."""
+    if not (math.isfinite(t_end) and t_end >= 0):
+        raise InvalidInputError(f"end time must be finite and >= 0, got {t_end}")
+    if sample_every < 1:
+        raise InvalidInputError(f"sample_every must be >= 1, got {sample_every}")
+    n_total = max(0, round((t_end - stepper.t) / stepper.dt))
+    n_total -= n_total % sample_every
+    n_samples = n_total // sample_every
+    shape = stepper.x.shape
+    xs = np.empty((n_samples + 1, *shape))
+    br = np.full((n_samples + 1, shape[0]), -1, dtype=np.int8)
+    xs[0] = stepper.x
+    t_start, i0 = stepper.t, stepper.step_index
+    chunk = max(sample_every, chunk_steps - chunk_steps % sample_every)
+    bar = None
+    if progress and n_total > 2 * chunk:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_total, unit="step", unit_scale=True, leave=False)
+    done, failure = 0, None
+    while done < n_total:
+        n = min(chunk, n_total - done)
+        s0 = done // sample_every + 1
+        s1 = s0 + n // sample_every
+        failure = stepper.advance(n, signals, sample_every, xs[s0:s1], br[s0:s1])
+        if failure is not None:
+            n_ok = (stepper.step_index - i0) // sample_every
+            xs, br = xs[: n_ok + 1], br[: n_ok + 1]
+            break
+        done += n
+        if bar is not None:
+            bar.update(n)
+    if bar is not None:
+        bar.close()
+    t = t_start + np.arange(xs.shape[0]) * (sample_every * stepper.dt)
+    return Solution(
+        t, xs, br, stepper.counts.copy(), stepper.levels, stepper.model.state_names, failure
+    )

@@ -1,0 +1,201 @@
+"""The compiled fuzzy Euler kernel: one function for every model, rule and integrator.
+
+Per step and per state component i, with increment ``g = h f(t, x)``:
+branch (i) ``x_i + g_i`` or branch (ii) ``(x_i- + g_i+, x_i+ + g_i-)``, the latter only when it
+is a valid fuzzy number (exact check, every level). The choice function picks; a pick of (ii)
+that does not exist falls back to (i) and is counted.
+
+Methods: ``EXPLICIT`` evaluates f once at the start of the step (the paper's Euler);
+``SEMI_IMPLICIT`` updates the components one at a time in ``order``, each with f evaluated
+on the already updated ones (symplectic Euler for velocity-then-position orderings).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, types
+
+from fuzzy_hdc_ros.signals import value
+from fuzzy_hdc_ros.solver.borrow import borrowed
+from fuzzy_hdc_ros.solver.choice import USER, builtin_choose
+from fuzzy_hdc_ros.solver.signatures import CHOOSE_T, MATRIX, POST_T, RHS_T, STATE, VECTOR
+
+EXPLICIT, SEMI_IMPLICIT = 0, 1
+OK, DIVERGED = 0, 1
+
+#: counts columns: branch (i) taken, branch (ii) taken, (ii) chosen but not existing
+COUNT_I, COUNT_II, COUNT_FALLBACK = 0, 1, 2
+
+_SIG = types.Tuple((types.int64, types.int64, types.int64))(
+    RHS_T,  # rhs
+    types.int64,  # rule: a built-in rule code (choice.BUILTIN), or USER to call `choose`
+    CHOOSE_T,  # choose: the user's rule (ignored for built-in codes)
+    POST_T,  # post
+    STATE,  # x: state, advanced in place
+    types.float64,  # t0
+    types.float64,  # h
+    types.int64,  # n_steps
+    types.int64[::1],  # signal kinds
+    MATRIX,  # signal parameters
+    VECTOR,  # model parameters
+    VECTOR,  # choice parameters
+    types.int64,  # method
+    types.int64[::1],  # update order (semi-implicit)
+    types.int64,  # sample_every (0: no samples)
+    types.float64[:, :, :, ::1],  # samples (n_samples, n, K, 2)
+    types.int8[:, ::1],  # branch of each sampled step (n_samples, n)
+    types.int64[:, ::1],  # counts (n, 3), accumulated
+    types.float64[:, :, :, ::1],  # workspace (2, n, K, 2)
+    VECTOR,  # workspace for the inputs, one per signal
+)
+
+
+@njit(cache=True, inline="always")
+def _apply(x, g, i, branch):
+    """Write branch 0 or 1 of component i into x; returns False on a non-finite result."""
+    ok = True
+    for k in range(x.shape[1]):
+        if branch == 0:
+            lo = x[i, k, 0] + g[i, k, 0]
+            hi = x[i, k, 1] + g[i, k, 1]
+        else:
+            lo = x[i, k, 0] + g[i, k, 1]
+            hi = x[i, k, 1] + g[i, k, 0]
+        x[i, k, 0] = lo
+        x[i, k, 1] = hi
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            ok = False
+    return ok
+
+
+@njit(cache=True, inline="always")
+def _copy(src, dst):
+    for i in range(src.shape[0]):
+        for k in range(src.shape[1]):
+            dst[i, k, 0] = src[i, k, 0]
+            dst[i, k, 1] = src[i, k, 1]
+
+
+@njit(cache=True, inline="always")
+def _ii_exists(x, g, i):
+    """Whether branch (ii) of component i is a fuzzy number: ordered and nested cuts."""
+    kk = x.shape[1]
+    plo = -math.inf
+    phi = math.inf
+    for k in range(kk):
+        lo = x[i, k, 0] + g[i, k, 1]
+        hi = x[i, k, 1] + g[i, k, 0]
+        if lo > hi or lo < plo or hi > phi:
+            return False
+        plo = lo
+        phi = hi
+    return True
+
+
+@njit(cache=True, inline="always")
+def _step_component(rule, choose, x, g, i, t, cparams, counts):
+    """Choose and apply the branch of component i; returns (branch, finite)."""
+    ii = _ii_exists(x, g, i)
+    if rule == USER:
+        b = choose(i, x, g, ii, t, cparams)
+    else:
+        b = builtin_choose(rule, i, x, g, ii, t, cparams)
+    if b != 0 and not ii:
+        counts[i, COUNT_FALLBACK] += 1
+        b = 0
+    b = 1 if b != 0 else 0
+    counts[i, b] += 1
+    return b, _apply(x, g, i, b)
+
+
+@njit(_SIG, cache=True)
+def integrate(
+    rhs,
+    rule,
+    choose,
+    post,
+    x,
+    t0,
+    h,
+    n_steps,
+    sig_kind,
+    sig_par,
+    params,
+    cparams,
+    method,
+    order,
+    sample_every,
+    samples,
+    branches,
+    counts,
+    work,
+    inputs,
+):
+    """Advance x by n_steps Euler steps from t0; returns (status, steps_done, failed_state).
+
+    ``work`` and ``inputs`` are caller-owned scratch arrays (no allocation per call).
+    Step k starts at ``t = t0 + k h`` (no accumulated sum). Every ``sample_every`` steps
+    the state and the branches of that step are stored. ``status`` is OK or DIVERGED (then
+    x holds the last finite state and ``failed_state`` the first non-finite component).
+    """
+    n = x.shape[0]
+    # borrowed views: no reference-count atomics in the loop (see borrow.py)
+    x, params, cparams, counts, inputs = (
+        borrowed(x),
+        borrowed(params),
+        borrowed(cparams),
+        borrowed(counts),
+        borrowed(inputs),
+    )
+    f, backup = borrowed(work[0]), borrowed(work[1])
+    sig_kind, sig_par = borrowed(sig_kind), borrowed(sig_par)
+    taken = np.zeros(n, dtype=np.int8)
+    for k in range(n_steps):
+        t = t0 + k * h
+        for j in range(sig_kind.shape[0]):
+            inputs[j] = value(sig_kind[j], sig_par, j, t)
+        _copy(x, backup)
+        bad = -1
+        if method == EXPLICIT:
+            rhs(t, x, inputs, params, -1, f)
+            for i in range(n):
+                for kk in range(x.shape[1]):
+                    f[i, kk, 0] *= h
+                    f[i, kk, 1] *= h
+            for i in range(n):
+                b, fin = _step_component(rule, choose, x, f, i, t, cparams, counts)
+                taken[i] = b
+                if not fin and bad < 0:
+                    bad = i
+        else:
+            for oi in range(order.shape[0]):
+                i = order[oi]
+                rhs(t, x, inputs, params, i, f)
+                for kk in range(x.shape[1]):
+                    f[i, kk, 0] *= h
+                    f[i, kk, 1] *= h
+                b, fin = _step_component(rule, choose, x, f, i, t, cparams, counts)
+                taken[i] = b
+                if not fin and bad < 0:
+                    bad = i
+        if bad < 0 and post(x, params) > 0:
+            for i in range(n):
+                for kk in range(x.shape[1]):
+                    if not (math.isfinite(x[i, kk, 0]) and math.isfinite(x[i, kk, 1])):
+                        bad = i
+        if bad >= 0:
+            _copy(backup, x)
+            return DIVERGED, k, bad
+        if sample_every > 0 and (k + 1) % sample_every == 0:
+            s = (k + 1) // sample_every - 1
+            samples[s] = x
+            branches[s] = taken
+    return OK, n_steps, -1
+
+
+@njit(types.int64(STATE, VECTOR), cache=True)
+def no_post(x, params):
+    """A ``post`` hook that changes nothing."""
+    return 0

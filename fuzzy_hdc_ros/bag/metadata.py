@@ -1,0 +1,86 @@
+"""The ``rosbag2`` metadata record (key ``serialized_metadata``), metadata version 9."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from fuzzy_hdc_ros.bag import yamlcpp
+from fuzzy_hdc_ros.bag.qos import QosProfile
+
+VERSION = 9
+#: rosbag2's starting_time when no message was written (time_point::max())
+NO_START = 2**63 - 1
+
+
+@dataclass
+class TopicRecord:
+    """One entry of ``topics_with_message_count``."""
+
+    name: str
+    type: str
+    offered_qos_profiles: list[QosProfile] = field(default_factory=list)
+    type_description_hash: str = ""
+    message_count: int = 0
+    serialization_format: str = "cdr"
+
+
+def serialize(
+    *,
+    file_name: str,
+    topics: list[TopicRecord],
+    start_ns: int | None,
+    end_ns: int | None,
+    ros_distro: str = "jazzy",
+    custom_data: dict[str, str] | None = None,
+) -> str:
+    """The YAML text rosbag2 (Jazzy) stores in the ``rosbag2`` metadata record."""
+    count = sum(t.message_count for t in topics)
+    if start_ns is None or end_ns is None:
+        start, duration = NO_START, 0
+    else:
+        start, duration = start_ns, end_ns - start_ns
+    node: dict[str, Any] = {
+        "version": VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": t.serialization_format,
+                    "offered_qos_profiles": [q.to_yaml_node() for q in t.offered_qos_profiles],
+                    "type_description_hash": t.type_description_hash,
+                },
+                "message_count": t.message_count,
+            }
+            for t in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [file_name],
+        "files": [
+            {
+                "path": file_name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }
+        ],
+        "custom_data": dict(custom_data) if custom_data else None,
+        "ros_distro": ros_distro,
+    }
+    return yamlcpp.dump(node)
+
+
+def parse(text: str) -> dict[str, Any]:
+    """Parse ``serialized_metadata`` (any version); ValueError when it is not a mapping."""
+    node = yaml.safe_load(text)
+    if not isinstance(node, dict):
+        raise ValueError("serialized_metadata is not a YAML mapping")
+    return node

@@ -102,7 +102,10 @@ class BagReader:
         self.chunk_indexes: list[Any] = []
         self._warned_types: set[str] = set()
         try:
-            self.profile, self.library, self._data_start = self._rec.header()
+            try:
+                self.profile, self.library, self._data_start = self._rec.header()
+            except BagFormatError as exc:
+                raise BagFormatError(f"{self.path}: {exc}") from None
             if not self._read_summary():
                 self._scan()
         except BagError:

@@ -14,6 +14,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "run a model offline (no ROS graph) and write CSV or MCAP"),
     "figures": ("figures", "reproduce the seed paper's dry-friction experiments"),
     "demo": ("demo", "the main job: run, record and plot a demonstration"),
+    "record": ("record", "record topics to an MCAP bag (rosbag2 format)"),
+    "play": ("play", "republish the messages of a bag with their recorded timing"),
+    "info": ("info", "print a bag's information like ros2 bag info"),
+    "plot": ("plot", "plot the alpha-level bands of a bag"),
 }
 
 

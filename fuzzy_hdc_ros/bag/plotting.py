@@ -1,0 +1,68 @@
+"""Render alpha-level bands (support lightest, core darkest) with matplotlib's Agg backend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fuzzy_hdc_ros.bag.bands import STATES, BandData
+
+_UNITS = {"position": "m", "velocity": "m/s", "pressure_a": "Pa", "pressure_b": "Pa"}
+
+
+def plot_bands(data: BandData, out: str | Path, title: str = "", dpi: int = 110) -> Path:
+    """Write a PNG (or any format matplotlib infers from the suffix); returns its path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [s for s in STATES if s in data.states]
+    n = len(panels) + (1 if data.voltage is not None else 0)
+    fig, axes = plt.subplots(n, 1, sharex=True, figsize=(9, 2.3 * n + 0.6), squeeze=False)
+    axes = axes[:, 0]
+    cmap = matplotlib.colormaps["Blues"]
+    for ax, state in zip(axes, panels, strict=False):
+        b = data.states[state]
+        k = b.lower.shape[1]
+        levels = data.alpha_levels
+        if levels is None or len(levels) != k:
+            levels = np.linspace(0.0, 1.0, k)
+        for j in range(k):
+            shade = 0.25 + 0.7 * float(levels[j])
+            label = None
+            if j == 0:
+                label = f"support (α={levels[0]:g})"
+            elif j == k - 1:
+                label = f"core (α={levels[-1]:g})"
+            ax.fill_between(
+                b.t,
+                b.lower[:, j],
+                b.upper[:, j],
+                color=cmap(shade),
+                linewidth=0,
+                label=label,
+                step="mid",
+            )
+        core_flat = np.allclose(b.lower[:, -1], b.upper[:, -1])
+        if core_flat:
+            ax.plot(b.t, b.lower[:, -1], color=cmap(1.0), linewidth=0.8)
+        ax.set_ylabel(f"{state} [{_UNITS[state]}]")
+        ax.legend(loc="upper right", fontsize="small")
+        ax.grid(alpha=0.3)
+    if data.voltage is not None:
+        ax = axes[-1]
+        v = data.voltage
+        ax.fill_between(v.t, v.lower[:, 0], v.upper[:, 0], color="0.85", linewidth=0, step="mid")
+        ax.plot(v.t, v.mean, color="tab:red", linewidth=0.8)
+        ax.set_ylabel("applied U [-]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time since bag start [s]")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out

@@ -1,0 +1,36 @@
+"""``fuzzy-hdc plot FILE -o out.png``: alpha-level bands of the bounds topics over time."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``plot``."""
+    parser.add_argument("bag_path", metavar="FILE", help="an MCAP bag (.mcap)")
+    parser.add_argument("-o", "--output", required=True, help="image to write (.png, .svg, ...)")
+    parser.add_argument(
+        "--max-points",
+        type=int,
+        default=2000,
+        help="time bins per topic (each keeps the envelope of its cuts; default 2000)",
+    )
+    parser.add_argument("--title", default=None, help="figure title (default: the file name)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the bands (decimated) and write the figure."""
+    from pathlib import Path
+
+    from fuzzy_hdc_ros.errors import InvalidInputError
+
+    if args.max_points < 10:
+        raise InvalidInputError("--max-points must be at least 10")
+    from fuzzy_hdc_ros.bag.bands import load_bands
+    from fuzzy_hdc_ros.bag.plotting import plot_bands
+
+    data = load_bands(args.bag_path, max_points=args.max_points)
+    title = Path(args.bag_path).name if args.title is None else args.title
+    out = plot_bands(data, args.output, title=title)
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,83 @@
+"""Helpers for the bag tests: reference bags and the CLI without sibling sub-commands."""
+
+from __future__ import annotations
+
+import importlib
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+REFERENCE_NAMES = {
+    "only_topics": "rosbag2_cpp_test_rosbag2_cpp_bags_only_topics.mcap",
+    "services": "rosbag2_cpp_test_rosbag2_cpp_bags_topics_and_services.mcap",
+    "talker": "rosbag2_py_test_resources_mcap_talker_talker.mcap",
+    "wbag": "rosbag2_py_test_resources_mcap_wbag_wbag_0.mcap",
+    "seek": "rosbag2_transport_test_resources_mcap_test_bag_for_seek_test_bag_for_seek_0.mcap",
+}
+
+
+def reference_dir() -> Path:
+    """``$FUZZY_HDC_REFERENCE_BAGS`` or ``../shared/rosbag2-reference-bags`` next to the repo."""
+    env = os.environ.get("FUZZY_HDC_REFERENCE_BAGS")
+    candidates = [Path(env)] if env else []
+    candidates += [p / "shared" / "rosbag2-reference-bags" for p in (REPO.parent, REPO.parent.parent)]
+    for c in candidates:
+        if c.is_dir() and any(c.glob("*.mcap")):
+            return c
+    pytest.skip(
+        "rosbag2 reference bags not found (set FUZZY_HDC_REFERENCE_BAGS or provide "
+        "../shared/rosbag2-reference-bags next to the repository)"
+    )
+
+
+def reference_bag(key: str) -> Path:
+    path = reference_dir() / REFERENCE_NAMES[key]
+    if not path.exists():
+        pytest.skip(f"reference bag {path.name} missing")
+    return path
+
+
+def cli(argv: list[str]) -> int:
+    """Run ``fuzzy-hdc`` in-process, dropping sub-commands whose modules are not there yet."""
+    from fuzzy_hdc_ros.cli import main as m
+
+    commands = {}
+    for name, entry in m.COMMANDS.items():
+        try:
+            importlib.import_module(f"fuzzy_hdc_ros.cli.{entry[0]}")
+        except ImportError:
+            continue
+        commands[name] = entry
+    saved = dict(m.COMMANDS)
+    m.COMMANDS.clear()
+    m.COMMANDS.update(commands)
+    try:
+        return m.main(argv)
+    except SystemExit as exc:  # argparse
+        return int(exc.code or 0)
+    finally:
+        m.COMMANDS.clear()
+        m.COMMANDS.update(saved)
+
+
+CLI_SCRIPT = (
+    "import sys, runpy; sys.path.insert(0, {test_dir!r}); import bag_helpers; "
+    "sys.exit(bag_helpers.cli(sys.argv[1:]))"
+)
+
+
+def cli_command(*argv: str) -> list[str]:
+    """argv for a subprocess running the CLI (see :func:`cli`)."""
+    import sys
+
+    return [sys.executable, "-c", CLI_SCRIPT.format(test_dir=str(Path(__file__).parent)), *argv]
+
+
+def ros_env(domain: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=str(REPO) + os.pathsep + env.get("PYTHONPATH", ""))
+    env.setdefault("AMENT_PREFIX_PATH", os.environ.get("VIRTUAL_ENV", ""))
+    return env

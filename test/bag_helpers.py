@@ -22,7 +22,8 @@ def reference_dir() -> Path:
     """``$FUZZY_HDC_REFERENCE_BAGS`` or ``../shared/rosbag2-reference-bags`` next to the repo."""
     env = os.environ.get("FUZZY_HDC_REFERENCE_BAGS")
     candidates = [Path(env)] if env else []
-    candidates += [p / "shared" / "rosbag2-reference-bags" for p in (REPO.parent, REPO.parent.parent)]
+    for parent in (REPO.parent, REPO.parent.parent):
+        candidates.append(parent / "shared" / "rosbag2-reference-bags")
     for c in candidates:
         if c.is_dir() and any(c.glob("*.mcap")):
             return c
@@ -77,7 +78,10 @@ def cli_command(*argv: str) -> list[str]:
 
 def ros_env(domain: int) -> dict[str, str]:
     env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=str(REPO) + os.pathsep + env.get("PYTHONPATH", ""))
+    env.update(
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONPATH=str(REPO) + os.pathsep + env.get("PYTHONPATH", ""),
+    )
     env.setdefault("AMENT_PREFIX_PATH", os.environ.get("VIRTUAL_ENV", ""))
     return env

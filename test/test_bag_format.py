@@ -44,8 +44,13 @@ def _sample_messages():
     js.header.frame_id = "base"
     diag = DiagnosticArray()
     diag.status = [
-        DiagnosticStatus(level=DiagnosticStatus.WARN, name="fuzzy_hdc: model", message="ok-ish",
-                         hardware_id="hdc", values=[KeyValue(key="ticks", value="42")])
+        DiagnosticStatus(
+            level=DiagnosticStatus.WARN,
+            name="fuzzy_hdc: model",
+            message="ok-ish",
+            hardware_id="hdc",
+            values=[KeyValue(key="ticks", value="42")],
+        )
     ]
     return {
         "/position": ("std_msgs/msg/Float64MultiArray", _bounds(3, 7)),
@@ -73,9 +78,13 @@ def test_definition_joins_dependencies_like_rosbag2():
     share = Path(msgdefs._share_dir("std_msgs")) / "msg"
     expected = (
         (share / "Float64MultiArray.msg").read_text()
-        + "\n" + "=" * 80 + "\nMSG: std_msgs/MultiArrayLayout\n"
+        + "\n"
+        + "=" * 80
+        + "\nMSG: std_msgs/MultiArrayLayout\n"
         + (share / "MultiArrayLayout.msg").read_text()
-        + "\n" + "=" * 80 + "\nMSG: std_msgs/MultiArrayDimension\n"
+        + "\n"
+        + "=" * 80
+        + "\nMSG: std_msgs/MultiArrayDimension\n"
         + (share / "MultiArrayDimension.msg").read_text()
     )
     assert enc == "ros2msg"
@@ -108,11 +117,17 @@ def test_qos_yaml_like_rosbag2_and_both_versions_parse():
     assert "  durability: transient_local\n  deadline:\n    sec: 9223372036\n" in text
     assert not text.endswith("\n")
     assert parse_profiles(text) == [QosProfile.latched()]
-    old = "- history: 3\n  depth: 0\n  reliability: 1\n  durability: 1\n  deadline:\n" \
-          "    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n"
+    old = (
+        "- history: 3\n  depth: 0\n  reliability: 1\n  durability: 1\n  deadline:\n"
+        "    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n"
+    )
     (p,) = parse_profiles(old)
     assert (p.history, p.reliability, p.durability, p.liveliness) == (
-        "unknown", "reliable", "transient_local", "automatic")
+        "unknown",
+        "reliable",
+        "transient_local",
+        "automatic",
+    )
 
 
 def test_header_channels_and_metadata(sample_bag: Path):
@@ -138,10 +153,17 @@ def test_header_channels_and_metadata(sample_bag: Path):
     assert doc["ros_distro"] == "jazzy" and doc["message_count"] == 100
     assert doc["duration"]["nanoseconds"] == 19_000_000
     assert doc["starting_time"]["nanoseconds_since_epoch"] == T0
-    counts = {t["topic_metadata"]["name"]: t["message_count"]
-              for t in doc["topics_with_message_count"]}
-    assert counts == {"/alpha_levels": 0, "/position": 20, "/applied_valve_voltage": 20,
-                      "/joint_states": 20, "/diagnostics": 20, "/chatter": 20}
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in doc["topics_with_message_count"]
+    }
+    assert counts == {
+        "/alpha_levels": 0,
+        "/position": 20,
+        "/applied_valve_voltage": 20,
+        "/joint_states": 20,
+        "/diagnostics": 20,
+        "/chatter": 20,
+    }
     topic = doc["topics_with_message_count"][1]["topic_metadata"]
     assert topic["offered_qos_profiles"][0]["reliability"] == "reliable"
     assert doc["relative_file_paths"] == ["sample.mcap"]
@@ -153,7 +175,9 @@ def _check_values(topic: str, msg) -> None:
     if topic == "/position":
         assert list(msg.data) == list(want.data)
         assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
-            ("alpha", 3, 6), ("bound", 2, 2)]
+            ("alpha", 3, 6),
+            ("bound", 2, 2),
+        ]
     elif topic == "/applied_valve_voltage":
         assert msg.data == want.data
     elif topic == "/joint_states":
@@ -163,7 +187,11 @@ def _check_values(topic: str, msg) -> None:
         s = msg.status[0]
         level = s.level if isinstance(s.level, int) else s.level[0]  # byte: int or bytes
         assert (level, s.name, s.values[0].key, s.values[0].value) == (
-            1, "fuzzy_hdc: model", "ticks", "42")
+            1,
+            "fuzzy_hdc: model",
+            "ticks",
+            "42",
+        )
     elif topic == "/chatter":
         assert msg.data == "hällo wörld"
 
@@ -217,6 +245,7 @@ def test_uncompressed_and_thread_safe_writes(tmp_path: Path):
 
     path = tmp_path / "threads.mcap"
     with BagWriter(path, compression="none", chunk_size=2048) as w:
+
         def work(k: int) -> None:
             for i in range(300):
                 w.write(f"/t{k}", Float64(data=float(i)), T0 + i * 1000 + k)
@@ -227,8 +256,9 @@ def test_uncompressed_and_thread_safe_writes(tmp_path: Path):
         for t in threads:
             t.join()
     with BagReader(path) as r:
-        assert {n: t.message_count for n, t in r.topics.items()} == {f"/t{k}": 300
-                                                                     for k in range(4)}
+        assert {n: t.message_count for n, t in r.topics.items()} == {
+            f"/t{k}": 300 for k in range(4)
+        }
         values = sorted(m.msg.data for m in r.messages(["/t2"]))
     assert values == [float(i) for i in range(300)]
 
@@ -294,8 +324,10 @@ def test_fast_decoder_matches_rclpy(k: int, values: list[float], label: str):
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
     m = Float64MultiArray()
-    m.layout.dim = [MultiArrayDimension(label=label, size=k, stride=2 * k),
-                    MultiArrayDimension(label="bound", size=2, stride=2)]
+    m.layout.dim = [
+        MultiArrayDimension(label=label, size=k, stride=2 * k),
+        MultiArrayDimension(label="bound", size=2, stride=2),
+    ]
     m.layout.data_offset = k
     m.data = values
     data = serialize_message(m)

@@ -25,7 +25,7 @@ def ros_context(node_name: str) -> Iterator[tuple[Any, Any]]:
     kwargs: dict[str, Any] = {}
     if domain is not None and domain.isdigit():
         kwargs["domain_id"] = int(domain)
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO, **kwargs)
+    rclpy.init(args=[], context=ctx, signal_handler_options=SignalHandlerOptions.NO, **kwargs)
     node = rclpy.create_node(f"{node_name}_{random.randrange(1 << 16):04x}", context=ctx)
     try:
         yield ctx, node

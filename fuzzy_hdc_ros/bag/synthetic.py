@@ -35,6 +35,7 @@ def write_synthetic_bag(
     states: tuple[str, ...] = ("position", "velocity", "pressure_a", "pressure_b"),
     namespace: str = "",
     compression: str = "zstd",
+    chunk_size: int = 768 * 1024,
     voltage: bool = True,
     start_ns: int = 1_700_000_000_000_000_000,
 ) -> int:
@@ -47,7 +48,7 @@ def write_synthetic_bag(
     rows = {s: bounds_rows(t, k, STATE_SCALE.get(s, 1.0), i) for i, s in enumerate(states)}
     u = np.sin(2 * np.pi * 0.2 * t)
     count = 0
-    with BagWriter(path, compression=compression) as w:
+    with BagWriter(path, compression=compression, chunk_size=chunk_size) as w:
         w.add_topic(f"{prefix}alpha_levels", MULTIARRAY, QosProfile.latched())
         w.write(
             f"{prefix}alpha_levels",

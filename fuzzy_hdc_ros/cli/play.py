@@ -122,5 +122,12 @@ def run(args: argparse.Namespace) -> int:
                     published += 1
                 if not args.loop:
                     break
+            # let reliable subscribers receive the tail before the process exits
+            from rclpy.duration import Duration
+
+            for pub in pubs.values():
+                if stop.is_set():
+                    break
+                pub.wait_for_all_acked(Duration(seconds=2.0))
         print(f"Published {published} messages", file=sys.stderr)
     return 0

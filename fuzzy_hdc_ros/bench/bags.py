@@ -1,0 +1,69 @@
+"""Bag benchmarks: writer throughput, ``info`` time vs bag size, ``plot`` time.
+
+``run()`` writes a 10-minute, 1 kHz bag with the four bounds topics at K = 11 (2.4 million
+messages) to a temporary directory with :class:`BagWriter`, then times ``info`` (summary
+only) and the plot (load + render). Total about 50 s on one core.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+
+def run(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[dict]:
+    """Rows ``{"benchmark", "value", "unit"}``."""
+    from fuzzy_hdc_ros.bag.bands import load_bands
+    from fuzzy_hdc_ros.bag.info import format_info
+    from fuzzy_hdc_ros.bag.plotting import plot_bands
+    from fuzzy_hdc_ros.bag.reader import BagReader
+    from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
+
+    rows: list[dict] = []
+    with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_") as tmp:
+        bag = Path(tmp) / "bench.mcap"
+        t = time.perf_counter()
+        n = write_synthetic_bag(bag, duration=duration, rate_hz=rate_hz, k=k, voltage=False)
+        dt = time.perf_counter() - t
+        size = os.path.getsize(bag)
+        tag = f"{duration:g} s, {rate_hz:g} Hz, 4 topics, K={k}"
+        rows.append(
+            {
+                "benchmark": f"bag writer throughput ({tag}, zstd)",
+                "value": round(n / dt),
+                "unit": "messages/s",
+            }
+        )
+        rows.append({"benchmark": "bag size", "value": round(size / 2**20, 1), "unit": "MiB"})
+        t = time.perf_counter()
+        with BagReader(bag) as r:
+            format_info(r, str(bag))
+        rows.append(
+            {
+                "benchmark": f"info on a {size / 2**20:.0f} MiB bag (summary only)",
+                "value": round((time.perf_counter() - t) * 1e3, 1),
+                "unit": "ms",
+            }
+        )
+        t = time.perf_counter()
+        data = load_bands(str(bag), max_points=2000)
+        t_load = time.perf_counter() - t
+        plot_bands(data, Path(tmp) / "bench.png")
+        rows.append(
+            {"benchmark": f"plot load+decode ({tag})", "value": round(t_load, 2), "unit": "s"}
+        )
+        rows.append(
+            {
+                "benchmark": f"plot total ({tag})",
+                "value": round(time.perf_counter() - t, 2),
+                "unit": "s",
+            }
+        )
+    return rows
+
+
+if __name__ == "__main__":
+    for row in run():
+        print(f"{row['benchmark']}: {row['value']} {row['unit']}")

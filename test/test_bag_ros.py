@@ -1,0 +1,172 @@
+"""record and play through a real rclpy graph (localhost discovery, random domain)."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from bag_helpers import cli_command, reference_bag, ros_env
+
+from fuzzy_hdc_ros.bag.reader import BagReader
+
+rclpy = pytest.importorskip("rclpy")
+
+
+@pytest.fixture
+def graph():
+    """(context, node, domain) on a fresh context."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    domain = random.randint(1, 200)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node(f"bag_test_{random.randrange(1 << 16)}", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    yield ctx, node, executor, domain
+    executor.shutdown()
+    node.destroy_node()
+    ctx.try_shutdown()
+
+
+def _spin_until(executor, cond, limit: float = 20.0) -> bool:
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return cond()
+
+
+def test_record_then_play_round_trip(graph, tmp_path: Path):
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+    _ctx, node, executor, domain = graph
+    env = ros_env(domain)
+    bag = tmp_path / "rec.mcap"
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub_pos = node.create_publisher(Float64MultiArray, "/hdc/position", 10)
+    pub_alpha = node.create_publisher(Float64MultiArray, "/hdc/alpha_levels", latched)
+    pub_u = node.create_publisher(Float64, "/hdc/applied_valve_voltage", 10)
+    alpha = Float64MultiArray(data=[0.0, 0.5, 1.0])
+    pub_alpha.publish(alpha)
+    rec = subprocess.Popen(
+        cli_command("record", "-o", str(bag), "-a", "-p", "50"),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert _spin_until(
+            executor,
+            lambda: (
+                pub_pos.get_subscription_count() >= 1
+                and pub_u.get_subscription_count() >= 1
+                and pub_alpha.get_subscription_count() >= 1
+            ),
+        )
+        time.sleep(0.5)
+        n = 50
+        for i in range(n):
+            m = Float64MultiArray(data=[float(i), float(i) + 1])
+            m.layout.dim = [
+                MultiArrayDimension(label="alpha", size=1, stride=2),
+                MultiArrayDimension(label="bound", size=2, stride=2),
+            ]
+            pub_pos.publish(m)
+            pub_u.publish(Float64(data=i / 100))
+            executor.spin_once(timeout_sec=0.01)
+        time.sleep(1.0)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        _out, err = rec.communicate(timeout=30)
+    assert rec.returncode == 0, err
+    with BagReader(bag) as r:
+        assert r.has_summary
+        pos = [m.msg for m in r.messages(["/hdc/position"])]
+        assert [list(m.data) for m in pos] == [[float(i), float(i) + 1] for i in range(n)]
+        assert pos[0].layout.dim[1].label == "bound"
+        assert [m.msg.data for m in r.messages(["/hdc/alpha_levels"])] == [alpha.data]
+        assert r.topics["/hdc/alpha_levels"].offered_qos_profiles[0].durability == (
+            "transient_local"
+        )
+        assert r.topics["/hdc/position"].offered_qos_profiles[0].durability == "volatile"
+        assert r.topics["/hdc/applied_valve_voltage"].message_count == n
+
+    # play it back, remapped; the latched topic reaches a late subscriber
+    got, got_alpha = [], []
+    node.create_subscription(Float64MultiArray, "/replay/position", got.append, 100)
+    node.create_subscription(Float64MultiArray, "/hdc/alpha_levels", got_alpha.append, latched)
+    play = subprocess.Popen(
+        cli_command(
+            "play",
+            str(bag),
+            "--remap",
+            "/hdc/position:=/replay/position",
+            "-d",
+            "5",
+            "--rate",
+            "4",
+            "--topics",
+            "/hdc/position",
+            "/hdc/alpha_levels",
+        ),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _spin_until(executor, lambda: len(got) >= n and got_alpha, limit=30)
+    finally:
+        _out, err = play.communicate(timeout=30)
+    assert play.returncode == 0, err
+    assert got_alpha, err
+    assert [list(m.data) for m in got] == [[float(i), float(i) + 1] for i in range(n)]
+    assert list(got_alpha[0].data) == [0.0, 0.5, 1.0]
+
+
+def test_record_sigterm_finalizes(graph, tmp_path: Path):
+    _ctx, _node, _executor, domain = graph
+    bag = tmp_path / "term.mcap"
+    rec = subprocess.Popen(
+        cli_command("record", "-o", str(bag), "/nothing_here"),
+        env=ros_env(domain),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(2.0)
+    rec.send_signal(signal.SIGTERM)
+    _, err = rec.communicate(timeout=30)
+    assert rec.returncode == 0, err
+    with BagReader(bag) as r:
+        assert r.has_summary and r.message_count == 0 and r.metadata["version"] == 9
+
+
+def test_play_reference_talker(graph):
+    from std_msgs.msg import String
+
+    _ctx, node, executor, domain = graph
+    got: list[str] = []
+    node.create_subscription(String, "/topic", lambda m: got.append(m.data), 10)
+    play = subprocess.Popen(
+        cli_command("play", str(reference_bag("talker")), "-d", "2", "-r", "5"),
+        env=ros_env(domain),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _spin_until(executor, lambda: len(got) >= 10, limit=30)
+    finally:
+        _, err = play.communicate(timeout=30)
+    assert play.returncode == 0, err
+    assert got == [f"Hello, world! {i}" for i in range(10)]

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+
+from fuzzy_hdc_ros.errors import InvalidInputError
 
 
 @dataclass(frozen=True)
@@ -17,8 +20,23 @@ class StateInfo:
     unit: str
 
 
+def param(
+    default: float,
+    unit: str,
+    description: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+) -> Any:
+    """A model parameter field: default, SI unit, description and range (for the node's
+    parameter declarations and the docs). ``lo_open``: the lower bound is excluded."""
+    meta = {"unit": unit, "description": description, "min": lo, "max": hi, "lo_open": lo_open}
+    return field(default=default, metadata=meta)
+
+
 class ModelParams(Protocol):
-    """A model's parameter set: validated on construction, packed for the kernel."""
+    """A model's parameter set: a frozen dataclass of :func:`param` fields, validated in
+    ``__post_init__`` (InvalidInputError with the reason), packed for the kernel."""
 
     def pack(self, levels: np.ndarray) -> np.ndarray: ...
 
@@ -51,3 +69,20 @@ class ModelSpec:
     @property
     def n_states(self) -> int:
         return len(self.states)
+
+    def make_params(self, values: Mapping[str, Any] | None = None) -> Any:
+        """Parameters from a mapping of field names (defaults for the rest)."""
+        values = dict(values or {})
+        known = {f.name for f in dataclasses.fields(self.params_type)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise InvalidInputError(
+                f"unknown {self.name} parameter(s): {', '.join(unknown)}; known: "
+                + ", ".join(sorted(known))
+            )
+        try:
+            return self.params_type(**{k: float(v) for k, v in values.items()})
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, InvalidInputError):
+                raise
+            raise InvalidInputError(f"bad {self.name} parameter value: {exc}") from None

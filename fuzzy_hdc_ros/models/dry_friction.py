@@ -14,7 +14,7 @@ from numba import njit
 
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy.signum import sgn_cut
-from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
+from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo, param
 from fuzzy_hdc_ros.solver.kernel import no_post
 from fuzzy_hdc_ros.solver.signatures import RHS
 
@@ -24,12 +24,12 @@ _A, _MU, _EPS, _DELTA, _LEVELS = 0, 1, 2, 3, 4
 
 @dataclass(frozen=True)
 class DryFrictionParams:
-    """a: viscous coefficient (1/s), mu: dry friction level, eps/delta: the fuzzy signum."""
+    """The paper's Section 4 values; eps = 0 gives the crisp sign (the conclusions' test)."""
 
-    a: float = 1.0
-    mu: float = 0.4
-    eps: float = 1e-4
-    delta: float = 0.6
+    a: float = param(1.0, "1/s", "viscous damping coefficient a", 0.0)
+    mu: float = param(0.4, "m/s^2", "dry friction level mu", 0.0)
+    eps: float = param(1e-4, "m/s", "fuzzy signum: half-width of the transition in v", 0.0)
+    delta: float = param(0.6, "1", "fuzzy signum: core shrink factor delta", 0.0, 1.0)
 
     def __post_init__(self) -> None:
         for name in ("a", "mu", "eps", "delta"):

@@ -101,6 +101,10 @@ class Stepper:
         self._none_s = np.zeros((0, *self.x.shape))
         self._none_b = np.zeros((0, self.model.n_states), dtype=np.int8)
         self._work = np.zeros((2, *self.x.shape))
+        n_in = len(self.model.inputs)
+        self._inputs = np.zeros(n_in)
+        self._held_kinds = np.zeros(n_in, dtype=np.int64)  # all CONST
+        self._held = np.zeros((n_in, 5))
 
     @property
     def t(self) -> float:
@@ -125,6 +129,21 @@ class Stepper:
             self._none_b if branches is None else branches,
             self.counts, self._work, np.zeros(len(kinds)),
         )  # fmt: skip
+        return self._finish(status, done, bad)
+
+    def advance_held(self, n_steps: int, values: Sequence[float]) -> DivergenceError | None:
+        """Run n_steps with the inputs held constant (zero-order hold, e.g. one node tick)."""
+        held = self._held
+        held[:, 0] = values
+        status, done, bad = integrate(
+            self.model.rhs, self.rule.code, self.rule.func, self.model.post,
+            self.x, self.t, self.dt, int(n_steps), self._held_kinds, held, self._packed,
+            self.cparams, self._method, self._order, 0, self._none_s, self._none_b,
+            self.counts, self._work, self._inputs,
+        )  # fmt: skip
+        return self._finish(status, done, bad)
+
+    def _finish(self, status: int, done: int, bad: int) -> DivergenceError | None:
         t_fail = self.t + done * self.dt
         self.step_index += done
         if status == DIVERGED:

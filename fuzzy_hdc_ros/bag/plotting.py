@@ -11,7 +11,14 @@ from fuzzy_hdc_ros.bag.bands import STATES, BandData
 _UNITS = {"position": "m", "velocity": "m/s", "pressure_a": "Pa", "pressure_b": "Pa"}
 
 
-def plot_bands(data: BandData, out: str | Path, title: str = "", dpi: int = 110) -> Path:
+def plot_bands(
+    data: BandData,
+    out: str | Path,
+    title: str = "",
+    dpi: int = 110,
+    xlabel: str = "time since bag start [s]",
+    input_label: str = "applied U [-]",
+) -> Path:
     """Write a PNG (or any format matplotlib infers from the suffix); returns its path."""
     import matplotlib
 
@@ -45,9 +52,8 @@ def plot_bands(data: BandData, out: str | Path, title: str = "", dpi: int = 110)
                 label=label,
                 step="mid",
             )
-        core_flat = np.allclose(b.lower[:, -1], b.upper[:, -1])
-        if core_flat:
-            ax.plot(b.t, b.lower[:, -1], color=cmap(1.0), linewidth=0.8)
+        # the core midpoint as a line: bands of zero width (crisp stretches) stay visible
+        ax.plot(b.t, 0.5 * (b.lower[:, -1] + b.upper[:, -1]), color=cmap(1.0), linewidth=0.8)
         ax.set_ylabel(f"{state} [{_UNITS[state]}]")
         ax.legend(loc="upper right", fontsize="small")
         ax.grid(alpha=0.3)
@@ -56,9 +62,9 @@ def plot_bands(data: BandData, out: str | Path, title: str = "", dpi: int = 110)
         v = data.voltage
         ax.fill_between(v.t, v.lower[:, 0], v.upper[:, 0], color="0.85", linewidth=0, step="mid")
         ax.plot(v.t, v.mean, color="tab:red", linewidth=0.8)
-        ax.set_ylabel("applied U [-]")
+        ax.set_ylabel(input_label)
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time since bag start [s]")
+    axes[-1].set_xlabel(xlabel)
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -23,7 +23,22 @@ def trapezoid_cuts(a: float, b: float, c: float, d: float, k: int) -> np.ndarray
             f"a trapezoid (a, b, c, d) needs finite a <= b <= c <= d, got ({a}, {b}, {c}, {d})"
         )
     r = alpha_levels(k)
-    return np.ascontiguousarray(np.stack([a + (b - a) * r, d - (d - c) * r], axis=1))
+    # exact at r = 0 and r = 1; clipping and running extrema keep the cuts nested and
+    # ordered despite round-off (a + (b - a) r can overshoot b by an ulp)
+    lo = np.maximum.accumulate(np.minimum(a * (1 - r) + b * r, b))
+    hi = np.minimum.accumulate(np.maximum(d * (1 - r) + c * r, c))
+    return np.ascontiguousarray(np.stack([lo, hi], axis=1))
+
+
+def _nest(cuts: np.ndarray) -> np.ndarray:
+    """The smallest change that makes cuts ordered and nested, from the core outwards."""
+    out = cuts.copy()
+    lo, hi = out[-1]
+    out[-1] = min(lo, hi), max(lo, hi)
+    for j in range(out.shape[0] - 2, -1, -1):
+        out[j, 0] = min(out[j, 0], out[j + 1, 0])
+        out[j, 1] = max(out[j, 1], out[j + 1, 1])
+    return out
 
 
 class FuzzyNumber:
@@ -129,10 +144,24 @@ class FuzzyNumber:
     def __abs__(self) -> FuzzyNumber:
         return self._new(kernels.fabs, self._cuts)
 
-    def hdiff(self, y: FuzzyNumber) -> FuzzyNumber | None:
-        """The Hukuhara difference self ⊖ y, or None when it does not exist."""
+    def hdiff(self, y: FuzzyNumber, rtol: float = 1e-12) -> FuzzyNumber | None:
+        """The Hukuhara difference self ⊖ y, or None when it does not exist.
+
+        Order or nesting violations up to ``rtol`` times the operands' magnitude count as
+        round-off: the result is then repaired (running extrema, ordered cuts) and returned.
+        ``rtol=0`` is the exact test the solver uses.
+        """
         out = np.empty_like(self._cuts)
-        return FuzzyNumber(out, check=False) if kernels.hdiff(self._cuts, y._cuts, out) else None
+        if kernels.hdiff(self._cuts, y._cuts, out):
+            return FuzzyNumber(out, check=False)
+        tol = rtol * (1.0 + max(np.abs(self._cuts).max(), np.abs(y._cuts).max()))
+        lo = np.maximum.accumulate(out[:, 0])
+        hi = np.minimum.accumulate(out[:, 1])
+        if np.all(np.isfinite(out)) and max(
+            (lo - out[:, 0]).max(), (out[:, 1] - hi).max(), (lo - hi).max()
+        ) <= tol:
+            return FuzzyNumber(_nest(out), check=False)
+        return None
 
     def ghdiff(self, y: FuzzyNumber) -> tuple[np.ndarray, bool]:
         """Generalized Hukuhara difference cuts and whether they are a fuzzy number."""

@@ -86,3 +86,8 @@ MODEL = ModelSpec(
     default_v_small=0.05,
     default_dt=1e-5,
 )
+
+
+def default_initial(params: DryFrictionParams) -> dict[str, float]:
+    """The paper's crisp initial values y(0) = 0, v(0) = 1."""
+    return {"position": 0.0, "velocity": 1.0}

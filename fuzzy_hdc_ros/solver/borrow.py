@@ -7,12 +7,18 @@ those become no-ops. It is valid only while the owner array is alive: borrow arr
 caller owns for the whole call (arguments), never temporaries.
 """
 
+from numba import config
 from numba.core import cgutils
 from numba.extending import intrinsic
 
 
+def _identity(arr):
+    """Plain Python (NUMBA_DISABLE_JIT=1): nothing is reference-counted by numba."""
+    return arr
+
+
 @intrinsic
-def borrowed(typingctx, arr):
+def _borrowed(typingctx, arr):
     """A view of ``arr`` with null meminfo and parent (no reference counting)."""
 
     def codegen(context, builder, signature, args):
@@ -22,3 +28,6 @@ def borrowed(typingctx, arr):
         return ary._getvalue()
 
     return arr(arr), codegen
+
+
+borrowed = _identity if config.DISABLE_JIT else _borrowed

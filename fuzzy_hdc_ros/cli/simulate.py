@@ -1,0 +1,127 @@
+"""``fuzzy-hdc simulate``: run a model offline and write CSV and/or an alpha-band plot."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+
+DEFAULT_T_END = 20.0
+DEFAULT_SAMPLE_PERIOD = 0.01
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", default="dry_friction", help="dry_friction (default) or hdc")
+    p.add_argument("--choice", default="friction",
+                   help="choice function: hukuhara, core_growth, certain, floor, friction "
+                        "(or the paper's number 1..5; default friction)")  # fmt: skip
+    p.add_argument("-K", "--levels", type=int, default=11, help="alpha levels K >= 2 (11)")
+    p.add_argument("--dt", type=float, help="integration step in s (model default)")
+    p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="end time in s (20)")
+    p.add_argument("--method", choices=["explicit", "semi-implicit"], help="integrator")
+    p.add_argument("--init", action="append", default=[], metavar="STATE=V|A,B,C,D",
+                   help="initial value: crisp V or trapezoid A,B,C,D (repeatable)")  # fmt: skip
+    p.add_argument("--input", default="sin", metavar="PROFILE",
+                   help="u(t) or valve voltage U(t): sin, const:X, step:T,AFTER[,BEFORE], "
+                        "sine:AMP,FREQ[,OFFSET], square:AMP,FREQ[,OFFSET], "
+                        "chirp:AMP,F0,F1,T[,OFFSET] (default sin)")  # fmt: skip
+    p.add_argument("--disturbance", default="const:0", metavar="PROFILE",
+                   help="external force F_d(t) in N (hdc only; default const:0)")
+    p.add_argument("--eps", type=float, help="fuzzy signum eps > 0 (model default)")
+    p.add_argument("--delta", type=float, help="fuzzy signum delta in [0, 1]")
+    p.add_argument("--crisp-friction", action="store_true",
+                   help="eps = 0: the crisp sign of equation (1) (the paper's conclusions)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="any model parameter (repeatable)")
+    p.add_argument("--floor", action="append", default=[], metavar="STATE=WIDTH",
+                   help="uncertainty floor of rules floor/friction, in the state's unit")
+    p.add_argument("--v-small", type=float, help="rule friction: small-velocity threshold m/s")
+    p.add_argument("--sample-period", type=float, default=DEFAULT_SAMPLE_PERIOD,
+                   help="output interval in s, rounded to whole steps (0.01)")
+    p.add_argument("-o", "--output", help="write the table (.csv)")
+    p.add_argument("--plot", help="write the alpha-band plot (.png)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+
+
+def _pairs(items: list[str], what: str) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name or not value:
+            raise InvalidInputError(f"{what} must look like NAME=VALUE, got {item!r}")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InvalidInputError(f"{what}: {text!r} is not a number") from None
+
+
+def _initial(text: str, name: str) -> float | list[float]:
+    parts = [_number(v, f"initial {name}") for v in text.split(",")]
+    if len(parts) == 1:
+        return parts[0]
+    if len(parts) != 4:
+        raise InvalidInputError(f"initial {name}: give V or a trapezoid A,B,C,D, got {text!r}")
+    return parts
+
+
+def build(args: argparse.Namespace):
+    """Stepper and input signals from the parsed options (validation included)."""
+    from fuzzy_hdc_ros import signals
+    from fuzzy_hdc_ros.experiment import make_stepper
+    from fuzzy_hdc_ros.models import registry
+
+    model = registry.get(args.model)
+    params = {k: _number(v, k) for k, v in _pairs(args.param, "--param").items()}
+    if args.eps is not None:
+        if not (math.isfinite(args.eps) and args.eps > 0):
+            raise InvalidInputError(f"eps must be > 0, got {args.eps} (use --crisp-friction)")
+        params["eps"] = args.eps
+    if args.crisp_friction:
+        params["eps"] = 0.0
+    if args.delta is not None:
+        params["delta"] = args.delta
+    init = {k: _initial(v, k) for k, v in _pairs(args.init, "--init").items()}
+    floors = {k: _number(v, f"floor {k}") for k, v in _pairs(args.floor, "--floor").items()}
+    stepper = make_stepper(
+        model, args.levels, args.choice, args.dt, args.method, params, init, floors, args.v_small
+    )
+    inputs = [signals.parse(args.input)]
+    if len(model.inputs) > 1:
+        inputs.append(signals.parse(args.disturbance))
+    return stepper, inputs
+
+
+def run(args: argparse.Namespace) -> int:
+    from fuzzy_hdc_ros.output import plot_solution, write_csv
+    from fuzzy_hdc_ros.solver.integrate import simulate
+
+    if not (math.isfinite(args.sample_period) and args.sample_period > 0):
+        raise InvalidInputError(f"--sample-period must be > 0, got {args.sample_period}")
+    stepper, inputs = build(args)
+    every = max(1, round(args.sample_period / stepper.dt))
+    sol = simulate(stepper, args.t_end, inputs, every, progress=not args.quiet)
+    if args.output:
+        if not args.output.endswith(".csv"):
+            raise InvalidInputError(f"output must end in .csv, got {args.output!r}")
+        write_csv(sol, args.output)
+    if args.plot:
+        title = f"{stepper.model.name}, rule {stepper.rule.name}, K={stepper.x.shape[1]}"
+        plot_solution(sol, args.plot, title=f"{title}, dt={stepper.dt:g} s", inputs=inputs)
+    if not args.quiet:
+        for name in sol.state_names:
+            w = sol.width(name)[-1]
+            c = sol.core_mid(name)[-1]
+            print(f"{name}: core midpoint {c:.6g}, support width {w:.6g} at t={sol.t[-1]:g} s")
+    if sol.failure is not None:
+        raise sol.failure
+    for target in (args.output, args.plot):
+        if target:
+            print(f"wrote {target}", file=sys.stderr)
+    return 0

@@ -1,0 +1,53 @@
+"""One place that turns names and numbers into a ready Stepper (CLI, figures, node)."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from typing import Any
+
+from fuzzy_hdc_ros.fuzzy.levels import check_levels
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.solver import choice as choices
+from fuzzy_hdc_ros.solver.integrate import Initial, Stepper, initial_state
+
+
+def default_initial(model: ModelSpec, params: Any) -> dict[str, Initial]:
+    """The model module's ``default_initial(params)``: state name -> crisp value."""
+    module = importlib.import_module(registry.MODULES[model.name])
+    return dict(module.default_initial(params))
+
+
+def make_stepper(
+    model: str | ModelSpec = "dry_friction",
+    k: int = 11,
+    choice: str = "friction",
+    dt: float | None = None,
+    method: str | None = None,
+    params: Mapping[str, float] | None = None,
+    initial: Mapping[str, Initial] | None = None,
+    floors: Mapping[str, float] | None = None,
+    v_small: float | None = None,
+) -> Stepper:
+    """A Stepper at t = 0 with the model's defaults for everything not given."""
+    spec = registry.get(model) if isinstance(model, str) else model
+    k = check_levels(k)
+    rule = choices.get(choice)
+    p = spec.make_params(params)
+    init = default_initial(spec, p)
+    init.update(initial or {})
+    cparams = choices.pack_params(
+        spec.state_names,
+        {**spec.default_floors, **(floors or {})},
+        spec.default_v_small if v_small is None else v_small,
+    )
+    return Stepper(
+        spec,
+        p,
+        initial_state(spec, k, init),
+        spec.default_dt if dt is None else dt,
+        rule,
+        cparams,
+        spec.default_method if method is None else method,
+    )

@@ -1,0 +1,56 @@
+"""Offline results to files: the CSV table of INTERFACE.md and alpha-band plots."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from fuzzy_hdc_ros.signals import Signal
+from fuzzy_hdc_ros.solver.integrate import Solution
+
+
+def csv_header(state_names: Sequence[str], k: int) -> list[str]:
+    """``t`` then ``<state>_lower_<k>``, ``<state>_upper_<k>`` per state and level."""
+    cols = ["t"]
+    for name in state_names:
+        for j in range(k):
+            cols += [f"{name}_lower_{j}", f"{name}_upper_{j}"]
+    return cols
+
+
+def write_csv(sol: Solution, path: str | Path) -> Path:
+    """Write the solution as CSV (17 significant digits: values round-trip exactly)."""
+    s, n, k, _ = sol.x.shape
+    table = np.concatenate([sol.t[:, None], sol.x.reshape(s, n * k * 2)], axis=1)
+    path = Path(path)
+    with path.open("w", encoding="utf-8") as fh:
+        fh.write(",".join(csv_header(sol.state_names, k)) + "\n")
+        np.savetxt(fh, table, delimiter=",", fmt="%.17g")
+    return path
+
+
+def read_csv(path: str | Path) -> tuple[list[str], np.ndarray]:
+    """Header and data of a CSV written by :func:`write_csv`."""
+    with Path(path).open(encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def plot_solution(
+    sol: Solution, path: str | Path, title: str = "", inputs: Sequence[Signal] = ()
+) -> Path:
+    """Alpha-bands of every state (support lightest ... core darkest), plus the first input."""
+    from fuzzy_hdc_ros.bag.bands import BandData, Bands
+    from fuzzy_hdc_ros.bag.plotting import plot_bands
+
+    data = BandData(alpha_levels=sol.levels)
+    for i, name in enumerate(sol.state_names):
+        data.states[name] = Bands(name, sol.t, sol.x[:, i, :, 0], sol.x[:, i, :, 1])
+    label = "input"
+    if inputs:
+        u = np.array([inputs[0](t) for t in sol.t])
+        data.voltage = Bands("input", sol.t, u[:, None], u[:, None], mean=u)
+        label = f"input {inputs[0].text}"
+    return plot_bands(data, path, title=title, xlabel="t [s]", input_label=label)

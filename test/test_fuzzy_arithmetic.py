@@ -1,0 +1,148 @@
+"""Property-based tests of the level-wise arithmetic against the definitions in MODEL.md."""
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.fuzzy.number import FuzzyNumber
+
+settings.register_profile("ci", max_examples=150, deadline=None)
+settings.load_profile("ci")
+
+finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
+scalars = st.floats(-50, 50, allow_nan=False, allow_infinity=False)
+levels = st.integers(2, 12)
+
+
+@st.composite
+def fuzzy(draw, k=None):
+    kk = draw(levels) if k is None else k
+    a, b, c, d = sorted(draw(st.lists(finite, min_size=4, max_size=4)))
+    return FuzzyNumber.trapezoid(a, b, c, d, kk)
+
+
+@st.composite
+def pair(draw):
+    k = draw(levels)
+    return draw(fuzzy(k)), draw(fuzzy(k))
+
+
+@st.composite
+def triple(draw):
+    k = draw(levels)
+    return draw(fuzzy(k)), draw(fuzzy(k)), draw(fuzzy(k))
+
+
+def close(x: FuzzyNumber, y: FuzzyNumber, tol: float = 1e-9) -> bool:
+    scale = 1.0 + max(np.abs(x.cuts).max(), np.abs(y.cuts).max())
+    return x.distance(y) <= tol * scale
+
+
+def is_valid(x: FuzzyNumber) -> bool:
+    lo, hi = x.lower, x.upper
+    return bool(np.all(lo <= hi) and np.all(np.diff(lo) >= 0) and np.all(np.diff(hi) <= 0))
+
+
+@given(pair(), scalars)
+def test_operations_preserve_validity(xy, lam):
+    x, y = xy
+    for z in (x + y, x - y, lam * x, x * y, abs(x), -x):
+        assert is_valid(z)
+
+
+@given(pair())
+def test_sum_then_hukuhara_difference_gives_back_x(xy):
+    x, y = xy
+    z = (x + y).hdiff(y)
+    assert z is not None
+    assert close(z, x)
+
+
+@given(pair())
+def test_minus_is_plus_minus_one_times_and_widths_add(xy):
+    x, y = xy
+    assert close(x - y, x + (-1.0) * y, 0.0)
+    np.testing.assert_allclose(
+        (x - y).upper - (x - y).lower,
+        (x.upper - x.lower) + (y.upper - y.lower),
+        rtol=1e-12,
+        atol=1e-9,
+    )
+
+
+@given(triple())
+def test_hausdorff_is_a_metric(xyz):
+    x, y, z = xyz
+    assert x.distance(x) == 0.0
+    assert x.distance(y) == y.distance(x)
+    assert x.distance(z) <= x.distance(y) + y.distance(z) + 1e-9
+    if x != y:
+        assert x.distance(y) > 0.0
+
+
+@given(pair(), scalars, scalars)
+def test_scalar_rules(xy, lam, mu):
+    x, y = xy
+    assert close(lam * (x + y), lam * x + lam * y)
+    assert close((lam * mu) * x, lam * (mu * x))
+    assume(lam * mu >= 0)  # (lam + mu) x = lam x + mu x holds only for equal signs
+    assert close((lam + mu) * x, lam * x + mu * x)
+
+
+@given(fuzzy(), st.floats(0.1, 10))
+def test_hukuhara_difference_missing_when_subtrahend_is_wider(x, grow):
+    wider = x + FuzzyNumber.trapezoid(-grow, -grow / 2, grow / 2, grow, x.k)
+    assert wider.hdiff(x) is not None
+    assert x.hdiff(wider) is None
+
+
+@given(pair())
+def test_generalized_hukuhara_difference(xy):
+    x, y = xy
+    cuts, ok = x.ghdiff(y)
+    exact = x.hdiff(y, rtol=0.0)
+    if exact is not None:
+        np.testing.assert_array_equal(cuts, exact.cuts)
+    tol = 1e-9 * (1 + np.abs(x.cuts).max() + np.abs(y.cuts).max())
+    for j in range(x.k):  # per cut: x = y + z or y = x + (-1) z (Stefanini 2010)
+        z = cuts[j]
+        case_i = np.abs(y.cuts[j] + z - x.cuts[j]).max() <= tol
+        case_ii = np.abs(x.cuts[j] - z[::-1] - y.cuts[j]).max() <= tol
+        assert z[0] <= z[1] and (case_i or case_ii)
+    assert ok == is_valid(FuzzyNumber(cuts, check=False))
+
+
+@given(pair())
+def test_product_is_the_interval_product(xy):
+    x, y = xy
+    z = x * y
+    for j in range(x.k):
+        prods = [a * b for a in x.cuts[j] for b in y.cuts[j]]
+        assert z.cuts[j, 0] == min(prods)
+        assert z.cuts[j, 1] == max(prods)
+
+
+@given(fuzzy())
+def test_monotone_maps(x):
+    assume(np.abs(x.cuts).max() < 100)
+    e = x.map(np.exp)
+    np.testing.assert_array_equal(e.lower, np.exp(x.lower))
+    n = x.map(np.negative, increasing=False)
+    assert close(n, -x, 0.0)
+
+
+def test_constructors_and_invalid_input():
+    t = FuzzyNumber.trapezoid(0, 1, 2, 4, 3)
+    np.testing.assert_array_equal(t.cuts, [[0, 4], [0.5, 3], [1, 2]])
+    assert FuzzyNumber.triangle(0, 1, 2, 2).cuts.tolist() == [[0, 2], [1, 1]]
+    assert FuzzyNumber.crisp(3.0, 4).is_crisp()
+    with pytest.raises(InvalidInputError):
+        FuzzyNumber.trapezoid(0, 2, 1, 3, 5)
+    with pytest.raises(InvalidInputError):
+        FuzzyNumber.crisp(0.0, 1)
+    with pytest.raises(InvalidInputError):
+        FuzzyNumber([[0, 1], [-1, 2]])  # not nested
+    with pytest.raises(InvalidInputError):
+        FuzzyNumber.trapezoid(0, 1, 2, float("nan"), 3)

@@ -38,12 +38,18 @@ EXPERIMENTS = (
     Experiment("rule3_certain", "Rule 3: (ii) whenever it exists", "certain"),
     Experiment("fig3_floor", "Fig. 3: rule 4, uncertainty floor", "floor"),
     Experiment("fig4_friction", "Fig. 4: rule 5, small velocity grows uncertainty", "friction"),
-    Experiment("eps0_crisp_init", "eps = 0, crisp initial values, rule 1", "hukuhara",
-               {"eps": 0.0}),
-    Experiment("eps0_fuzzy_init", "eps = 0, y(0) = (-0.01, 0, 0, 0.01), rule 5", "friction",
-               {"eps": 0.0}, {"position": (-0.01, 0.0, 0.0, 0.01)}),
+    Experiment(
+        "eps0_crisp_init", "eps = 0, crisp initial values, rule 1", "hukuhara", {"eps": 0.0}
+    ),
+    Experiment(
+        "eps0_fuzzy_init",
+        "eps = 0, y(0) = (-0.01, 0, 0, 0.01), rule 5",
+        "friction",
+        {"eps": 0.0},
+        {"position": (-0.01, 0.0, 0.0, 0.01)},
+    ),
     Experiment("delta1_friction", "delta = 1, rule 5", "friction", {"delta": 1.0}),
-)  # fmt: skip
+)
 
 
 def run(exp: Experiment, k: int = 11, dt: float = DEFAULT_DT, t_end: float = T_END) -> Solution:
@@ -114,8 +120,16 @@ def report(k: int = 11) -> str:
     for exp in EXPERIMENTS[:5]:
         for dt in (1e-2, 1e-3, 1e-4, 1e-5):
             m = metrics(run(exp, k, dt))
-            study.append({"rule": exp.choice, "dt": dt, **{c: m[c] for c in
-                          ("y core(T)", "w_y(T)", "w_v(T)", "max w_v", "diverged at s")}})  # fmt: skip
+            study.append(
+                {
+                    "rule": exp.choice,
+                    "dt": dt,
+                    **{
+                        c: m[c]
+                        for c in ("y core(T)", "w_y(T)", "w_v(T)", "max w_v", "diverged at s")
+                    },
+                }
+            )
     return (
         f"### Measurements (K = {k}, dt = {DEFAULT_DT:g} s, T = {T_END:g} s)\n\n"
         + _table(rows)

@@ -14,32 +14,65 @@ DEFAULT_SAMPLE_PERIOD = 0.01
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default="dry_friction", help="dry_friction (default) or hdc")
-    p.add_argument("--choice", default="friction",
-                   help="choice function: hukuhara, core_growth, certain, floor, friction "
-                        "(or the paper's number 1..5; default friction)")  # fmt: skip
+    p.add_argument(
+        "--choice",
+        default="friction",
+        help="choice function: hukuhara, core_growth, certain, floor, friction "
+        "(or the paper's number 1..5; default friction)",
+    )
     p.add_argument("-K", "--levels", type=int, default=11, help="alpha levels K >= 2 (11)")
     p.add_argument("--dt", type=float, help="integration step in s (model default)")
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="end time in s (20)")
     p.add_argument("--method", choices=["explicit", "semi-implicit"], help="integrator")
-    p.add_argument("--init", action="append", default=[], metavar="STATE=V|A,B,C,D",
-                   help="initial value: crisp V or trapezoid A,B,C,D (repeatable)")  # fmt: skip
-    p.add_argument("--input", default="sin", metavar="PROFILE",
-                   help="u(t) or valve voltage U(t): sin, const:X, step:T,AFTER[,BEFORE], "
-                        "sine:AMP,FREQ[,OFFSET], square:AMP,FREQ[,OFFSET], "
-                        "chirp:AMP,F0,F1,T[,OFFSET] (default sin)")  # fmt: skip
-    p.add_argument("--disturbance", default="const:0", metavar="PROFILE",
-                   help="external force F_d(t) in N (hdc only; default const:0)")
+    p.add_argument(
+        "--init",
+        action="append",
+        default=[],
+        metavar="STATE=V|A,B,C,D",
+        help="initial value: crisp V or trapezoid A,B,C,D (repeatable)",
+    )
+    p.add_argument(
+        "--input",
+        default="sin",
+        metavar="PROFILE",
+        help="u(t) or valve voltage U(t): sin, const:X, step:T,AFTER[,BEFORE], "
+        "sine:AMP,FREQ[,OFFSET], square:AMP,FREQ[,OFFSET], "
+        "chirp:AMP,F0,F1,T[,OFFSET] (default sin)",
+    )
+    p.add_argument(
+        "--disturbance",
+        default="const:0",
+        metavar="PROFILE",
+        help="external force F_d(t) in N (hdc only; default const:0)",
+    )
     p.add_argument("--eps", type=float, help="fuzzy signum eps > 0 (model default)")
     p.add_argument("--delta", type=float, help="fuzzy signum delta in [0, 1]")
-    p.add_argument("--crisp-friction", action="store_true",
-                   help="eps = 0: the crisp sign of equation (1) (the paper's conclusions)")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="any model parameter (repeatable)")
-    p.add_argument("--floor", action="append", default=[], metavar="STATE=WIDTH",
-                   help="uncertainty floor of rules floor/friction, in the state's unit")
+    p.add_argument(
+        "--crisp-friction",
+        action="store_true",
+        help="eps = 0: the crisp sign of equation (1) (the paper's conclusions)",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="any model parameter (repeatable)",
+    )
+    p.add_argument(
+        "--floor",
+        action="append",
+        default=[],
+        metavar="STATE=WIDTH",
+        help="uncertainty floor of rules floor/friction, in the state's unit",
+    )
     p.add_argument("--v-small", type=float, help="rule friction: small-velocity threshold m/s")
-    p.add_argument("--sample-period", type=float, default=DEFAULT_SAMPLE_PERIOD,
-                   help="output interval in s, rounded to whole steps (0.01)")
+    p.add_argument(
+        "--sample-period",
+        type=float,
+        default=DEFAULT_SAMPLE_PERIOD,
+        help="output interval in s, rounded to whole steps (0.01)",
+    )
     p.add_argument("-o", "--output", help="write the table (.csv)")
     p.add_argument("--plot", help="write the alpha-band plot (.png)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")

@@ -157,9 +157,10 @@ class FuzzyNumber:
         tol = rtol * (1.0 + max(np.abs(self._cuts).max(), np.abs(y._cuts).max()))
         lo = np.maximum.accumulate(out[:, 0])
         hi = np.minimum.accumulate(out[:, 1])
-        if np.all(np.isfinite(out)) and max(
-            (lo - out[:, 0]).max(), (out[:, 1] - hi).max(), (lo - hi).max()
-        ) <= tol:
+        if (
+            np.all(np.isfinite(out))
+            and max((lo - out[:, 0]).max(), (out[:, 1] - hi).max(), (lo - hi).max()) <= tol
+        ):
             return FuzzyNumber(_nest(out), check=False)
         return None
 

@@ -121,14 +121,27 @@ class Stepper:
         """Run n_steps; on divergence the state stays at the last finite value."""
         kinds, spar = pack(list(signals))
         status, done, bad = integrate(
-            self.model.rhs, self.rule.code, self.rule.func, self.model.post,
-            self.x, self.t, self.dt, int(n_steps), kinds, spar, self._packed, self.cparams,
-            self._method, self._order,
+            self.model.rhs,
+            self.rule.code,
+            self.rule.func,
+            self.model.post,
+            self.x,
+            self.t,
+            self.dt,
+            int(n_steps),
+            kinds,
+            spar,
+            self._packed,
+            self.cparams,
+            self._method,
+            self._order,
             int(sample_every),
             self._none_s if samples is None else samples,
             self._none_b if branches is None else branches,
-            self.counts, self._work, np.zeros(len(kinds)),
-        )  # fmt: skip
+            self.counts,
+            self._work,
+            np.zeros(len(kinds)),
+        )
         return self._finish(status, done, bad)
 
     def advance_held(self, n_steps: int, values: Sequence[float]) -> DivergenceError | None:
@@ -136,15 +149,31 @@ class Stepper:
         held = self._held
         held[:, 0] = values
         status, done, bad = integrate(
-            self.model.rhs, self.rule.code, self.rule.func, self.model.post,
-            self.x, self.t, self.dt, int(n_steps), self._held_kinds, held, self._packed,
-            self.cparams, self._method, self._order, 0, self._none_s, self._none_b,
-            self.counts, self._work, self._inputs,
-        )  # fmt: skip
+            self.model.rhs,
+            self.rule.code,
+            self.rule.func,
+            self.model.post,
+            self.x,
+            self.t,
+            self.dt,
+            int(n_steps),
+            self._held_kinds,
+            held,
+            self._packed,
+            self.cparams,
+            self._method,
+            self._order,
+            0,
+            self._none_s,
+            self._none_b,
+            self.counts,
+            self._work,
+            self._inputs,
+        )
         return self._finish(status, done, bad)
 
     def _finish(self, status: int, done: int, bad: int) -> DivergenceError | None:
-        t_fail = self.t + done * self.dt
+        t_fail = self.t + (done + 1) * self.dt  # the step that ends here went non-finite
         self.step_index += done
         if status == DIVERGED:
             return DivergenceError(t_fail, self.model.state_names[bad])

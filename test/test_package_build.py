@@ -1,0 +1,55 @@
+"""colcon builds the package in a scratch workspace: no manifest warnings, files installed."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _tracked_files() -> list[str]:
+    try:
+        out = subprocess.run(
+            ["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    return [f for f in out.splitlines() if (REPO / f).is_file()]
+
+
+def test_colcon_build_installs_scripts_and_share_files(tmp_path):
+    colcon = Path(sys.executable).with_name("colcon")
+    if not colcon.exists():
+        pytest.skip("colcon is not installed in this environment")
+    src = tmp_path / "ws" / "src" / "fuzzy_hdc_ros"
+    for f in _tracked_files():
+        (src / f).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / f, src / f)
+    env = {**os.environ, "PATH": f"{colcon.parent}{os.pathsep}{os.environ['PATH']}"}
+    proc = subprocess.run(
+        [str(colcon), "build", "--event-handlers", "console_direct+"],
+        cwd=tmp_path / "ws",
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-3000:]
+    assert "Finished <<< fuzzy_hdc_ros" in log
+    bad = [ln for ln in log.splitlines() if "warning" in ln.lower() and "package" in ln.lower()]
+    assert not bad, bad
+    prefix = tmp_path / "ws" / "install" / "fuzzy_hdc_ros"
+    for rel in (
+        "lib/fuzzy_hdc_ros/hdc_node",
+        "lib/fuzzy_hdc_ros/fuzzy-hdc",
+        "share/fuzzy_hdc_ros/package.xml",
+        "share/ament_index/resource_index/packages/fuzzy_hdc_ros",
+    ):
+        assert (prefix / rel).exists(), rel
+    configs = sorted(p.name for p in (prefix / "share/fuzzy_hdc_ros/config").glob("*.yaml"))
+    assert configs == sorted(p.name for p in (REPO / "config").glob("*.yaml"))

@@ -116,23 +116,29 @@ def report(k: int = 11) -> str:
     rows = []
     for exp in EXPERIMENTS:
         rows.append({"experiment": exp.key, **metrics(run(exp, k))})
+    sweeps = []
+    fuzzy_y0 = {"position": (-0.01, 0.0, 0.0, 0.01)}
+    for label, params, init in (
+        ("eps=0, crisp init", {"eps": 0.0}, {}),
+        ("eps=0, fuzzy y(0)", {"eps": 0.0}, fuzzy_y0),
+        ("eps=1e-4, fuzzy y(0)", {}, fuzzy_y0),
+        ("delta=1", {"delta": 1.0}, {}),
+    ):
+        for rule in ("hukuhara", "core_growth", "certain", "floor", "friction"):
+            m = metrics(run(Experiment(label, label, rule, params, init), k))
+            keys = ("max w_y", "max w_v", "w_v(T)", "rate y 1/s", "diverged at s")
+            sweeps.append({"case": label, "rule": rule, **{c: m[c] for c in keys}})
     study = []
     for exp in EXPERIMENTS[:5]:
         for dt in (1e-2, 1e-3, 1e-4, 1e-5):
             m = metrics(run(exp, k, dt))
-            study.append(
-                {
-                    "rule": exp.choice,
-                    "dt": dt,
-                    **{
-                        c: m[c]
-                        for c in ("y core(T)", "w_y(T)", "w_v(T)", "max w_v", "diverged at s")
-                    },
-                }
-            )
+            keys = ("y core(T)", "w_y(T)", "w_v(T)", "max w_v", "diverged at s")
+            study.append({"rule": exp.choice, "dt": dt, **{c: m[c] for c in keys}})
     return (
         f"### Measurements (K = {k}, dt = {DEFAULT_DT:g} s, T = {T_END:g} s)\n\n"
         + _table(rows)
+        + "\n\n### The conclusions' experiments, every rule\n\n"
+        + _table(sweeps)
         + "\n\n### Step-size study (T = 20 s)\n\n"
         + _table(study)
         + "\n"

@@ -19,9 +19,10 @@ REFERENCE_NAMES = {
 
 
 def reference_dir() -> Path:
-    """``$FUZZY_HDC_REFERENCE_BAGS`` or ``../shared/rosbag2-reference-bags`` next to the repo."""
+    """``$FUZZY_HDC_REFERENCE_BAGS``, the copies in test/data, or ``../shared`` next to the repo."""
     env = os.environ.get("FUZZY_HDC_REFERENCE_BAGS")
     candidates = [Path(env)] if env else []
+    candidates.append(REPO / "test" / "data" / "rosbag2-reference-bags")  # copies, Apache-2.0
     for parent in (REPO.parent, REPO.parent.parent):
         candidates.append(parent / "shared" / "rosbag2-reference-bags")
     for c in candidates:

@@ -39,9 +39,14 @@ def read_csv(path: str | Path) -> tuple[list[str], np.ndarray]:
 
 
 def plot_solution(
-    sol: Solution, path: str | Path, title: str = "", inputs: Sequence[Signal] = ()
+    sol: Solution,
+    path: str | Path,
+    title: str = "",
+    inputs: Sequence[Signal] = (),
+    log_widths: bool = False,
 ) -> Path:
-    """Alpha-bands of every state (support lightest ... core darkest), plus the first input."""
+    """Alpha-bands of every state (support lightest ... core darkest), the first input, and
+    optionally the support widths on a log scale."""
     from fuzzy_hdc_ros.bag.bands import BandData, Bands
     from fuzzy_hdc_ros.bag.plotting import plot_bands
 
@@ -53,4 +58,6 @@ def plot_solution(
         u = np.array([inputs[0](t) for t in sol.t])
         data.voltage = Bands("input", sol.t, u[:, None], u[:, None], mean=u)
         label = f"input {inputs[0].text}"
-    return plot_bands(data, path, title=title, xlabel="t [s]", input_label=label)
+    return plot_bands(
+        data, path, title=title, xlabel="t [s]", input_label=label, log_widths=log_widths
+    )

@@ -98,7 +98,8 @@ def reproduce(
     for exp in EXPERIMENTS:
         sol = run(exp, k, dt or DEFAULT_DT, t_end)
         note = "" if sol.failure is None else f" (stopped: {sol.failure})"
-        paths.append(plot_solution(sol, out / f"{exp.key}.png", exp.title + note, u))
+        path = out / f"{exp.key}.png"
+        paths.append(plot_solution(sol, path, exp.title + note, u, log_widths=True))
     return paths
 
 

@@ -101,3 +101,11 @@ def test_crisp_friction_is_accepted_and_stays_crisp(tmp_path, capsys):
     )
     _, data = read_csv(out)
     np.testing.assert_array_equal(data[:, 1::2], data[:, 2::2])
+
+
+def test_figures_writes_one_png_per_experiment(tmp_path):
+    from fuzzy_hdc_ros.paper import EXPERIMENTS
+
+    assert main(["figures", "-o", str(tmp_path), "--dt", "1e-3", "--t-end", "1", "-K", "3"]) == 0
+    pngs = sorted(p.stem for p in tmp_path.glob("*.png"))
+    assert pngs == sorted(e.key for e in EXPERIMENTS)

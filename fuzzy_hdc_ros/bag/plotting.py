@@ -18,6 +18,7 @@ def plot_bands(
     dpi: int = 110,
     xlabel: str = "time since bag start [s]",
     input_label: str = "applied U [-]",
+    log_widths: bool = False,
 ) -> Path:
     """Write a PNG (or any format matplotlib infers from the suffix); returns its path."""
     import matplotlib
@@ -26,7 +27,7 @@ def plot_bands(
     import matplotlib.pyplot as plt
 
     panels = [s for s in STATES if s in data.states]
-    n = len(panels) + (1 if data.voltage is not None else 0)
+    n = len(panels) + (1 if data.voltage is not None else 0) + (1 if log_widths else 0)
     fig, axes = plt.subplots(n, 1, sharex=True, figsize=(9, 2.3 * n + 0.6), squeeze=False)
     axes = axes[:, 0]
     cmap = matplotlib.colormaps["Blues"]
@@ -56,6 +57,16 @@ def plot_bands(
         ax.plot(b.t, 0.5 * (b.lower[:, -1] + b.upper[:, -1]), color=cmap(1.0), linewidth=0.8)
         ax.set_ylabel(f"{state} [{_UNITS[state]}]")
         ax.legend(loc="upper right", fontsize="small")
+        ax.grid(alpha=0.3)
+    if log_widths:  # support widths on a log scale: growth rates and floors become visible
+        ax = axes[len(panels)]
+        for state in panels:
+            b = data.states[state]
+            w = b.upper[:, 0] - b.lower[:, 0]
+            ax.plot(b.t, np.where(w > 0, w, np.nan), linewidth=0.9, label=state)
+        ax.set_yscale("log")
+        ax.set_ylabel("support width")
+        ax.legend(loc="upper left", fontsize="small")
         ax.grid(alpha=0.3)
     if data.voltage is not None:
         ax = axes[-1]

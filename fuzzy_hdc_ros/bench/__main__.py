@@ -17,7 +17,10 @@ def format_table(rows: list[dict]) -> str:
     cols = ["section", "benchmark", "value", "unit", "ratio"]
     cells = [[str(r.get(c, "")) for c in cols] for r in rows]
     widths = [max(len(c), *(len(x[i]) for x in cells)) for i, c in enumerate(cols)]
-    line = lambda xs: "| " + " | ".join(x.ljust(w) for x, w in zip(xs, widths)) + " |"  # noqa: E731
+
+    def line(xs: list[str]) -> str:
+        return "| " + " | ".join(x.ljust(w) for x, w in zip(xs, widths, strict=True)) + " |"
+
     return "\n".join(
         [line(cols), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] + [line(x) for x in cells]
     )

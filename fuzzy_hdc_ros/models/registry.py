@@ -8,7 +8,10 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.models.base import ModelSpec
 
 #: name -> module defining ``MODEL`` (imported on first use)
-MODULES = {"dry_friction": "fuzzy_hdc_ros.models.dry_friction"}
+MODULES = {
+    "dry_friction": "fuzzy_hdc_ros.models.dry_friction",
+    "hdc": "fuzzy_hdc_ros.models.hdc",
+}
 
 
 def names() -> list[str]:

@@ -1,0 +1,288 @@
+"""The hydraulic differential servo cylinder of the seed paper's Section 5, corrected.
+
+States ``(position y, velocity v, pressure_a pA, pressure_b pB)``, inputs ``(U, F_d)``::
+
+    y'  = v
+    v'  = [A_A pA - A_B pB - F_f(v) - F_d] / m,      A_B = A_A / phi
+    pA' = E / V_A(y) * (-A_A v + G a(pA,  U) U)
+    pB' = E / V_B(y) * (+A_B v - G a(pB, -U) U)
+    F_f = mu v + Sgn(v) (F_c + F_s exp(-|v| / alpha))
+    a(p, U) = R((p0 + pt - 2 p) / 2 * Sgn(U) + (p0 - pt) / 2)
+    V_A = V_pipe + A_A y,  V_B = V_pipe + A_B (H - y)
+
+with the sign corrections of docs/MODEL.md, every operation level-wise interval arithmetic
+(``x - y = x + (-1) y``), ``Sgn`` the fuzzy signum of equation (1) at the core midpoint
+(``eps`` for v, ``valve_eps`` for the crisp U), and the additions of docs/HDC.md: U saturated
+to [-1, 1], ``R`` linear below ``sqrt_regularization``, volumes evaluated at y clamped to
+[0, H], inelastic end stops and a cavitation floor on the pressures (the ``post`` hook).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.fuzzy import interval as iv
+from fuzzy_hdc_ros.fuzzy.signum import sgn_cut
+from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo, param
+from fuzzy_hdc_ros.models.dry_friction import check_signum
+from fuzzy_hdc_ros.solver.signatures import POST, RHS
+
+Y, V, PA, PB = 0, 1, 2, 3
+#: packed parameter layout (derived values first), then the K alpha levels
+(
+    _AA, _AB, _H, _INV_M, _E, _VP, _P0, _PT, _G, _MU, _FC, _FS, _ALPHA,
+    _DPLIN, _INV_SQRT_DP, _PMIN, _EPS, _VEPS, _DELTA, _LEVELS,
+) = range(20)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class HdcParams:
+    """Physical parameters (SI units) of a 32/22 mm x 200 mm cylinder (docs/MODEL.md sources)."""
+
+    piston_area_a: float = param(8.04e-4, "m^2", "piston area A_A (32 mm bore)", 0.0, lo_open=True)
+    area_ratio: float = param(1.90, "1", "phi = A_A / A_B (22 mm rod)", 1.0)
+    stroke: float = param(0.2, "m", "stroke H; end stops at 0 and H", 0.0, lo_open=True)
+    mass: float = param(20.0, "kg", "moving mass m (piston, rod, load)", 0.0, lo_open=True)
+    bulk_modulus: float = param(1.4e9, "Pa", "oil bulk modulus E", 0.0, lo_open=True)
+    pipe_volume: float = param(5e-5, "m^3", "dead volume per side V_pipe", 0.0, lo_open=True)
+    supply_pressure: float = param(10e6, "Pa", "supply pressure p0 (absolute)", 0.0)
+    tank_pressure: float = param(0.1e6, "Pa", "tank pressure pt (absolute)", 0.0)
+    valve_flow_gain: float = param(
+        1.8e-7, "m^3/(s Pa^0.5)", "B_v K_v: flow per sqrt(Pa) at U = 1", 0.0
+    )
+    viscous_friction: float = param(175.0, "N s/m", "viscous friction mu", 0.0)
+    coulomb_friction: float = param(120.0, "N", "Coulomb friction F_c", 0.0)
+    stiction_friction: float = param(65.0, "N", "static excess F_s (Stribeck)", 0.0)
+    stribeck_velocity: float = param(
+        0.0174, "m/s", "Stribeck velocity alpha", 0.0, lo_open=True
+    )
+    sqrt_regularization: float = param(
+        1e3, "Pa", "R(x) linear for |x| < this pressure drop (0: exact sqrt)", 0.0
+    )
+    cavitation_pressure: float = param(
+        1e4, "Pa", "floor of the chamber pressures (absolute)", 0.0
+    )
+    eps: float = param(1e-3, "m/s", "fuzzy Sgn(v): half-width of the transition", 0.0)
+    valve_eps: float = param(0.01, "1", "fuzzy Sgn(U): half-width of the transition", 0.0)
+    delta: float = param(0.6, "1", "fuzzy signum: core shrink factor delta", 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise InvalidInputError(f"{f.name} must be a finite number, got {value!r}")
+            lo, hi = f.metadata["min"], f.metadata["max"]
+            if lo is not None and (value < lo or (f.metadata["lo_open"] and value <= lo)):
+                op = ">" if f.metadata["lo_open"] else ">="
+                raise InvalidInputError(
+                    f"{f.name} must be {op} {lo:g} {f.metadata['unit']}, got {value:g}"
+                )
+            if hi is not None and value > hi:
+                raise InvalidInputError(f"{f.name} must be <= {hi:g}, got {value:g}")
+        if self.supply_pressure <= self.tank_pressure:
+            raise InvalidInputError(
+                f"supply_pressure ({self.supply_pressure:g} Pa) must be > tank_pressure "
+                f"({self.tank_pressure:g} Pa)"
+            )
+        if self.cavitation_pressure > self.tank_pressure:
+            raise InvalidInputError(
+                f"cavitation_pressure ({self.cavitation_pressure:g} Pa) must be <= "
+                f"tank_pressure ({self.tank_pressure:g} Pa)"
+            )
+        check_signum(self.eps, self.delta, allow_crisp=True)
+        check_signum(self.valve_eps, self.delta, allow_crisp=True)
+
+    @property
+    def piston_area_b(self) -> float:
+        return self.piston_area_a / self.area_ratio
+
+    def pack(self, levels: np.ndarray) -> np.ndarray:
+        dp = self.sqrt_regularization
+        head = [
+            self.piston_area_a, self.piston_area_b, self.stroke, 1.0 / self.mass,
+            self.bulk_modulus, self.pipe_volume, self.supply_pressure, self.tank_pressure,
+            self.valve_flow_gain, self.viscous_friction, self.coulomb_friction,
+            self.stiction_friction, self.stribeck_velocity, dp,
+            1.0 / math.sqrt(dp) if dp > 0 else 0.0, self.cavitation_pressure,
+            self.eps, self.valve_eps, self.delta,
+        ]  # fmt: skip
+        assert len(head) == _LEVELS
+        return np.concatenate([head, np.asarray(levels, dtype=float)]).astype(float)
+
+
+def balance_pressures(params: HdcParams) -> tuple[float, float]:
+    """Chamber pressures of zero hydraulic force (``pA A_A = pB A_B``) on the extension
+    orifice characteristic (``pB - pt = (p0 - pA) / phi^2``, the flow ratio of a slowly
+    extending piston): ``pA = (p0 + phi^2 pt) / (phi^3 + 1)``, ``pB = phi pA``."""
+    phi, p0, pt = params.area_ratio, params.supply_pressure, params.tank_pressure
+    pa = (p0 + phi * phi * pt) / (phi**3 + 1.0)
+    return pa, phi * pa
+
+
+def default_initial(params: HdcParams) -> dict[str, float]:
+    """Crisp initial state: mid-stroke, at rest, pressures at :func:`balance_pressures`."""
+    pa, pb = balance_pressures(params)
+    return {"position": 0.5 * params.stroke, "velocity": 0.0, "pressure_a": pa, "pressure_b": pb}
+
+
+def check_initial(params: HdcParams, values: Mapping[str, float | Sequence[float]]) -> None:
+    """Reject initial values outside the physical domain: position in [0, H], pressures
+    >= cavitation_pressure, everything finite (every point of a trapezoid)."""
+    for name, v in values.items():
+        pts = [float(v)] if np.isscalar(v) else [float(p) for p in v]
+        if not all(math.isfinite(p) for p in pts):
+            raise InvalidInputError(f"initial {name} must be finite, got {v!r}")
+        if name == "position" and not all(0.0 <= p <= params.stroke for p in pts):
+            raise InvalidInputError(
+                f"initial position {v!r} m is outside the stroke [0, {params.stroke:g}] m"
+            )
+        if name.startswith("pressure") and min(pts) < params.cavitation_pressure:
+            raise InvalidInputError(
+                f"initial {name} {v!r} Pa is below cavitation_pressure "
+                f"({params.cavitation_pressure:g} Pa)"
+            )
+
+
+@njit(cache=True, inline="always")
+def _valve_flow(plo, phi, u, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp):
+    """Cut of ``G a(p, u) u`` for the crisp (saturated) voltage u: interval arithmetic."""
+    s_lo, s_hi = sgn_cut(u, ueps, delta, r)
+    mid = 0.5 * (p0 + pt)
+    # (p0 + pt - 2p)/2 is decreasing in p
+    x_lo, x_hi = iv.mul(mid - phi, mid - plo, s_lo, s_hi)
+    half = 0.5 * (p0 - pt)
+    a_lo = iv.signed_sqrt(x_lo + half, dp, inv_sqrt_dp)
+    a_hi = iv.signed_sqrt(x_hi + half, dp, inv_sqrt_dp)
+    return iv.scale(gain * u, a_lo, a_hi)
+
+
+@njit(RHS, cache=True)
+def rhs(t, x, inputs, params, comp, out):
+    """Level-wise right-hand side of the cylinder (all components if comp < 0).
+
+    Scalar indexing only: no array views or temporaries (reference-count atomics per step).
+    """
+    k = x.shape[1]
+    if comp < 0 or comp == Y:
+        for j in range(k):
+            out[Y, j, 0] = x[V, j, 0]
+            out[Y, j, 1] = x[V, j, 1]
+    aa = params[_AA]
+    ab = params[_AB]
+    delta = params[_DELTA]
+    if comp < 0 or comp == V:
+        inv_m = params[_INV_M]
+        mu, fc, fs, alpha = params[_MU], params[_FC], params[_FS], params[_ALPHA]
+        eps = params[_EPS]
+        fd = inputs[1]
+        vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
+        for j in range(k):
+            vlo = x[V, j, 0]
+            vhi = x[V, j, 1]
+            s_lo, s_hi = sgn_cut(vbar, eps, delta, params[_LEVELS + j])
+            m_lo, m_hi = iv.iabs(vlo, vhi)
+            e_lo, e_hi = iv.exp_neg(m_lo, m_hi, alpha)
+            f_lo, f_hi = iv.mul(s_lo, s_hi, fc + fs * e_lo, fc + fs * e_hi)
+            # F_f = mu v + Sgn(v) (F_c + F_s e); hydraulic force A_A pA - A_B pB
+            ff_lo = mu * vlo + f_lo
+            ff_hi = mu * vhi + f_hi
+            fh_lo = aa * x[PA, j, 0] - ab * x[PB, j, 1]
+            fh_hi = aa * x[PA, j, 1] - ab * x[PB, j, 0]
+            out[V, j, 0] = (fh_lo - ff_hi - fd) * inv_m
+            out[V, j, 1] = (fh_hi - ff_lo - fd) * inv_m
+    if comp < 0 or comp >= PA:
+        u = min(max(inputs[0], -1.0), 1.0)
+        h, e_oil, vp = params[_H], params[_E], params[_VP]
+        p0, pt, gain = params[_P0], params[_PT], params[_G]
+        dp, inv_sqrt_dp, ueps = params[_DPLIN], params[_INV_SQRT_DP], params[_VEPS]
+        for j in range(k):
+            r = params[_LEVELS + j]
+            vlo = x[V, j, 0]
+            vhi = x[V, j, 1]
+            # volumes at y clamped to the stroke: always >= V_pipe > 0
+            ylo = min(max(x[Y, j, 0], 0.0), h)
+            yhi = min(max(x[Y, j, 1], 0.0), h)
+            if comp < 0 or comp == PA:
+                q_lo, q_hi = _valve_flow(
+                    x[PA, j, 0], x[PA, j, 1], u, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp
+                )
+                d_lo, d_hi = iv.div_pos(
+                    q_lo - aa * vhi, q_hi - aa * vlo, vp + aa * ylo, vp + aa * yhi
+                )
+                out[PA, j, 0] = e_oil * d_lo
+                out[PA, j, 1] = e_oil * d_hi
+            if comp < 0 or comp == PB:
+                q_lo, q_hi = _valve_flow(
+                    x[PB, j, 0], x[PB, j, 1], -u, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp
+                )
+                # flow into B: A_B v + G a(pB, -U) (-U)
+                d_lo, d_hi = iv.div_pos(
+                    ab * vlo + q_lo, ab * vhi + q_hi, vp + ab * (h - yhi), vp + ab * (h - ylo)
+                )
+                out[PB, j, 0] = e_oil * d_lo
+                out[PB, j, 1] = e_oil * d_hi
+
+
+@njit(POST, cache=True)
+def post(x, params):
+    """End stops and cavitation floor; returns the number of corrected cuts.
+
+    Position cuts are clamped into [0, H]. When the core touches a stop (its lower bound at 0
+    or upper bound at H), the velocity into the wall is removed from every cut (inelastic
+    stop: ``v := max(v, 0)`` at 0, ``min(v, 0)`` at H). Pressure cuts below the cavitation
+    pressure are raised to it. All maps are monotone and applied to every level, so ordered
+    nested cuts stay ordered and nested.
+    """
+    k = x.shape[1]
+    h = params[_H]
+    pmin = params[_PMIN]
+    n = 0
+    at_bottom = x[Y, k - 1, 0] <= 0.0
+    at_top = x[Y, k - 1, 1] >= h
+    for j in range(k):
+        for b in range(2):
+            y = x[Y, j, b]
+            if y < 0.0:
+                x[Y, j, b] = 0.0
+                n += 1
+            elif y > h:
+                x[Y, j, b] = h
+                n += 1
+            v = x[V, j, b]
+            if (at_bottom and v < 0.0) or (at_top and v > 0.0):
+                x[V, j, b] = 0.0
+                n += 1
+            if x[PA, j, b] < pmin:
+                x[PA, j, b] = pmin
+                n += 1
+            if x[PB, j, b] < pmin:
+                x[PB, j, b] = pmin
+                n += 1
+    return n
+
+
+MODEL = ModelSpec(
+    name="hdc",
+    states=(
+        StateInfo("position", "m"),
+        StateInfo("velocity", "m/s"),
+        StateInfo("pressure_a", "Pa"),
+        StateInfo("pressure_b", "Pa"),
+    ),
+    inputs=("U", "F_d"),
+    rhs=rhs,
+    post=post,
+    params_type=HdcParams,
+    update_order=(V, Y, PA, PB),
+    default_floors={"position": 1e-4, "velocity": 1e-3, "pressure_a": 1e4, "pressure_b": 1e4},
+    default_v_small=5e-3,
+    default_dt=1e-5,
+    default_method="semi-implicit",
+)

@@ -60,15 +60,11 @@ class HdcParams:
     viscous_friction: float = param(175.0, "N s/m", "viscous friction mu", 0.0)
     coulomb_friction: float = param(120.0, "N", "Coulomb friction F_c", 0.0)
     stiction_friction: float = param(65.0, "N", "static excess F_s (Stribeck)", 0.0)
-    stribeck_velocity: float = param(
-        0.0174, "m/s", "Stribeck velocity alpha", 0.0, lo_open=True
-    )
+    stribeck_velocity: float = param(0.0174, "m/s", "Stribeck velocity alpha", 0.0, lo_open=True)
     sqrt_regularization: float = param(
         1e3, "Pa", "R(x) linear for |x| < this pressure drop (0: exact sqrt)", 0.0
     )
-    cavitation_pressure: float = param(
-        1e4, "Pa", "floor of the chamber pressures (absolute)", 0.0
-    )
+    cavitation_pressure: float = param(1e4, "Pa", "floor of the chamber pressures (absolute)", 0.0)
     eps: float = param(1e-3, "m/s", "fuzzy Sgn(v): half-width of the transition", 0.0)
     valve_eps: float = param(0.01, "1", "fuzzy Sgn(U): half-width of the transition", 0.0)
     delta: float = param(0.6, "1", "fuzzy signum: core shrink factor delta", 0.0, 1.0)
@@ -151,19 +147,38 @@ def check_initial(params: HdcParams, values: Mapping[str, float | Sequence[float
 
 
 @njit(cache=True, inline="always")
-def _valve_flow(plo, phi, u, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp):
-    """Cut of ``G a(p, u) u`` for the crisp (saturated) voltage u: interval arithmetic."""
-    s_lo, s_hi = sgn_cut(u, ueps, delta, r)
-    mid = 0.5 * (p0 + pt)
-    # (p0 + pt - 2p)/2 is decreasing in p
-    x_lo, x_hi = iv.mul(mid - phi, mid - plo, s_lo, s_hi)
-    half = 0.5 * (p0 - pt)
-    a_lo = iv.signed_sqrt(x_lo + half, dp, inv_sqrt_dp)
-    a_hi = iv.signed_sqrt(x_hi + half, dp, inv_sqrt_dp)
+def _valve_flow(plo, phi, u, crisp, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp):
+    """Cut of ``G a(p, u) u`` for the crisp (saturated) voltage u: interval arithmetic.
+
+    ``crisp`` is Sgn(u) when it is crisp (+1 or -1), 0 when it is fuzzy (|u| < ueps).
+    """
+    if crisp > 0:  # (p0 + pt - 2p)/2 + (p0 - pt)/2 = p0 - p, decreasing in p
+        x_lo, x_hi = p0 - phi, p0 - plo
+    elif crisp < 0:  # -(p0 + pt - 2p)/2 + (p0 - pt)/2 = p - pt
+        x_lo, x_hi = plo - pt, phi - pt
+    else:
+        s_lo, s_hi = sgn_cut(u, ueps, delta, r)
+        mid = 0.5 * (p0 + pt)
+        half = 0.5 * (p0 - pt)
+        x_lo, x_hi = iv.mul(mid - phi, mid - plo, s_lo, s_hi)
+        x_lo += half
+        x_hi += half
+    a_lo = iv.signed_sqrt(x_lo, dp, inv_sqrt_dp)
+    a_hi = iv.signed_sqrt(x_hi, dp, inv_sqrt_dp)
     return iv.scale(gain * u, a_lo, a_hi)
 
 
-@njit(RHS, cache=True)
+@njit(cache=True, inline="always")
+def _crisp_sign(v, eps):
+    """Sgn_{eps}(v) when it is crisp (+1 or -1, the order of sgn_cut), else 0."""
+    if v <= -eps:
+        return -1
+    if v >= eps:
+        return 1
+    return 0
+
+
+@njit(RHS, cache=True, error_model="numpy")
 def rhs(t, x, inputs, params, comp, out):
     """Level-wise right-hand side of the cylinder (all components if comp < 0).
 
@@ -183,13 +198,21 @@ def rhs(t, x, inputs, params, comp, out):
         eps = params[_EPS]
         fd = inputs[1]
         vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
+        sv = _crisp_sign(vbar, eps)
         for j in range(k):
             vlo = x[V, j, 0]
             vhi = x[V, j, 1]
-            s_lo, s_hi = sgn_cut(vbar, eps, delta, params[_LEVELS + j])
             m_lo, m_hi = iv.iabs(vlo, vhi)
             e_lo, e_hi = iv.exp_neg(m_lo, m_hi, alpha)
-            f_lo, f_hi = iv.mul(s_lo, s_hi, fc + fs * e_lo, fc + fs * e_hi)
+            g_lo = fc + fs * e_lo
+            g_hi = fc + fs * e_hi
+            if sv > 0:
+                f_lo, f_hi = g_lo, g_hi
+            elif sv < 0:
+                f_lo, f_hi = -g_hi, -g_lo
+            else:
+                s_lo, s_hi = sgn_cut(vbar, eps, delta, params[_LEVELS + j])
+                f_lo, f_hi = iv.mul(s_lo, s_hi, g_lo, g_hi)
             # F_f = mu v + Sgn(v) (F_c + F_s e); hydraulic force A_A pA - A_B pB
             ff_lo = mu * vlo + f_lo
             ff_hi = mu * vhi + f_hi
@@ -202,6 +225,7 @@ def rhs(t, x, inputs, params, comp, out):
         h, e_oil, vp = params[_H], params[_E], params[_VP]
         p0, pt, gain = params[_P0], params[_PT], params[_G]
         dp, inv_sqrt_dp, ueps = params[_DPLIN], params[_INV_SQRT_DP], params[_VEPS]
+        su = _crisp_sign(u, ueps)
         for j in range(k):
             r = params[_LEVELS + j]
             vlo = x[V, j, 0]
@@ -211,7 +235,7 @@ def rhs(t, x, inputs, params, comp, out):
             yhi = min(max(x[Y, j, 1], 0.0), h)
             if comp < 0 or comp == PA:
                 q_lo, q_hi = _valve_flow(
-                    x[PA, j, 0], x[PA, j, 1], u, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp
+                    x[PA, j, 0], x[PA, j, 1], u, su, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp
                 )
                 d_lo, d_hi = iv.div_pos(
                     q_lo - aa * vhi, q_hi - aa * vlo, vp + aa * ylo, vp + aa * yhi
@@ -220,7 +244,7 @@ def rhs(t, x, inputs, params, comp, out):
                 out[PA, j, 1] = e_oil * d_hi
             if comp < 0 or comp == PB:
                 q_lo, q_hi = _valve_flow(
-                    x[PB, j, 0], x[PB, j, 1], -u, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp
+                    x[PB, j, 0], x[PB, j, 1], -u, -su, ueps, delta, r, p0, pt, gain, dp, inv_sqrt_dp
                 )
                 # flow into B: A_B v + G a(pB, -U) (-U)
                 d_lo, d_hi = iv.div_pos(

@@ -1,0 +1,49 @@
+# Defaults of the fuzzy hydraulic differential servo cylinder (model `hdc`), ROS 2 params file.
+#   ros2 run fuzzy_hdc_ros hdc_node --ros-args --params-file config/hdc.yaml
+# Every physical name below is a field of fuzzy_hdc_ros.models.hdc.HdcParams (SI units).
+# Sources: docs/MODEL.md (32 mm bore / 22 mm rod cylinder, friction from Jelali and Kroll,
+# Hydraulic Servo-systems (2003), 7.2); model choices and studies: docs/HDC.md.
+# Floats are written with a decimal point so that YAML and ROS read them as doubles.
+fuzzy_hdc:
+  ros__parameters:
+    model: hdc
+    alpha_levels: 11            # K levels 0, 0.1, ..., 1
+    choice: floor               # paper's rule 4 (docs/HDC.md: rule 5 grows without bound at rest)
+    method: semi-implicit       # semi-implicit (symplectic) Euler; explicit = the paper's
+    dt: 1.0e-5                  # s; stable and accurate for both methods (docs/HDC.md study)
+    eps: 1.0e-3                 # m/s, fuzzy Sgn(v) transition half-width (model choice)
+    delta: 0.6                  # 1, fuzzy signum core shrink (the paper's Section 4 value)
+    valve_eps: 0.01             # 1, fuzzy Sgn(U) transition half-width (1 % of the range)
+
+    # cylinder (docs/MODEL.md table)
+    piston_area_a: 8.04e-4      # m^2, A_A, 32 mm bore
+    area_ratio: 1.9             # 1, phi = A_A / A_B, 22 mm rod (A_B = 4.23e-4 m^2)
+    stroke: 0.2                 # m, H; end stops at 0 and H
+    mass: 20.0                  # kg, piston, rod and load
+    bulk_modulus: 1.4e9         # Pa, E of mineral oil (0.8e9 to 1.2e9 with hoses)
+    pipe_volume: 5.0e-5         # m^3, V_pipe per side (valve to chamber)
+    supply_pressure: 1.0e7      # Pa absolute, p0 = 10 MPa
+    tank_pressure: 1.0e5        # Pa absolute, pt = 0.1 MPa
+    valve_flow_gain: 1.8e-7     # m^3/(s Pa^0.5), B_v K_v at U = 1 (~20 L/min rated)
+    # friction F_f = mu v + Sgn(v) (F_c + F_s exp(-|v|/alpha)), Jelali and Kroll 7.2
+    viscous_friction: 175.0     # N s/m, mu
+    coulomb_friction: 120.0     # N, F_c
+    stiction_friction: 65.0     # N, F_s
+    stribeck_velocity: 0.0174   # m/s, alpha
+    # additions to the paper (docs/HDC.md)
+    sqrt_regularization: 1.0e3  # Pa, R(x) linear below this pressure drop; 0 = exact sqrt
+    cavitation_pressure: 1.0e4  # Pa absolute, floor of both chamber pressures
+
+    # thresholds of the choice rules (support widths, state units)
+    floor_position: 1.0e-4      # m
+    floor_velocity: 1.0e-3      # m/s
+    floor_pressure_a: 1.0e4     # Pa
+    floor_pressure_b: 1.0e4     # Pa
+    v_small: 5.0e-3             # m/s, rule 5: velocity uncertainty grows below this |v|
+
+    # initial state (crisp): mid-stroke, at rest, pressures at the static balance
+    # pA A_A = pB A_B on the extension orifice line: pA = (p0 + phi^2 pt) / (phi^3 + 1)
+    initial_position: 0.1       # m
+    initial_velocity: 0.0       # m/s
+    initial_pressure_a: 1318361.1  # Pa
+    initial_pressure_b: 2504886.1  # Pa (= phi pA)

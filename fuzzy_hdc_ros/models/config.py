@@ -1,0 +1,119 @@
+"""Read a ROS 2 params file (``config/hdc.yaml``) into model parameters, initial state, rest.
+
+The file is ``<node>: {ros__parameters: {...}}``. Keys are split by name: fields of the
+model's params dataclass, ``initial_<state>`` (a float or a trapezoid [a, b, c, d]), and the
+known run/node keys (:data:`OTHER_KEYS`, ``floor_<state>``). Anything else is an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.models.base import ModelSpec
+
+DEFAULT_FILE = "config/hdc.yaml"
+#: run and node keys (docs INTERFACE.md), plus the choice thresholds besides floor_<state>
+OTHER_KEYS = frozenset(
+    {
+        "model",
+        "alpha_levels",
+        "choice",
+        "method",
+        "dt",
+        "rate_hz",
+        "command_timeout",
+        "record_path",
+        "use_sim_time",
+        "v_small",
+    }
+)
+
+
+@dataclass(frozen=True)
+class ParamsFile:
+    """One node entry of a params file, split by meaning."""
+
+    node: str
+    model: str
+    params: dict[str, Any]  # model params dataclass fields -> value
+    initial: dict[str, Any]  # state name -> float or trapezoid
+    other: dict[str, Any]  # OTHER_KEYS and floor_<state>
+
+    def floors(self) -> dict[str, float]:
+        """Choice-rule floors by state name (from ``floor_<state>``)."""
+        return {k[len("floor_") :]: float(v) for k, v in self.other.items() if k.startswith("floor_")}
+
+
+def default_path() -> Path:
+    """The installed (or source-tree) ``config/hdc.yaml``."""
+    from fuzzy_hdc_ros.resources import share_file
+
+    return share_file(DEFAULT_FILE)
+
+
+def read_params_file(
+    path: str | Path | None = None,
+    node: str | None = None,
+    extra_keys: Iterable[str] = (),
+) -> ParamsFile:
+    """Load ``path`` (default: :func:`default_path`); ``node`` picks an entry (default: first).
+
+    ``extra_keys`` are accepted into ``other`` besides :data:`OTHER_KEYS`. Raises
+    InvalidInputError on a malformed file, an unknown model or an unknown key.
+    """
+    path = Path(path) if path is not None else default_path()
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise InvalidInputError(f"cannot read params file {path}: {exc}") from None
+    if not isinstance(doc, dict) or not doc:
+        raise InvalidInputError(f"{path}: expected '<node>: {{ros__parameters: ...}}'")
+    if node is None:
+        node = next(iter(doc))
+    elif node not in doc:
+        raise InvalidInputError(f"{path}: no entry for node {node!r}; has {', '.join(doc)}")
+    entry = doc[node]
+    if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
+        raise InvalidInputError(f"{path}: node {node!r} has no ros__parameters mapping")
+    return split_parameters(entry["ros__parameters"], str(node), extra_keys, source=str(path))
+
+
+def split_parameters(
+    values: dict[str, Any],
+    node: str = "fuzzy_hdc",
+    extra_keys: Iterable[str] = (),
+    source: str = "parameters",
+) -> ParamsFile:
+    """Split a flat parameter mapping (as in ``ros__parameters``) for its ``model``."""
+    model_name = str(values.get("model", "hdc"))
+    spec: ModelSpec = registry.get(model_name)
+    fields = {f.name for f in dataclasses.fields(spec.params_type)}
+    initial_keys = {f"initial_{s}": s for s in spec.state_names}
+    other_keys = set(OTHER_KEYS) | {f"floor_{s}" for s in spec.state_names} | set(extra_keys)
+    params: dict[str, Any] = {}
+    initial: dict[str, Any] = {}
+    other: dict[str, Any] = {"model": model_name}
+    unknown = []
+    for key, value in values.items():
+        if key in fields:
+            params[key] = value
+        elif key in initial_keys:
+            initial[initial_keys[key]] = value
+        elif key in other_keys:
+            other[key] = value
+        else:
+            unknown.append(key)
+    if unknown:
+        raise InvalidInputError(
+            f"{source}: unknown {model_name} parameter(s) {', '.join(sorted(unknown))}; known: "
+            + ", ".join(sorted(fields | set(initial_keys) | other_keys))
+        )
+    return ParamsFile(node, model_name, params, initial, other)

@@ -20,10 +20,10 @@ fuzzy_hdc:
     area_ratio: 1.9             # 1, phi = A_A / A_B, 22 mm rod (A_B = 4.23e-4 m^2)
     stroke: 0.2                 # m, H; end stops at 0 and H
     mass: 20.0                  # kg, piston, rod and load
-    bulk_modulus: 1.4e9         # Pa, E of mineral oil (0.8e9 to 1.2e9 with hoses)
+    bulk_modulus: 1.4e+9        # Pa, E of mineral oil (0.8e+9 to 1.2e+9 with hoses)
     pipe_volume: 5.0e-5         # m^3, V_pipe per side (valve to chamber)
-    supply_pressure: 1.0e7      # Pa absolute, p0 = 10 MPa
-    tank_pressure: 1.0e5        # Pa absolute, pt = 0.1 MPa
+    supply_pressure: 1.0e+7      # Pa absolute, p0 = 10 MPa
+    tank_pressure: 1.0e+5        # Pa absolute, pt = 0.1 MPa
     valve_flow_gain: 1.8e-7     # m^3/(s Pa^0.5), B_v K_v at U = 1 (~20 L/min rated)
     # friction F_f = mu v + Sgn(v) (F_c + F_s exp(-|v|/alpha)), Jelali and Kroll 7.2
     viscous_friction: 175.0     # N s/m, mu
@@ -31,14 +31,14 @@ fuzzy_hdc:
     stiction_friction: 65.0     # N, F_s
     stribeck_velocity: 0.0174   # m/s, alpha
     # additions to the paper (docs/HDC.md)
-    sqrt_regularization: 1.0e3  # Pa, R(x) linear below this pressure drop; 0 = exact sqrt
-    cavitation_pressure: 1.0e4  # Pa absolute, floor of both chamber pressures
+    sqrt_regularization: 1.0e+3  # Pa, R(x) linear below this pressure drop; 0 = exact sqrt
+    cavitation_pressure: 1.0e+4  # Pa absolute, floor of both chamber pressures
 
     # thresholds of the choice rules (support widths, state units)
     floor_position: 1.0e-4      # m
     floor_velocity: 1.0e-3      # m/s
-    floor_pressure_a: 1.0e4     # Pa
-    floor_pressure_b: 1.0e4     # Pa
+    floor_pressure_a: 1.0e+4     # Pa
+    floor_pressure_b: 1.0e+4     # Pa
     v_small: 5.0e-3             # m/s, rule 5: velocity uncertainty grows below this |v|
 
     # initial state (crisp): mid-stroke, at rest, pressures at the static balance

@@ -195,7 +195,7 @@ def test_oil_mass_balance(method):
     assert sol.failure is None
     s = sol.x[:, :, 0, 0]
     y, pa, pb = s[:, 0], s[:, 2], s[:, 3]
-    assert 0.0 < y.min() and y.max() < p.stroke and min(pa.min(), pb.min()) > 1e5
+    assert y.min() > 0.0 and y.max() < p.stroke and min(pa.min(), pb.min()) > 1e5
     # flows and volumes at the state the pressure update used
     at = s[:-1] if method == "explicit" else np.column_stack([s[1:, :2], s[:-1, 2:]])
     q_in = np.array([valve_flows(p, r[0], r[2], r[3], sol_u) for r, sol_u in zip(
@@ -203,9 +203,7 @@ def test_oil_mass_balance(method):
     vols = np.array([volumes(p, yy) for yy in at[:, 0]])
     for c, (q, vol, pr) in enumerate(((q_in[:, 0], vols[:, 0], pa), (q_in[:, 1], vols[:, 1], pb))):
         inflow = dt * q.sum()
-        dvol = (1 if c == 0 else -1) * p.piston_area_a / (p.area_ratio if c else 1) * (
-            y[-1] - y[0]
-        )
+        dvol = (1 if c == 0 else -1) * p.piston_area_a / (p.area_ratio if c else 1) * (y[-1] - y[0])
         compression = (vol / p.bulk_modulus * np.diff(pr)).sum()
         assert abs(inflow - (dvol + compression)) < 1e-9 * dt * np.abs(q).sum()
         assert abs(compression) > 1e-4 * abs(dvol)  # the compression term is not negligible

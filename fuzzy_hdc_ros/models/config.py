@@ -49,7 +49,9 @@ class ParamsFile:
 
     def floors(self) -> dict[str, float]:
         """Choice-rule floors by state name (from ``floor_<state>``)."""
-        return {k[len("floor_") :]: float(v) for k, v in self.other.items() if k.startswith("floor_")}
+        return {
+            k[len("floor_") :]: float(v) for k, v in self.other.items() if k.startswith("floor_")
+        }
 
 
 def default_path() -> Path:

@@ -29,6 +29,7 @@ def make_stepper(
     initial: Mapping[str, Initial] | None = None,
     floors: Mapping[str, float] | None = None,
     v_small: float | None = None,
+    fallback: str | None = None,
 ) -> Stepper:
     """A Stepper at t = 0 with the model's defaults for everything not given."""
     spec = registry.get(model) if isinstance(model, str) else model
@@ -50,4 +51,5 @@ def make_stepper(
         rule,
         cparams,
         spec.default_method if method is None else method,
+        fallback,
     )

@@ -21,10 +21,10 @@ CRISP = {"eps": 0.0, "valve_eps": 0.0}
 
 
 def run(params, x0, u, fd="const:0", t_end=0.05, dt=1e-5, method="semi-implicit", k=3,
-        rule="floor", every=1):  # fmt: skip
+        rule="floor", every=1, fallback=None):  # fmt: skip
     x = initial_state(MODEL, k, x0)
     cp = choice.pack_params(MODEL.state_names, MODEL.default_floors, MODEL.default_v_small)
-    st = Stepper(MODEL, params, x, dt, choice.get(rule), cp, method)
+    st = Stepper(MODEL, params, x, dt, choice.get(rule), cp, method, fallback)
     return simulate(st, t_end, [parse(u) if isinstance(u, str) else u, parse(fd)], every)
 
 
@@ -266,14 +266,20 @@ def test_end_stop_crisp_rest(method, u):
     assert abs(sol.core_mid(p_vent)[-1] - p.tank_pressure) < 1e-2 * p.tank_pressure
 
 
-@pytest.mark.xfail(strict=True, reason="known: widths grow without bound after a stop impact")
-def test_fuzzy_widths_bounded_after_stop_impact():
-    """Documented limitation (docs/HDC.md): the clamps at the stop and the cavitation floor
-    make cuts degenerate, branch (ii) then does not exist, and branch (i) grows the widths."""
+@pytest.mark.parametrize("rule", ["floor", "friction", "certain"])
+def test_fuzzy_widths_bounded_after_stop_impact_with_the_g_difference(rule):
+    """The clamps at the stop make cuts degenerate, so branch (ii) fails the nesting test.
+    With the paper's fallback (branch (i)) the pressure widths explode; with the model's
+    default fallback, the g-difference, they stay near the floors (docs/HDC.md)."""
     p = HdcParams()
     x0 = default_initial(p) | {"position": 0.195}
-    sol = run(p, x0, constant(1.0), "const:0", 0.1, 1e-5, "semi-implicit", k=3, every=100)
-    assert sol.width("pressure_b")[-1] < 1e6
+    paper = run(p, x0, constant(1.0), "const:0", 0.1, 1e-5, k=3, rule=rule, every=100,
+                fallback="hukuhara")  # fmt: skip
+    ours = run(p, x0, constant(1.0), "const:0", 0.1, 1e-5, k=3, rule=rule, every=100)
+    assert paper.width("pressure_b")[-1] > 1e8  # the failure mode the fallback exists for
+    assert ours.failure is None and is_fuzzy_valid(ours.x)
+    assert ours.width("pressure_a").max() < 1e5 and ours.width("pressure_b").max() < 1e5
+    assert ours.width("velocity").max() < 0.01
 
 
 def test_cavitation_floor_and_no_nan():
@@ -300,7 +306,7 @@ def test_divergence_reported_not_nan():
     assert st.advance_held(100, [0.5, 0.0]) is None
     err = st.advance_held(10, [0.5, float("inf")])
     assert isinstance(err, DivergenceError) and err.state == "velocity"
-    assert err.t == pytest.approx(100 * 1e-5) and np.all(np.isfinite(st.x))
+    assert err.t == pytest.approx(101 * 1e-5) and np.all(np.isfinite(st.x))  # end of the bad step
 
 
 @pytest.mark.parametrize(

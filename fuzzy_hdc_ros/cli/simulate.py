@@ -25,6 +25,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="end time in s (20)")
     p.add_argument("--method", choices=["explicit", "semi-implicit"], help="integrator")
     p.add_argument(
+        "--fallback",
+        choices=["hukuhara", "g-difference"],
+        help="when a chosen branch (ii) does not exist: branch (i) (the paper) or "
+        "the g-difference (model default)",
+    )
+    p.add_argument(
         "--init",
         action="append",
         default=[],
@@ -123,7 +129,16 @@ def build(args: argparse.Namespace):
     init = {k: _initial(v, k) for k, v in _pairs(args.init, "--init").items()}
     floors = {k: _number(v, f"floor {k}") for k, v in _pairs(args.floor, "--floor").items()}
     stepper = make_stepper(
-        model, args.levels, args.choice, args.dt, args.method, params, init, floors, args.v_small
+        model,
+        args.levels,
+        args.choice,
+        args.dt,
+        args.method,
+        params,
+        init,
+        floors,
+        args.v_small,
+        args.fallback,
     )
     inputs = [signals.parse(args.input)]
     if len(model.inputs) > 1:

@@ -61,6 +61,7 @@ class ModelSpec:
     default_v_small: float = 0.0
     default_dt: float = 1e-3
     default_method: str = "explicit"
+    default_fallback: str = "hukuhara"
 
     @property
     def state_names(self) -> tuple[str, ...]:

@@ -309,4 +309,7 @@ MODEL = ModelSpec(
     default_v_small=5e-3,
     default_dt=1e-5,
     default_method="semi-implicit",
+    # the clamps of post() make cuts degenerate (equal across levels); branch (ii) then fails
+    # the nesting test and branch (i) would grow the widths without bound (docs/HDC.md)
+    default_fallback="g-difference",
 )

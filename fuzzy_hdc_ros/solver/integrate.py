@@ -14,9 +14,17 @@ from fuzzy_hdc_ros.fuzzy.number import trapezoid_cuts
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.signals import Signal, pack
 from fuzzy_hdc_ros.solver import choice as choices
-from fuzzy_hdc_ros.solver.kernel import DIVERGED, EXPLICIT, SEMI_IMPLICIT, integrate
+from fuzzy_hdc_ros.solver.kernel import (
+    DIVERGED,
+    EXPLICIT,
+    FALLBACK_G,
+    FALLBACK_I,
+    SEMI_IMPLICIT,
+    integrate,
+)
 
 METHODS = {"explicit": EXPLICIT, "semi-implicit": SEMI_IMPLICIT}
+FALLBACKS = {"hukuhara": FALLBACK_I, "g-difference": FALLBACK_G}
 
 #: a fuzzy initial value: a crisp float or a trapezoid (a, b, c, d)
 Initial = float | Sequence[float]
@@ -86,6 +94,7 @@ class Stepper:
     rule: choices.ChoiceRule
     cparams: np.ndarray
     method: str = "explicit"
+    fallback: str | None = None  # None: the model's default_fallback
     step_index: int = 0
     t0: float = 0.0
     counts: np.ndarray = field(init=False)
@@ -93,6 +102,12 @@ class Stepper:
     def __post_init__(self) -> None:
         self.dt = check_step(self.dt)
         self._method = method_code(self.method)
+        if self.fallback is None:
+            self.fallback = self.model.default_fallback
+        if self.fallback not in FALLBACKS:
+            known = ", ".join(FALLBACKS)
+            raise InvalidInputError(f"unknown fallback {self.fallback!r}; known: {known}")
+        self._fallback = FALLBACKS[self.fallback]
         self.x = np.ascontiguousarray(self.x, dtype=np.float64)
         self.levels = alpha_levels(self.x.shape[1])
         self._packed = self.params.pack(self.levels)
@@ -134,6 +149,7 @@ class Stepper:
             self._packed,
             self.cparams,
             self._method,
+            self._fallback,
             self._order,
             int(sample_every),
             self._none_s if samples is None else samples,
@@ -162,6 +178,7 @@ class Stepper:
             self._packed,
             self.cparams,
             self._method,
+            self._fallback,
             self._order,
             0,
             self._none_s,

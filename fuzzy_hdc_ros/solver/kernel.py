@@ -23,6 +23,11 @@ from fuzzy_hdc_ros.solver.choice import USER, builtin_choose
 from fuzzy_hdc_ros.solver.signatures import CHOOSE_T, MATRIX, POST_T, RHS_T, STATE, VECTOR
 
 EXPLICIT, SEMI_IMPLICIT = 0, 1
+#: what replaces a chosen branch (ii) that does not exist: the paper's branch (i), or the
+#: g-difference x ⊖_g (-1) g (Bede and Stefanini 2013; the nested hull, over the levels
+#: beta >= r, of the level-wise gH differences), which always exists
+FALLBACK_I, FALLBACK_G = 0, 1
+BRANCH_I, BRANCH_II, BRANCH_G = 0, 1, 2
 OK, DIVERGED = 0, 1
 
 #: counts columns: branch (i) taken, branch (ii) taken, (ii) chosen but not existing
@@ -42,6 +47,7 @@ _SIG = types.Tuple((types.int64, types.int64, types.int64))(
     VECTOR,  # model parameters
     VECTOR,  # choice parameters
     types.int64,  # method
+    types.int64,  # fallback
     types.int64[::1],  # update order (semi-implicit)
     types.int64,  # sample_every (0: no samples)
     types.float64[:, :, :, ::1],  # samples (n_samples, n, K, 2)
@@ -53,8 +59,26 @@ _SIG = types.Tuple((types.int64, types.int64, types.int64))(
 
 
 @njit(cache=True, inline="always")
+def _apply_g(x, g, i):
+    """Write the g-difference x_i ⊖_g (-1) g_i, from the core outwards; False if non-finite."""
+    kk = x.shape[1]
+    lo_in = math.inf
+    hi_in = -math.inf
+    for k in range(kk - 1, -1, -1):
+        a = x[i, k, 0] + g[i, k, 1]
+        b = x[i, k, 1] + g[i, k, 0]
+        lo_in = min(lo_in, min(a, b))
+        hi_in = max(hi_in, max(a, b))
+        x[i, k, 0] = lo_in
+        x[i, k, 1] = hi_in
+    return math.isfinite(lo_in) and math.isfinite(hi_in)
+
+
+@njit(cache=True, inline="always")
 def _apply(x, g, i, branch):
     """Write branch 0 or 1 of component i into x; returns False on a non-finite result."""
+    if branch == BRANCH_G:
+        return _apply_g(x, g, i)
     ok = True
     for k in range(x.shape[1]):
         if branch == 0:
@@ -95,18 +119,22 @@ def _ii_exists(x, g, i):
 
 
 @njit(cache=True, inline="always")
-def _step_component(rule, choose, x, g, i, t, cparams, counts):
-    """Choose and apply the branch of component i; returns (branch, finite)."""
+def _step_component(rule, choose, fallback, x, g, i, t, cparams, counts):
+    """Choose and apply the branch of component i; returns (branch, finite).
+
+    A chosen (ii) that does not exist becomes BRANCH_I or BRANCH_G (by ``fallback``),
+    counted in COUNT_FALLBACK; BRANCH_G also counts as (ii) in COUNT_II.
+    """
     ii = _ii_exists(x, g, i)
     if rule == USER:
         b = choose(i, x, g, ii, t, cparams)
     else:
         b = builtin_choose(rule, i, x, g, ii, t, cparams)
-    if b != 0 and not ii:
+    b = BRANCH_II if b != 0 else BRANCH_I
+    if b == BRANCH_II and not ii:
         counts[i, COUNT_FALLBACK] += 1
-        b = 0
-    b = 1 if b != 0 else 0
-    counts[i, b] += 1
+        b = BRANCH_G if fallback == FALLBACK_G else BRANCH_I
+    counts[i, COUNT_I if b == BRANCH_I else COUNT_II] += 1
     return b, _apply(x, g, i, b)
 
 
@@ -125,6 +153,7 @@ def integrate(
     params,
     cparams,
     method,
+    fallback,
     order,
     sample_every,
     samples,
@@ -165,7 +194,7 @@ def integrate(
                     f[i, kk, 0] *= h
                     f[i, kk, 1] *= h
             for i in range(n):
-                b, fin = _step_component(rule, choose, x, f, i, t, cparams, counts)
+                b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i
@@ -176,7 +205,7 @@ def integrate(
                 for kk in range(x.shape[1]):
                     f[i, kk, 0] *= h
                     f[i, kk, 1] *= h
-                b, fin = _step_component(rule, choose, x, f, i, t, cparams, counts)
+                b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i

@@ -1,0 +1,112 @@
+"""A validated node configuration, and the stepper it builds (pure Python, no rclpy)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.fuzzy.levels import check_levels
+from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.node.spec import ParamSpec
+from fuzzy_hdc_ros.solver import choice as choices
+from fuzzy_hdc_ros.solver.integrate import Stepper, initial_state, method_code
+
+#: relative tolerance for 1/(rate_hz*dt) being an integer
+SUBSTEP_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything a tick needs, checked. ``values`` holds all parameter values by name."""
+
+    model: ModelSpec
+    values: Mapping[str, Any]
+    params: Any
+    k: int
+    rule: choices.ChoiceRule
+    cparams: np.ndarray
+    substeps: int
+    x0: np.ndarray
+
+    @property
+    def dt(self) -> float:
+        return float(self.values["dt"])
+
+    @property
+    def period(self) -> float:
+        """Model time per tick, s (= substeps * dt, exactly as the stepper advances)."""
+        return self.substeps * self.dt
+
+    def make_stepper(self, x: np.ndarray | None = None) -> Stepper:
+        """A stepper at t = 0 from the initial state (or from ``x``)."""
+        start = self.x0 if x is None else x
+        return Stepper(
+            self.model,
+            self.params,
+            np.array(start, dtype=float),
+            self.dt,
+            self.rule,
+            self.cparams.copy(),
+            self.values["method"],
+        )
+
+
+def substeps(rate_hz: float, dt: float) -> int:
+    """Integer substeps per tick, or InvalidInputError when 1/(rate_hz*dt) is not one."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0 and math.isfinite(dt) and dt > 0):
+        raise InvalidInputError(f"rate_hz and dt must be finite and > 0, got {rate_hz}, {dt}")
+    n = 1.0 / (rate_hz * dt)
+    m = round(n)
+    if m < 1 or abs(n - m) > SUBSTEP_TOL * n:
+        raise InvalidInputError(
+            f"1/(rate_hz*dt) = {n:.6g} substeps per tick: must be an integer >= 1 "
+            f"(rate_hz={rate_hz}, dt={dt})"
+        )
+    return int(m)
+
+
+def _initial(name: str, v: Any) -> Any:
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return float(v)
+    vals = [float(a) for a in v]
+    if len(vals) == 1:
+        return vals[0]
+    if len(vals) != 4:
+        raise InvalidInputError(f"initial_{name}: give one value or a trapezoid [a, b, c, d]")
+    return vals
+
+
+def build(model: ModelSpec, specs: list[ParamSpec], values: Mapping[str, Any]) -> Config:
+    """Check a complete set of parameter values; InvalidInputError with the reason."""
+    vals = dict(values)
+    for s in specs:
+        v = vals.get(s.name, s.default)
+        if s.kind == "float":
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InvalidInputError(f"{s.name} must be a finite number, got {v!r}")
+            v = float(v)
+        if s.kind in ("float", "int") and (
+            (s.lo is not None and v < s.lo) or (s.hi is not None and v > s.hi)
+        ):
+            raise InvalidInputError(f"{s.name} = {v} is outside [{s.lo}, {s.hi}]")
+        if s.choices and s.name != "choice" and v not in s.choices:
+            raise InvalidInputError(f"{s.name} must be one of {', '.join(s.choices)}, got {v!r}")
+        vals[s.name] = v
+    if vals["model"] != model.name:
+        raise InvalidInputError("model cannot change at run time: restart the node")
+    k = check_levels(int(vals["alpha_levels"]))
+    rule = choices.get(str(vals["choice"]))
+    method_code(vals["method"])
+    n_sub = substeps(vals["rate_hz"], vals["dt"])
+    field_names = [s.name for s in specs if s.group == "model"]
+    params = model.make_params({n: vals[n] for n in field_names})
+    floors = {n: vals[f"uncertainty_floor_{n}"] for n in model.state_names}
+    cparams = choices.pack_params(model.state_names, floors, vals["small_velocity"])
+    init = {n: _initial(n, vals[f"initial_{n}"]) for n in model.state_names}
+    x0 = initial_state(model, k, init)
+    return Config(model, vals, params, k, rule, cparams, n_sub, x0)

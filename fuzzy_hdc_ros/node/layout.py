@@ -1,0 +1,80 @@
+"""Wire formats of the node's outputs, pre-serialized (little-endian CDR).
+
+The tick publishes serialized bytes (``Publisher.publish(bytes)``) and records the same
+bytes, so a tick costs one bytes concatenation per message instead of a message conversion
+and a second serialization for the bag. Tests check every template against
+``rclpy.serialization.serialize_message``.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+from fuzzy_hdc_ros.bag.cdr import bounds_layout, encode_float64, encode_multiarray
+
+_CDR = b"\x00\x01\x00\x00"
+
+
+def bounds_prefix(k: int) -> bytes:
+    """The bytes of a bounds message before its 2K doubles (layout of INTERFACE.md).
+
+    Append ``state_i.tobytes()`` (a C-contiguous (K, 2) array: data = state[i].ravel()).
+    """
+    full = encode_multiarray(bounds_layout(k), np.zeros(2 * k))
+    return full[: len(full) - 16 * k]
+
+
+def alpha_message(levels: np.ndarray) -> bytes:
+    """``alpha_levels``: the K levels, ascending; dim[0] ``alpha`` size K stride K."""
+    k = len(levels)
+    return encode_multiarray((("alpha", k, k),), np.asarray(levels, dtype=float))
+
+
+def float64(value: float) -> bytes:
+    return encode_float64(value)
+
+
+def _string(out: bytearray, text: str) -> None:
+    while len(out) % 4:
+        out.append(0)
+    raw = text.encode() + b"\x00"
+    out += struct.pack("<I", len(raw)) + raw
+
+
+class JointStateTemplate:
+    """sensor_msgs/JointState with one joint: stamp, position, velocity, effort patched in."""
+
+    def __init__(self, joint: str, frame_id: str = "") -> None:
+        out = bytearray(_CDR)
+        out += struct.pack("<iI", 0, 0)
+        _string(out, frame_id)
+        while len(out) % 4:
+            out.append(0)
+        out += struct.pack("<I", 1)
+        _string(out, joint)
+        self._offsets = []
+        for _ in range(3):  # position, velocity, effort: sequence<double> of length 1
+            while len(out) % 4:
+                out.append(0)
+            out += struct.pack("<I", 1)
+            while (len(out) - 4) % 8:
+                out.append(0)
+            self._offsets.append(len(out))
+            out += b"\x00" * 8
+        self._buf = out
+
+    def encode(self, sec: int, nanosec: int, pos: float, vel: float, eff: float) -> bytes:
+        buf = self._buf
+        struct.pack_into("<iI", buf, 4, sec, nanosec)
+        o = self._offsets
+        struct.pack_into("<d", buf, o[0], pos)
+        struct.pack_into("<d", buf, o[1], vel)
+        struct.pack_into("<d", buf, o[2], eff)
+        return bytes(buf)
+
+
+def clock(sec: int, nanosec: int) -> bytes:
+    """rosgraph_msgs/Clock."""
+    return _CDR + struct.pack("<iI", sec, nanosec)

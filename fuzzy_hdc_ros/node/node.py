@@ -1,0 +1,455 @@
+"""``HdcNode``: the fuzzy model as a virtual ROS 2 device (topics of docs/INTERFACE.md).
+
+One single-threaded executor runs everything (timer, commands, services, parameter
+changes), so no locks. Each tick runs ``substeps`` Euler steps with the inputs held
+(:meth:`Stepper.advance_held`), then publishes pre-serialized messages (:mod:`.layout`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+from std_srvs.srv import SetBool, Trigger
+
+from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.node import config as configs
+from fuzzy_hdc_ros.node import diagnostics as diag
+from fuzzy_hdc_ros.node import layout
+from fuzzy_hdc_ros.node.joint import effort_function
+from fuzzy_hdc_ros.node.params import declare_all, declare_model_choice, value_of
+from fuzzy_hdc_ros.node.recording import Recorder, config_json, custom_data
+from fuzzy_hdc_ros.node.safety import CommandInput
+from fuzzy_hdc_ros.node.spec import LIVE, RESET, all_specs
+from fuzzy_hdc_ros.node.timing import Pacer
+
+NODE_NAME = "fuzzy_hdc"
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+def default_model() -> str:
+    """``hdc`` once registered, else ``dry_friction``."""
+    return "hdc" if "hdc" in registry.names() else "dry_friction"
+
+
+def _decode_float64(data: bytes) -> float:
+    if len(data) < 12 or data[1] not in (0, 1):
+        return math.nan
+    return struct.unpack_from("<d" if data[1] == 1 else ">d", data, 4)[0]
+
+
+class HdcNode(Node):
+    """The device. Raises InvalidInputError for an invalid start configuration."""
+
+    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        name = declare_model_choice(self, default_model(), tuple(registry.names()))
+        self.model = registry.get(name)
+        self._specs = all_specs(self.model)
+        self._apply = {s.name: s.apply for s in self._specs}
+        self._values = declare_all(self, self._specs)
+        self.cfg = configs.build(self.model, self._specs, self._values)
+        v = self.cfg.values
+        self._n_in = len(self.model.inputs)
+        self._publish_clock = bool(v["publish_clock"])
+        self._rtf = float(v["real_time_factor"])
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._sim_ref: tuple[int, int] = (time.monotonic_ns(), 0)  # (steady, sim) at rtf change
+        self.u_cmd = CommandInput(v["max_valve_voltage"], v["command_timeout"])
+        self.f_cmd = CommandInput(v["max_disturbance_force"], 0.0)
+        self.paused = False
+        self.fault: str | None = None
+        self.total_ticks = 0
+        self._create_interfaces()
+        self._recorder = self._open_recorder()
+        self._start_run(event="start")
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._diag_window = (time.monotonic(), 0, 0, 0)
+        self.create_timer(
+            float(v["diagnostics_period"]), self._publish_diagnostics, clock=self._steady
+        )
+
+    # ------------------------------------------------------------------ set-up
+    def _create_interfaces(self) -> None:
+        qos = QoSProfile(depth=10)
+        self._bounds_pubs = [
+            self.create_publisher(Float64MultiArray, s, qos) for s in self.model.state_names
+        ]
+        self._alpha_pub = self.create_publisher(Float64MultiArray, "alpha_levels", LATCHED)
+        self._config_pub = self.create_publisher(String, "model_config", LATCHED)
+        self._u_pub = self.create_publisher(Float64, "applied_valve_voltage", qos)
+        self._f_pub = (
+            self.create_publisher(Float64, "applied_disturbance_force", qos)
+            if self._n_in > 1
+            else None
+        )
+        self._joint_pub = self.create_publisher(JointState, "joint_states", qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self._clock_pub = (
+            self.create_publisher(ClockMsg, "/clock", qos) if self._publish_clock else None
+        )
+        self._u_sub = self.create_subscription(Float64, "valve_voltage", self._on_u, qos, raw=True)
+        self._f_sub = (
+            self.create_subscription(Float64, "disturbance_force", self._on_f, qos, raw=True)
+            if self._n_in > 1
+            else None
+        )
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self._joint = layout.JointStateTemplate(str(self.cfg.values["joint_name"]))
+        self._timer = None
+
+    def _open_recorder(self) -> Recorder | None:
+        path = str(self.cfg.values["record_path"])
+        if not path:
+            return None
+        rec = Recorder(path, str(self.cfg.values["record_compression"]), custom_data(self.cfg))
+        if rec.error:
+            self.get_logger().error(rec.error + "; the node runs without recording")
+            rec.reported = True
+            return rec
+        pubs = [*self._bounds_pubs, self._u_pub, self._joint_pub, self._diag_pub]
+        pubs += [p for p in (self._f_pub, self._clock_pub) if p is not None]
+        for p in pubs:
+            rec.add_topic(p.topic_name, _type_name(p.msg_type), p.qos_profile)
+        for p in (self._alpha_pub, self._config_pub):
+            rec.add_topic(p.topic_name, _type_name(p.msg_type), p.qos_profile, latched=True)
+        for s in (self._u_sub, self._f_sub):
+            if s is not None:
+                rec.add_topic(s.topic_name, "std_msgs/msg/Float64", s.qos_profile)
+        self.get_logger().info(f"recording to {path}")
+        return rec
+
+    def _start_run(self, event: str) -> None:
+        """(Re)build the stepper from the initial state and restart the tick schedule."""
+        cfg = self.cfg
+        self.stepper = cfg.make_stepper()
+        self._last_good = self.stepper.x.copy()
+        self._effort = effort_function(self.model, cfg.params)
+        self._inputs = np.zeros(self._n_in)
+        self._prefix = layout.bounds_prefix(cfg.k)
+        self._substeps = cfg.substeps
+        self._publish_every = int(cfg.values["publish_every"])
+        self.ticks = 0
+        self.fault = None
+        self.u_cmd.clear()
+        self.f_cmd.clear()
+        self.pacer = Pacer(
+            cfg.period * 1e9, int(cfg.values["max_catch_up_ticks"]), float(cfg.values["max_lag"])
+        )
+        self._make_timer()
+        now = self._now_ns()
+        self._publish_latched(self._alpha_pub, layout.alpha_message(self.stepper.levels), now)
+        self._publish_config(event, now)
+
+    def _make_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        period = self.cfg.period
+        if self._publish_clock:
+            self._timer = self.create_timer(period / self._rtf, self._on_timer, clock=self._steady)
+        else:
+            self._timer = self.create_timer(period, self._on_timer)
+
+    # ------------------------------------------------------------------ clocks
+    def _now_ns(self) -> int:
+        """Pacing/stamp time: the node clock (ROS or sim time), or the model's own sim time
+        (steady clock times real_time_factor) with ``publish_clock``."""
+        if self._publish_clock:
+            steady0, sim0 = self._sim_ref
+            return sim0 + int((time.monotonic_ns() - steady0) * self._rtf)
+        return self.get_clock().now().nanoseconds
+
+    # ------------------------------------------------------------------ inputs
+    def _on_u(self, data: bytes) -> None:
+        now = self._now_ns()
+        if not self.u_cmd.accept(_decode_float64(data), now):
+            self.get_logger().warn(
+                "rejected a non-finite valve_voltage command", throttle_duration_sec=1.0
+            )
+        if self._recorder is not None:
+            self._recorder.write(self._u_sub.topic_name, bytes(data), now)
+
+    def _on_f(self, data: bytes) -> None:
+        now = self._now_ns()
+        if not self.f_cmd.accept(_decode_float64(data), now):
+            self.get_logger().warn(
+                "rejected a non-finite disturbance_force command", throttle_duration_sec=1.0
+            )
+        if self._recorder is not None and self._f_sub is not None:
+            self._recorder.write(self._f_sub.topic_name, bytes(data), now)
+
+    # ------------------------------------------------------------------ ticks
+    def _on_timer(self) -> None:
+        if self.paused or self.fault is not None:
+            return
+        now = self._now_ns()
+        for _ in range(self.pacer.plan(now)):
+            if not self._tick(now):
+                break
+
+    def _tick(self, now: int) -> bool:
+        """One tick: inputs held for ``substeps`` steps, then publish. False on divergence."""
+        st = self.stepper
+        u = self.u_cmd.current(now)
+        inputs = self._inputs
+        inputs[0] = u
+        if self._n_in > 1:
+            inputs[1] = self.f_cmd.current(now)
+        np.copyto(self._last_good, st.x)
+        err = st.advance_held(self._substeps, inputs)
+        if err is not None:
+            self._enter_fault(err)
+            return False
+        self.ticks += 1
+        self.total_ticks += 1
+        t = self._now_ns()
+        rec = self._recorder
+        msg = layout.float64(u)
+        self._u_pub.publish(msg)
+        if rec is not None:
+            rec.write(self._u_pub.topic_name, msg, t)
+        if self._f_pub is not None:
+            msg = layout.float64(float(inputs[1]))
+            self._f_pub.publish(msg)
+            if rec is not None:
+                rec.write(self._f_pub.topic_name, msg, t)
+        if self.ticks % self._publish_every == 0:
+            self._publish_state(t, rec)
+        if self._clock_pub is not None:
+            stamp = int(self.pacer.start_ns + self.pacer.slots * self.pacer.period_ns)
+            msg = layout.clock(stamp // 1_000_000_000, stamp % 1_000_000_000)
+            self._clock_pub.publish(msg)
+            if rec is not None:
+                rec.write(self._clock_pub.topic_name, msg, t)
+        return True
+
+    def _publish_state(self, t: int, rec: Recorder | None) -> None:
+        x = self.stepper.x
+        prefix = self._prefix
+        for i, pub in enumerate(self._bounds_pubs):
+            msg = prefix + x[i].tobytes()
+            pub.publish(msg)
+            if rec is not None:
+                rec.write(pub.topic_name, msg, t)
+        kc = x.shape[1] - 1
+        msg = self._joint.encode(
+            t // 1_000_000_000,
+            t % 1_000_000_000,
+            0.5 * (x[0, kc, 0] + x[0, kc, 1]),
+            0.5 * (x[1, kc, 0] + x[1, kc, 1]),
+            self._effort(x, self._inputs),
+        )
+        self._joint_pub.publish(msg)
+        if rec is not None:
+            rec.write(self._joint_pub.topic_name, msg, t)
+
+    def _enter_fault(self, err: DivergenceError) -> None:
+        x = self.stepper.x
+        if not np.all(np.isfinite(x)):
+            np.copyto(x, self._last_good)
+        self.fault = (
+            f"model diverged at t = {err.t:.6g} s: {err.state} is not finite; "
+            "model held at the last finite state until ~/reset"
+        )
+        self.get_logger().error(self.fault)
+
+    # ------------------------------------------------------------------ services
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        try:
+            pending = self._pending()
+            self.cfg = configs.build(self.model, self._specs, self._values)
+            self._start_run(event="reset")
+        except Exception as exc:  # never let a service take the node down
+            response.success, response.message = False, f"reset failed: {exc}"
+            return response
+        response.success = True
+        response.message = "reset to the initial state" + (
+            f"; applied {', '.join(sorted(pending))}" if pending else ""
+        )
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> Any:
+        if request.data and not self.paused:
+            self.paused = True
+            response.message = f"paused at model time {self.stepper.t:.6g} s"
+        elif not request.data and self.paused:
+            self.paused = False
+            self.pacer.rebase(self._now_ns())
+            response.message = f"resumed at model time {self.stepper.t:.6g} s"
+        else:
+            response.message = "paused" if self.paused else "running"
+        response.success = True
+        return response
+
+    # ------------------------------------------------------------------ parameters
+    def _pending(self) -> set[str]:
+        return {
+            n
+            for n, a in self._apply.items()
+            if a == RESET and self._values[n] != self.cfg.values[n]
+        }
+
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        try:
+            changes = {p.name: value_of(p) for p in params}
+            unknown = [n for n in changes if n not in self._apply]
+            if unknown:
+                return SetParametersResult(
+                    successful=False, reason=f"unknown parameter(s) {unknown}"
+                )
+            proposed = {**self._values, **changes}
+            configs.build(self.model, self._specs, proposed)  # the whole set must be valid
+            live = {n: v for n, v in changes.items() if self._apply[n] == LIVE}
+            new_cfg = configs.build(self.model, self._specs, {**self.cfg.values, **live})
+        except InvalidInputError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        except Exception as exc:
+            return SetParametersResult(successful=False, reason=f"invalid: {exc}")
+        self._values = proposed
+        if live:
+            self._apply_live(new_cfg, live)
+        later = sorted(n for n in changes if self._apply[n] == RESET)
+        if later:
+            self.get_logger().info(f"{', '.join(later)} will apply at the next ~/reset")
+        return SetParametersResult(successful=True)
+
+    def _apply_live(self, cfg: configs.Config, live: dict[str, Any]) -> None:
+        old = self.stepper
+        self.cfg = cfg
+        st = cfg.make_stepper(old.x)
+        st.step_index, st.counts[:] = old.step_index, old.counts
+        self.stepper = st
+        self._effort = effort_function(self.model, cfg.params)
+        v = cfg.values
+        self.u_cmd.limit, self.u_cmd.timeout = v["max_valve_voltage"], v["command_timeout"]
+        self.f_cmd.limit = v["max_disturbance_force"]
+        self.pacer.max_catch_up, self.pacer.max_lag = v["max_catch_up_ticks"], v["max_lag"]
+        if "real_time_factor" in live and self._publish_clock:
+            now = self._now_ns()
+            self._sim_ref = (time.monotonic_ns(), now)
+            self._rtf = float(v["real_time_factor"])
+            self._make_timer()
+        self._publish_config("parameters", self._now_ns())
+
+    # ------------------------------------------------------------------ outputs
+    def _publish_latched(self, pub: Any, data: bytes, t: int) -> None:
+        pub.publish(data)
+        if self._recorder is not None:
+            self._recorder.write(pub.topic_name, data, t)
+
+    def _publish_config(self, event: str, t: int) -> None:
+        desc = config_json(self.cfg, event, self.ticks)
+        desc["total_ticks"] = self.total_ticks
+        desc["pending_reset"] = sorted(self._pending())
+        msg = String(data=json.dumps(desc))
+        self._publish_latched(self._config_pub, serialize_message(msg), t)
+
+    def _publish_diagnostics(self) -> None:
+        try:
+            self._diagnostics()
+        except Exception as exc:  # diagnostics must never stop the device
+            self.get_logger().error(f"diagnostics failed: {exc}", throttle_duration_sec=10.0)
+
+    def _diagnostics(self) -> None:
+        t0, ticks0, late0, rej0 = self._diag_window
+        now_s = time.monotonic()
+        p = self.pacer
+        rejected = self.u_cmd.rejected + self.f_cmd.rejected
+        d_ticks, d_late = p.ticks - ticks0, p.late - late0
+        self._diag_window = (now_s, p.ticks, p.late, rejected)
+        rate = d_ticks / max(now_s - t0, 1e-9)
+        rec = self._recorder
+        rec_err = rec.failure() if rec is not None else None
+        if rec_err and rec is not None and not rec.reported:
+            self.get_logger().error(rec_err + "; further messages are dropped")
+            rec.reported = True
+        x = self.stepper.x
+        values: dict[str, Any] = {
+            "model": self.model.name,
+            "model_time_s": self.stepper.t,
+            "ticks": self.ticks,
+            "tick_rate_hz": rate,
+            "target_rate_hz": 1.0 / self.cfg.period,
+            "substeps_per_tick": self._substeps,
+            "late_ticks": p.late,
+            "late_ticks_window": d_late,
+            "dropped_ticks": p.dropped,
+            "lag_s": p.lag_s,
+            "paused": self.paused,
+            "fault": self.fault or "",
+            "applied_valve_voltage": float(self._inputs[0]),
+            "command_timed_out": self.u_cmd.timed_out or self.u_cmd.last_ns is None,
+            "command_timeouts": self.u_cmd.timeouts,
+            "commands_received": self.u_cmd.received + self.f_cmd.received,
+            "rejected_commands": rejected,
+            "clamped_commands": self.u_cmd.clamped + self.f_cmd.clamped,
+            "choice": self.cfg.rule.name,
+            "alpha_levels": self.cfg.k,
+            "pending_reset": ",".join(sorted(self._pending())),
+        }
+        for i, s in enumerate(self.model.state_names):
+            c = self.stepper.counts[i]
+            values[f"branch_i_{s}"] = int(c[0])
+            values[f"branch_ii_{s}"] = int(c[1])
+            values[f"branch_ii_missing_{s}"] = int(c[2])
+            values[f"width_support_{s}"] = float(x[i, 0, 1] - x[i, 0, 0])
+            values[f"width_core_{s}"] = float(x[i, -1, 1] - x[i, -1, 0])
+        if rec is not None:
+            values.update(
+                recording=rec.path,
+                recorded=rec.written,
+                dropped=rec.dropped,
+                recording_error=rec_err or "",
+            )
+        level, message = diag.assess(
+            self.fault,
+            self.paused,
+            rec_err,
+            d_late / max(d_ticks, 1),
+            p.lag_s,
+            self.cfg.period,
+            rejected - rej0,
+            values["command_timed_out"],
+        )
+        st = diag.status(
+            f"{self.get_name()}: fuzzy {self.model.name}",
+            f"fuzzy_hdc_ros/{self.model.name}",
+            level,
+            message,
+            values,
+        )
+        msg = diag.array(self.get_clock().now().to_msg(), [st])
+        self._diag_pub.publish(msg)
+        if rec is not None:
+            rec.write(self._diag_pub.topic_name, serialize_message(msg), self._now_ns())
+
+    # ------------------------------------------------------------------ shutdown
+    def close(self) -> None:
+        """Finalize the bag (idempotent); call before destroy_node."""
+        if self._recorder is not None:
+            self._recorder.close()
+            err = self._recorder.failure()
+            if err and not self._recorder.reported:
+                self.get_logger().error(err)
+            self._recorder = None
+
+
+def _type_name(cls: type) -> str:
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"

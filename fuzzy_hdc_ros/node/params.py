@@ -1,0 +1,85 @@
+"""ROS parameter declarations from the :mod:`.spec` table (descriptors with ranges)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from fuzzy_hdc_ros.node.spec import BIG, RESET, RESTART, ParamSpec
+
+_TYPES = {
+    "bool": ParameterType.PARAMETER_BOOL,
+    "int": ParameterType.PARAMETER_INTEGER,
+    "float": ParameterType.PARAMETER_DOUBLE,
+    "str": ParameterType.PARAMETER_STRING,
+}
+_NOTE = {RESET: " [applies at ~/reset]", RESTART: " [read-only: restart to change]"}
+
+
+def descriptor(s: ParamSpec) -> ParameterDescriptor:
+    """The descriptor of one parameter: description, range, read-only, dynamic typing."""
+    d = ParameterDescriptor(
+        name=s.name,
+        description=s.description + _NOTE.get(s.apply, " [live]"),
+        read_only=s.apply == RESTART and s.name != "model",
+    )
+    if s.kind == "initial":
+        d.dynamic_typing = True
+        d.additional_constraints = "a double, or a double array of 1 or 4 values a <= b <= c <= d"
+        return d
+    d.type = _TYPES[s.kind]
+    if s.choices:
+        d.additional_constraints = "one of: " + ", ".join(s.choices)
+    if s.kind == "float" and (s.lo is not None or s.hi is not None):
+        lo = -BIG if s.lo is None else float(s.lo)
+        hi = BIG if s.hi is None else float(s.hi)
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    if s.kind == "int" and s.lo is not None and s.hi is not None:
+        d.integer_range = [IntegerRange(from_value=int(s.lo), to_value=int(s.hi), step=1)]
+    return d
+
+
+def declare_model_choice(node: Node, default: str, choices: tuple[str, ...]) -> str:
+    """Declare ``model`` first (the other declarations depend on it) and return it."""
+    d = ParameterDescriptor(
+        name="model",
+        type=ParameterType.PARAMETER_STRING,
+        read_only=True,
+        description="model to run: " + " | ".join(choices) + " [read-only: restart to change]",
+        additional_constraints="one of: " + ", ".join(choices),
+    )
+    return str(node.declare_parameter("model", default, d).value)
+
+
+def declare_all(node: Node, specs: list[ParamSpec]) -> dict[str, Any]:
+    """Declare every parameter except ``model``; returns the values after overrides."""
+    out: dict[str, Any] = {"model": node.get_parameter("model").value}
+    overrides = getattr(node, "_parameter_overrides", {})
+    for s in specs:
+        given = overrides.get(s.name)
+        if s.kind == "float" and given is not None and given.type_ == Parameter.Type.INTEGER:
+            overrides[s.name] = Parameter(s.name, Parameter.Type.DOUBLE, float(given.value))
+        if s.name == "model":
+            continue
+        default: Any = s.default
+        if s.kind == "initial" and isinstance(default, list):
+            default = [float(v) for v in default]
+        p = node.declare_parameter(s.name, default, descriptor(s))
+        out[s.name] = value_of(p)
+    return out
+
+
+def value_of(p: Parameter) -> Any:
+    """A parameter's Python value (arrays as lists, integers given for doubles as float)."""
+    v = p.value
+    if p.type_ in (Parameter.Type.DOUBLE_ARRAY, Parameter.Type.INTEGER_ARRAY):
+        return [float(a) for a in v]
+    return v

@@ -1,0 +1,141 @@
+"""Recording the node's inputs and outputs to MCAP with :class:`BagWriter` (drop mode).
+
+The bag's ``custom_data`` (keys below, all strings) holds what an offline re-simulation
+needs; the same JSON goes to the latched ``model_config`` topic at start, at every reset
+and at every accepted parameter change, with the tick index from which it holds.
+
+Re-simulation, tick by tick: build the stepper from ``fuzzy_hdc.config`` (model,
+parameters, K, choice, thresholds, dt, method, initial state), then for the i-th
+``applied_valve_voltage`` message (and the i-th ``applied_disturbance_force`` for models
+with a force input) call ``stepper.advance_held(substeps_per_tick, [U_i, F_i])``; after
+every ``publish_every``-th tick the next bounds message of each state follows. All messages
+of one tick share one log time; a ``model_config`` message with ``event: reset`` restarts
+the stepper from its initial state at its ``tick`` (tick counter since that reset).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from fuzzy_hdc_ros.node.config import Config
+
+#: custom_data keys (strings) for the re-simulation
+KEYS = (
+    "fuzzy_hdc.model",
+    "fuzzy_hdc.alpha_levels",
+    "fuzzy_hdc.choice",
+    "fuzzy_hdc.dt",
+    "fuzzy_hdc.tick_period",
+    "fuzzy_hdc.substeps_per_tick",
+    "fuzzy_hdc.publish_every",
+    "fuzzy_hdc.initial_state",
+    "fuzzy_hdc.parameters",
+    "fuzzy_hdc.config",
+)
+
+
+def config_json(cfg: Config, event: str, tick: int) -> dict[str, Any]:
+    """The re-simulation description of ``cfg`` (JSON-serializable)."""
+    vals = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in cfg.values.items()}
+    return {
+        "event": event,
+        "tick": int(tick),
+        "model": cfg.model.name,
+        "state_names": list(cfg.model.state_names),
+        "inputs": list(cfg.model.inputs),
+        "alpha_levels": cfg.k,
+        "choice": cfg.rule.name,
+        "choice_params": [float(c) for c in cfg.cparams],
+        "method": cfg.values["method"],
+        "dt": cfg.dt,
+        "tick_period": cfg.period,
+        "substeps_per_tick": cfg.substeps,
+        "publish_every": int(cfg.values["publish_every"]),
+        "model_parameters": {
+            k: float(getattr(cfg.params, k)) for k in cfg.params.__dataclass_fields__
+        },
+        "initial_state": cfg.x0.tolist(),
+        "parameters": vals,
+    }
+
+
+def custom_data(cfg: Config) -> dict[str, str]:
+    """``custom_data`` entries for a bag recorded with ``cfg`` from the start."""
+    desc = config_json(cfg, "start", 0)
+    return {
+        "fuzzy_hdc.model": cfg.model.name,
+        "fuzzy_hdc.alpha_levels": str(cfg.k),
+        "fuzzy_hdc.choice": cfg.rule.name,
+        "fuzzy_hdc.dt": repr(cfg.dt),
+        "fuzzy_hdc.tick_period": repr(cfg.period),
+        "fuzzy_hdc.substeps_per_tick": str(cfg.substeps),
+        "fuzzy_hdc.publish_every": str(desc["publish_every"]),
+        "fuzzy_hdc.initial_state": json.dumps(desc["initial_state"]),
+        "fuzzy_hdc.parameters": json.dumps(desc["parameters"]),
+        "fuzzy_hdc.config": json.dumps(desc),
+    }
+
+
+class Recorder:
+    """A BagWriter that never raises: an unwritable path or a full disk is reported once
+    (``error``) and later messages are counted in ``dropped``."""
+
+    def __init__(self, path: str, compression: str, data: dict[str, str]) -> None:
+        from fuzzy_hdc_ros.bag.writer import BagWriter
+
+        self.path = path
+        self.error: str | None = None
+        self.reported = False
+        self._dropped = 0
+        self._writer: Any = None
+        try:
+            self._writer = BagWriter(
+                path, compression=compression, on_error="drop", custom_data=data
+            )
+        except Exception as exc:  # BagWriteError, OSError, a bad path
+            self.error = f"cannot record to {path}: {exc}"
+
+    @property
+    def ok(self) -> bool:
+        return self._writer is not None and not self._writer.failed
+
+    @property
+    def dropped(self) -> int:
+        return self._dropped + (self._writer.dropped if self._writer is not None else 0)
+
+    @property
+    def written(self) -> int:
+        return self._writer.written if self._writer is not None else 0
+
+    def failure(self) -> str | None:
+        """The error text once writing has failed (None while fine)."""
+        if self.error is None and self._writer is not None and self._writer.failed:
+            self.error = f"recording to {self.path} failed: {self._writer.error}"
+        return self.error
+
+    def add_topic(self, name: str, type_name: str, qos: Any = None, latched: bool = False) -> None:
+        if self._writer is None:
+            return
+        try:
+            self._writer.add_topic(name, type_name, qos, latched=latched)
+        except Exception as exc:
+            self.error = self.error or f"recording {name} failed: {exc}"
+
+    def write(self, topic: str, data: bytes, t_ns: int) -> None:
+        w = self._writer
+        if w is None:
+            self._dropped += 1
+            return
+        try:
+            w.write(topic, data, t_ns, t_ns)
+        except Exception as exc:  # never stop the model for the bag
+            self._dropped += 1
+            self.error = self.error or f"recording failed: {exc}"
+
+    def close(self) -> None:
+        if self._writer is not None:
+            try:
+                self._writer.close()
+            except Exception as exc:
+                self.error = self.error or f"closing {self.path} failed: {exc}"

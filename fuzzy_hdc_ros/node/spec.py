@@ -1,0 +1,303 @@
+"""The node's parameter table: names, defaults, descriptions, ranges and when they apply.
+
+Pure Python (no rclpy): :mod:`.params` turns it into ROS declarations and ``docs/NODE.md``
+is checked against it. ``apply`` is one of
+
+- ``live``: takes effect at the next tick;
+- ``reset``: validated at once, takes effect at the next ``~/reset``;
+- ``restart``: read-only after start (give it with ``-p`` or ``--params-file``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.solver import choice as choices
+
+LIVE, RESET, RESTART = "live", "reset", "restart"
+BIG = sys.float_info.max
+
+#: crisp or trapezoid initial values when the model module has no ``default_initial``
+FALLBACK_INITIAL: dict[str, dict[str, float]] = {"dry_friction": {"position": 0.0, "velocity": 1.0}}
+#: the choice function each model starts with
+DEFAULT_CHOICE = {"dry_friction": "friction"}
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One ROS parameter. ``kind``: bool, int, float, str or ``initial`` (a double, or a
+    double array: one value or a trapezoid a, b, c, d)."""
+
+    name: str
+    default: Any
+    kind: str
+    description: str
+    apply: str
+    lo: float | None = None
+    hi: float | None = None
+    unit: str = ""
+    choices: tuple[str, ...] = ()
+    group: str = "node"
+
+
+def model_module(name: str) -> Any:
+    return importlib.import_module(registry.MODULES[name])
+
+
+def default_initial(model: ModelSpec, params: Any) -> dict[str, Any]:
+    """Initial values per state: the model module's ``default_initial(params)`` (a mapping
+    or a sequence in state order) or the node's fallback table; missing states are 0."""
+    fn = getattr(model, "default_initial", None) or getattr(
+        model_module(model.name), "default_initial", None
+    )
+    raw: Any = fn(params) if fn is not None else FALLBACK_INITIAL.get(model.name, {})
+    if not hasattr(raw, "keys"):
+        raw = dict(zip(model.state_names, list(raw), strict=False))
+    out: dict[str, Any] = {}
+    for name in model.state_names:
+        v = raw.get(name, 0.0)
+        out[name] = float(v) if not hasattr(v, "__len__") else [float(a) for a in v]
+    return out
+
+
+def model_specs(model: ModelSpec) -> list[ParamSpec]:
+    """Physical parameters from the model's :func:`~fuzzy_hdc_ros.models.base.param` fields
+    (live: the stepper is rebuilt between ticks with the same state)."""
+    out = []
+    for f in dataclasses.fields(model.params_type):
+        m = f.metadata
+        lo, hi = m.get("min"), m.get("max")
+        rng = ""
+        if lo is not None or hi is not None:
+            left = "(" if m.get("lo_open") else "["
+            rng = f" {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+        desc = f"{m.get('description', f.name)} ({m.get('unit', '')}){rng}"
+        out.append(
+            ParamSpec(
+                f.name,
+                float(f.default),
+                "float",
+                desc,
+                LIVE,
+                lo,
+                hi,
+                m.get("unit", ""),
+                group="model",
+            )
+        )
+    return out
+
+
+def node_specs(model: ModelSpec) -> list[ParamSpec]:
+    """The node's own parameters for ``model`` (defaults from the model spec)."""
+    rate = 100.0
+    specs = [
+        ParamSpec(
+            "model",
+            model.name,
+            "str",
+            "model to run: " + " | ".join(registry.names()) + " (hdc once registered)",
+            RESTART,
+            choices=tuple(registry.names()),
+        ),
+        ParamSpec(
+            "alpha_levels",
+            11,
+            "int",
+            "number K of alpha levels (0 = support .. 1 = core)",
+            RESET,
+            2,
+            101,
+        ),
+        ParamSpec(
+            "choice",
+            DEFAULT_CHOICE.get(model.name, "floor"),
+            "str",
+            "choice function (Euler branch rule): "
+            + ", ".join(choices.names())
+            + " or the paper's number 1..5",
+            LIVE,
+            choices=tuple(choices.names()),
+        ),
+        ParamSpec(
+            "method",
+            model.default_method,
+            "str",
+            "integration method: explicit | semi-implicit",
+            RESET,
+            choices=("explicit", "semi-implicit"),
+        ),
+        ParamSpec(
+            "rate_hz",
+            rate,
+            "float",
+            "ticks per second (model time advances 1/rate_hz per "
+            "tick); 1/(rate_hz*dt) must be an integer",
+            RESET,
+            1.0,
+            10000.0,
+            "Hz",
+        ),
+        ParamSpec(
+            "dt",
+            model.default_dt,
+            "float",
+            "integration step (s); substeps per tick = 1/(rate_hz*dt)",
+            RESET,
+            1e-9,
+            1.0,
+            "s",
+        ),
+        ParamSpec(
+            "publish_every",
+            1,
+            "int",
+            "publish bounds and joint_states every N ticks "
+            "(applied inputs are published every tick)",
+            RESET,
+            1,
+            1000,
+        ),
+        ParamSpec(
+            "max_catch_up_ticks",
+            20,
+            "int",
+            "at most this many missed ticks are run in one timer callback",
+            LIVE,
+            1,
+            10000,
+        ),
+        ParamSpec(
+            "max_lag",
+            0.5,
+            "float",
+            "when the model lags the clock by more than this (s) "
+            "the backlog is dropped (counted as dropped ticks)",
+            LIVE,
+            0.001,
+            3600.0,
+            "s",
+        ),
+        ParamSpec(
+            "command_timeout",
+            0.5,
+            "float",
+            "s without a valve_voltage command before U falls back to 0 (0: never)",
+            LIVE,
+            0.0,
+            3600.0,
+            "s",
+        ),
+        ParamSpec(
+            "max_valve_voltage",
+            1.0,
+            "float",
+            "commands are clamped to +-this value",
+            LIVE,
+            0.0,
+            1e6,
+        ),
+        ParamSpec(
+            "max_disturbance_force",
+            1e5,
+            "float",
+            "disturbance_force is clamped to +-this value (N; models with a force input)",
+            LIVE,
+            0.0,
+            1e9,
+            "N",
+        ),
+        ParamSpec("record_path", "", "str", "MCAP file to write (empty: no recording)", RESTART),
+        ParamSpec(
+            "record_compression",
+            "zstd",
+            "str",
+            "bag chunk compression: zstd | lz4 | none",
+            RESTART,
+            choices=("zstd", "lz4", "none"),
+        ),
+        ParamSpec(
+            "publish_clock",
+            False,
+            "bool",
+            "publish /clock (model time) and pace the "
+            "model by a steady clock times real_time_factor",
+            RESTART,
+        ),
+        ParamSpec(
+            "real_time_factor",
+            1.0,
+            "float",
+            "model seconds per wall second when publish_clock is true",
+            LIVE,
+            0.01,
+            100.0,
+        ),
+        ParamSpec(
+            "diagnostics_period",
+            1.0,
+            "float",
+            "seconds between /diagnostics messages",
+            RESTART,
+            0.1,
+            60.0,
+            "s",
+        ),
+        ParamSpec(
+            "joint_name", "piston", "str", "name of the prismatic joint in joint_states", RESTART
+        ),
+    ]
+    for s in model.state_names:
+        floor = float(model.default_floors.get(s, 0.0))
+        specs.append(
+            ParamSpec(
+                f"uncertainty_floor_{s}",
+                floor,
+                "float",
+                f"choice rules floor/friction: smallest support width of {s} (state unit)",
+                LIVE,
+                0.0,
+                BIG,
+                group="choice",
+            )
+        )
+    specs.append(
+        ParamSpec(
+            "small_velocity",
+            float(model.default_v_small),
+            "float",
+            "choice rule friction: the velocity's uncertainty grows while |core v| < this (m/s)",
+            LIVE,
+            0.0,
+            BIG,
+            "m/s",
+            group="choice",
+        )
+    )
+    params = model.make_params()
+    init = default_initial(model, params)
+    for s in model.state_names:
+        specs.append(
+            ParamSpec(
+                f"initial_{s}",
+                init[s],
+                "initial",
+                f"initial {s}: a crisp value or a trapezoid [a, b, c, d] (state unit)",
+                RESET,
+                group="initial",
+            )
+        )
+    return specs
+
+
+def all_specs(model: ModelSpec) -> list[ParamSpec]:
+    """Node parameters, then the model's (a model field shadows nothing: names differ)."""
+    node = node_specs(model)
+    names = {s.name for s in node}
+    return node + [s for s in model_specs(model) if s.name not in names]

@@ -328,6 +328,8 @@ class HdcNode(Node):
         later = sorted(n for n in changes if self._apply[n] == RESET)
         if later:
             self.get_logger().info(f"{', '.join(later)} will apply at the next ~/reset")
+            if not live:
+                self._publish_config("parameters", self._now_ns())
         return SetParametersResult(successful=True)
 
     def _apply_live(self, cfg: configs.Config, live: dict[str, Any]) -> None:

@@ -1,0 +1,106 @@
+"""Node building blocks without a ROS graph: parameters, pacing, safety, wire formats."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.node import config, layout
+from fuzzy_hdc_ros.node.safety import CommandInput
+from fuzzy_hdc_ros.node.spec import all_specs
+from fuzzy_hdc_ros.node.timing import Pacer
+
+DF = registry.get("dry_friction")
+
+
+def _values(**over):
+    specs = all_specs(DF)
+    vals = {s.name: s.default for s in specs}
+    vals.update(over)
+    return specs, vals
+
+
+def test_defaults_build_and_describe_every_parameter():
+    specs, vals = _values()
+    cfg = config.build(DF, specs, vals)
+    assert cfg.k == 11 and cfg.substeps == 1000 and cfg.rule.name == "friction"
+    names = {s.name for s in specs}
+    for required in ("model", "alpha_levels", "choice", "rate_hz", "dt", "eps", "delta",
+                     "command_timeout", "record_path", "initial_position", "a", "mu"):
+        assert required in names
+    assert all(s.description for s in specs)
+    assert cfg.x0[1, -1].tolist() == [1.0, 1.0]  # the paper's v(0) = 1
+
+
+@pytest.mark.parametrize(
+    ("over", "word"),
+    [
+        ({"rate_hz": 300.0}, "integer"),
+        ({"alpha_levels": 1}, "alpha_levels"),
+        ({"delta": 1.5}, "delta"),
+        ({"choice": "nope"}, "choice"),
+        ({"initial_velocity": [1.0, 0.0, 2.0, 3.0]}, "trapezoid"),
+        ({"uncertainty_floor_position": -1.0}, "uncertainty_floor_position"),
+        ({"eps": math.nan}, "eps"),
+    ],
+)
+def test_invalid_sets_give_the_reason(over, word):
+    specs, vals = _values(**over)
+    with pytest.raises(InvalidInputError, match=word):
+        config.build(DF, specs, vals)
+
+
+def test_trapezoid_initial_value():
+    specs, vals = _values(initial_position=[-0.1, 0.0, 0.0, 0.1])
+    cfg = config.build(DF, specs, vals)
+    assert cfg.x0[0, 0].tolist() == [-0.1, 0.1] and cfg.x0[0, -1].tolist() == [0.0, 0.0]
+
+
+def test_pacer_catches_up_bounded_and_drops_a_long_backlog():
+    p = Pacer(period_ns=1e6, max_catch_up=5, max_lag=0.1)
+    assert p.plan(0) == 0
+    assert p.plan(1_000_000) == 1 and p.late == 0
+    assert p.plan(4_000_000) == 3 and p.late == 2  # two ticks were late
+    assert p.plan(14_000_000) == 5 and p.lag_s == pytest.approx(0.005)
+    assert p.plan(14_000_000) == 5 and p.lag_s == 0
+    assert p.plan(1_000_000_000) == 1 and p.dropped > 900  # backlog > max_lag: dropped
+    assert p.plan(500_000_000) == 0  # a clock jump back re-bases, never a burst
+    assert p.plan(501_000_000) == 1
+
+
+def test_command_rejects_clamps_and_times_out():
+    c = CommandInput(limit=1.0, timeout=0.5)
+    assert c.current(0) == 0.0  # nothing before the first command
+    assert not c.accept(math.nan, 0) and not c.accept(math.inf, 0) and c.rejected == 2
+    assert c.accept(3.0, 0) and c.value == 1.0 and c.clamped == 1
+    assert c.accept(-0.25, 0) and c.current(int(0.4e9)) == -0.25
+    assert c.current(int(0.6e9)) == 0.0 and c.timeouts == 1 and c.timed_out
+
+
+def _same(data: bytes, msg) -> None:
+    """Our bytes decode to ``msg`` and have rclpy's length (padding bytes may differ)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    assert len(data) == len(serialize_message(msg))
+    assert deserialize_message(data, type(msg)) == msg
+
+
+def test_wire_formats_match_rclpy():
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+    k = 5
+    x = np.random.default_rng(0).normal(size=(k, 2))
+    m = Float64MultiArray(data=x.ravel().tolist())
+    m.layout.dim = [MultiArrayDimension(label="alpha", size=k, stride=2 * k),
+                    MultiArrayDimension(label="bound", size=2, stride=2)]
+    _same(layout.bounds_prefix(k) + np.ascontiguousarray(x).tobytes(), m)
+    _same(layout.float64(0.3), Float64(data=0.3))
+    for joint in ("piston", "ab", "a_longer_joint_name"):
+        js = JointState(name=[joint], position=[0.1], velocity=[-0.2], effort=[3.0])
+        js.header.stamp.sec, js.header.stamp.nanosec = 12, 345
+        _same(layout.JointStateTemplate(joint).encode(12, 345, 0.1, -0.2, 3.0), js)

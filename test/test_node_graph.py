@@ -35,8 +35,11 @@ def _core(msg) -> float:
 
 
 def _nested(b: np.ndarray) -> bool:
-    return bool(np.all(np.diff(b[:, 0]) >= 0) and np.all(np.diff(b[:, 1]) <= 0)
-                and np.all(b[:, 0] <= b[:, 1]))
+    return bool(
+        np.all(np.diff(b[:, 0]) >= 0)
+        and np.all(np.diff(b[:, 1]) <= 0)
+        and np.all(b[:, 0] <= b[:, 1])
+    )
 
 
 def test_start_up_layout_and_nesting(graph):
@@ -60,8 +63,14 @@ def test_start_up_layout_and_nesting(graph):
     js = joints[-1]
     assert js.name == ["piston"] and all(map(math.isfinite, [*js.position, *js.velocity]))
     keys = {kv.key for kv in diags[-1].status[0].values}
-    for k in ("tick_rate_hz", "late_ticks", "rejected_commands", "branch_i_velocity",
-              "width_support_position", "lag_s"):
+    for k in (
+        "tick_rate_hz",
+        "late_ticks",
+        "rejected_commands",
+        "branch_i_velocity",
+        "width_support_position",
+        "lag_s",
+    ):
         assert k in keys
     # the cuts widen from the fuzzy signum (crisp start, v(0) = 1)
     assert bounds(vel[-1])[0, 1] > bounds(vel[-1])[0, 0]
@@ -121,8 +130,9 @@ def test_parameters_rejected_live_and_at_reset(graph):
     assert set_("alpha_levels", 7).successful  # at reset
     assert graph.node.cfg.k == 5
     configs = graph.listen("model_config", String, LATCHED)
-    assert graph.spin_until(lambda: configs and "alpha_levels" in
-                            json.loads(configs[-1].data)["pending_reset"])
+    assert graph.spin_until(
+        lambda: configs and "alpha_levels" in json.loads(configs[-1].data)["pending_reset"]
+    )
     pos = graph.listen("position", Float64MultiArray)
     assert graph.call(Trigger, "fuzzy_hdc/reset", Trigger.Request()).success
     assert graph.spin_until(lambda: pos and len(pos[-1].data) == 14)
@@ -166,8 +176,9 @@ def test_divergence_faults_until_reset(graph, monkeypatch):
     assert graph.spin_until(lambda: graph.node.fault is not None)
     assert "velocity" in graph.node.fault
     assert np.all(np.isfinite(graph.node.stepper.x))  # held at the last finite state
-    assert graph.spin_until(lambda: diags and diags[-1].status[0].level == DiagnosticStatus.ERROR,
-                            10.0)
+    assert graph.spin_until(
+        lambda: diags and diags[-1].status[0].level == DiagnosticStatus.ERROR, 10.0
+    )
     n = len(pos)
     graph.spin_for(0.3)
     assert len(pos) == n and all(np.all(np.isfinite(m.data)) for m in pos)
@@ -196,8 +207,16 @@ def test_recording_replays_to_round_off(tmp_path: Path):
         g.close()
     with BagReader(bag) as r:
         names = set(r.topics)
-        for t in ("/t/position", "/t/velocity", "/t/applied_valve_voltage", "/t/joint_states",
-                  "/t/alpha_levels", "/t/valve_voltage", "/t/model_config", "/diagnostics"):
+        for t in (
+            "/t/position",
+            "/t/velocity",
+            "/t/applied_valve_voltage",
+            "/t/joint_states",
+            "/t/alpha_levels",
+            "/t/valve_voltage",
+            "/t/model_config",
+            "/diagnostics",
+        ):
             assert t in names
         custom = r.metadata["custom_data"]
         assert set(KEYS) <= set(custom)

@@ -29,8 +29,20 @@ def test_defaults_build_and_describe_every_parameter():
     cfg = config.build(DF, specs, vals)
     assert cfg.k == 11 and cfg.substeps == 1000 and cfg.rule.name == "friction"
     names = {s.name for s in specs}
-    for required in ("model", "alpha_levels", "choice", "rate_hz", "dt", "eps", "delta",
-                     "command_timeout", "record_path", "initial_position", "a", "mu"):
+    for required in (
+        "model",
+        "alpha_levels",
+        "choice",
+        "rate_hz",
+        "dt",
+        "eps",
+        "delta",
+        "command_timeout",
+        "record_path",
+        "initial_position",
+        "a",
+        "mu",
+    ):
         assert required in names
     assert all(s.description for s in specs)
     assert cfg.x0[1, -1].tolist() == [1.0, 1.0]  # the paper's v(0) = 1
@@ -96,8 +108,10 @@ def test_wire_formats_match_rclpy():
     k = 5
     x = np.random.default_rng(0).normal(size=(k, 2))
     m = Float64MultiArray(data=x.ravel().tolist())
-    m.layout.dim = [MultiArrayDimension(label="alpha", size=k, stride=2 * k),
-                    MultiArrayDimension(label="bound", size=2, stride=2)]
+    m.layout.dim = [
+        MultiArrayDimension(label="alpha", size=k, stride=2 * k),
+        MultiArrayDimension(label="bound", size=2, stride=2),
+    ]
     _same(layout.bounds_prefix(k) + np.ascontiguousarray(x).tobytes(), m)
     _same(layout.float64(0.3), Float64(data=0.3))
     for joint in ("piston", "ab", "a_longer_joint_name"):

@@ -13,6 +13,7 @@ from fuzzy_hdc_ros.errors import DivergenceError, FuzzyHdcError
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "run a model offline (no ROS graph) and write CSV or MCAP"),
     "figures": ("figures", "reproduce the seed paper's dry-friction experiments"),
+    "command": ("command", "publish a valve-voltage profile (const, step, sine, square, chirp)"),
     "demo": ("demo", "the main job: run, record and plot a demonstration"),
     "record": ("record", "record topics to an MCAP bag (rosbag2 format)"),
     "play": ("play", "republish the messages of a bag with their recorded timing"),

@@ -1,0 +1,160 @@
+"""``hdc_node`` as a separate process, driven as a user would, ending with SIGINT (exit 0);
+and ``fuzzy-hdc command`` publishing a profile to it."""
+
+from __future__ import annotations
+
+import random
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from bag_helpers import cli_command, ros_env
+from node_helpers import Graph  # noqa: F401 - sets ROS_AUTOMATIC_DISCOVERY_RANGE
+
+rclpy = pytest.importorskip("rclpy")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _spin_until(executor, cond, limit=30.0):
+    import time
+
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return cond()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_node_process_driven_by_the_command_tool(sig, tmp_path):
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64, Float64MultiArray
+    from std_srvs.srv import SetBool
+
+    from fuzzy_hdc_ros.bag.reader import BagReader
+
+    domain = random.randint(1, 200)
+    env = ros_env(domain)
+    bag = tmp_path / "proc.mcap"
+    node_cmd = [
+        sys.executable,
+        "-m",
+        "fuzzy_hdc_ros.node.main",
+        "--ros-args",
+        "--params-file",
+        str(REPO / "config" / "dry_friction.yaml"),
+        "-p",
+        "rate_hz:=100",
+        "-p",
+        "dt:=1e-4",
+        "-p",
+        f"record_path:={bag}",
+        "-r",
+        "__ns:=/proc",
+    ]
+    proc = subprocess.Popen(
+        node_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    probe = rclpy.create_node(f"probe_{random.randrange(1 << 16)}", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(probe)
+    pos, applied = [], []
+    probe.create_subscription(Float64MultiArray, "/proc/position", pos.append, 50)
+    probe.create_subscription(Float64, "/proc/applied_valve_voltage", applied.append, 500)
+    try:
+        assert _spin_until(executor, lambda: len(pos) >= 3), proc.stderr
+        cmd = subprocess.run(
+            cli_command(
+                "command",
+                "const:0.25",
+                "--topic",
+                "/proc/valve_voltage",
+                "--rate",
+                "20",
+                "--times",
+                "10",
+                "-w",
+                "1",
+                "-q",
+            ),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert cmd.returncode == 0, cmd.stderr
+        assert _spin_until(executor, lambda: any(m.data == 0.25 for m in applied))
+        client = probe.create_client(SetBool, "/proc/fuzzy_hdc/pause")
+        assert _spin_until(executor, client.service_is_ready)
+        fut = client.call_async(SetBool.Request(data=True))
+        assert _spin_until(executor, fut.done) and fut.result().success
+    finally:
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+        executor.shutdown()
+        probe.destroy_node()
+        ctx.try_shutdown()
+    assert proc.returncode == 0, err
+    with BagReader(bag) as r:
+        assert r.has_summary  # finalized on the signal
+        assert r.topics["/proc/valve_voltage"].message_count == 10
+        assert r.metadata["custom_data"]["fuzzy_hdc.model"] == "dry_friction"
+
+
+def test_invalid_start_configuration_exits_2():
+    env = ros_env(random.randint(1, 200))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzy_hdc_ros.node.main",
+            "--ros-args",
+            "-p",
+            "rate_hz:=300.0",
+            "-p",
+            "dt:=1e-4",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "integer" in proc.stderr
+
+
+def test_hdc_params_file_loads():
+    from node_helpers import hdc_or_skip
+
+    hdc_or_skip()
+    path = REPO / "config" / "hdc.yaml"
+    if not path.exists():
+        pytest.skip("config/hdc.yaml is not there yet (written by the model engineer)")
+    env = ros_env(random.randint(1, 200))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fuzzy_hdc_ros.node.main",
+            "--ros-args",
+            "--params-file",
+            str(path),
+            "-p",
+            "model:=hdc",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err

@@ -86,7 +86,7 @@ def test_response_direction_and_reset(graph):
     assert graph.spin_until(lambda: pos and _core(pos[-1]) > 1e-3)  # u > mu: moves forward
     res = graph.call(Trigger, "fuzzy_hdc/reset", Trigger.Request())
     assert res.success, res.message
-    assert graph.node.ticks <= 2 and abs(graph.node.stepper.x[0, -1, 0]) < 1e-3
+    assert graph.node.ticks < 50 and abs(graph.node.stepper.x[0, -1, 0]) < 1e-3
     pub.publish(Float64(data=-1.0))
     assert graph.spin_until(lambda: pos and _core(pos[-1]) < -1e-3)  # and backward
 

@@ -1,8 +1,10 @@
 """``HdcNode``: the fuzzy model as a virtual ROS 2 device (topics of docs/INTERFACE.md).
 
-One single-threaded executor runs everything (timer, commands, services, parameter
-changes), so no locks. Each tick runs ``substeps`` Euler steps with the inputs held
-(:meth:`Stepper.advance_held`), then publishes pre-serialized messages (:mod:`.layout`).
+Ticks run in a dedicated thread that sleeps until the next tick is due on the pacing clock
+(a 1 kHz rclpy timer costs more in executor overhead than the tick itself); the executor
+handles commands, services, parameter changes and diagnostics. One lock serializes them.
+Each tick runs ``substeps`` Euler steps with the inputs held (:meth:`Stepper.advance_held`),
+then publishes pre-serialized messages (:mod:`.layout`).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+import threading
 import time
 from typing import Any
 
@@ -76,6 +79,8 @@ class HdcNode(Node):
         self.paused = False
         self.fault: str | None = None
         self.total_ticks = 0
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
         self._create_interfaces()
         self._recorder = self._open_recorder()
         self._start_run(event="start")
@@ -84,6 +89,8 @@ class HdcNode(Node):
         self.create_timer(
             float(v["diagnostics_period"]), self._publish_diagnostics, clock=self._steady
         )
+        self._thread = threading.Thread(target=self._tick_loop, name="hdc_ticks", daemon=True)
+        self._thread.start()
 
     # ------------------------------------------------------------------ set-up
     def _create_interfaces(self) -> None:
@@ -113,7 +120,6 @@ class HdcNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self._joint = layout.JointStateTemplate(str(self.cfg.values["joint_name"]))
-        self._timer = None
 
     def _open_recorder(self) -> Recorder | None:
         path = str(self.cfg.values["record_path"])
@@ -153,19 +159,9 @@ class HdcNode(Node):
         self.pacer = Pacer(
             cfg.period * 1e9, int(cfg.values["max_catch_up_ticks"]), float(cfg.values["max_lag"])
         )
-        self._make_timer()
         now = self._now_ns()
         self._publish_latched(self._alpha_pub, layout.alpha_message(self.stepper.levels), now)
         self._publish_config(event, now)
-
-    def _make_timer(self) -> None:
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-        period = self.cfg.period
-        if self._publish_clock:
-            self._timer = self.create_timer(period / self._rtf, self._on_timer, clock=self._steady)
-        else:
-            self._timer = self.create_timer(period, self._on_timer)
 
     # ------------------------------------------------------------------ clocks
     def _now_ns(self) -> int:
@@ -179,7 +175,9 @@ class HdcNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_u(self, data: bytes) -> None:
         now = self._now_ns()
-        if not self.u_cmd.accept(_decode_float64(data), now):
+        with self._lock:
+            ok = self.u_cmd.accept(_decode_float64(data), now)
+        if not ok:
             self.get_logger().warn(
                 "rejected a non-finite valve_voltage command", throttle_duration_sec=1.0
             )
@@ -188,7 +186,9 @@ class HdcNode(Node):
 
     def _on_f(self, data: bytes) -> None:
         now = self._now_ns()
-        if not self.f_cmd.accept(_decode_float64(data), now):
+        with self._lock:
+            ok = self.f_cmd.accept(_decode_float64(data), now)
+        if not ok:
             self.get_logger().warn(
                 "rejected a non-finite disturbance_force command", throttle_duration_sec=1.0
             )
@@ -196,6 +196,29 @@ class HdcNode(Node):
             self._recorder.write(self._f_sub.topic_name, bytes(data), now)
 
     # ------------------------------------------------------------------ ticks
+    def _tick_loop(self) -> None:
+        """The tick thread: run what is due, then sleep until the next tick is due."""
+        while not self._stop.is_set():
+            with self._lock:
+                try:
+                    self._on_timer()
+                except Exception as exc:  # never let the thread die silently
+                    self.fault = f"internal error in a tick: {exc!r}; model held until ~/reset"
+                    self.get_logger().error(self.fault)
+                wait = self._wait_s()
+            if wait > 0:
+                time.sleep(wait)
+
+    def _wait_s(self) -> float:
+        """Wall seconds until the next tick is due (polling every <= 50 ms)."""
+        p = self.pacer
+        if self.paused or self.fault is not None or p.start_ns is None:
+            return min(self.cfg.period, 0.05)
+        rem = (p.start_ns + (p.slots + 1) * p.period_ns - self._now_ns()) * 1e-9
+        if self._publish_clock:
+            rem /= self._rtf
+        return min(max(rem, 0.0), 0.05)
+
     def _on_timer(self) -> None:
         if self.paused or self.fault is not None:
             return
@@ -272,31 +295,33 @@ class HdcNode(Node):
 
     # ------------------------------------------------------------------ services
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
-        try:
-            pending = self._pending()
-            self.cfg = configs.build(self.model, self._specs, self._values)
-            self._start_run(event="reset")
-        except Exception as exc:  # never let a service take the node down
-            response.success, response.message = False, f"reset failed: {exc}"
+        with self._lock:
+            try:
+                pending = self._pending()
+                self.cfg = configs.build(self.model, self._specs, self._values)
+                self._start_run(event="reset")
+            except Exception as exc:  # never let a service take the node down
+                response.success, response.message = False, f"reset failed: {exc}"
+                return response
+            response.success = True
+            response.message = "reset to the initial state" + (
+                f"; applied {', '.join(sorted(pending))}" if pending else ""
+            )
             return response
-        response.success = True
-        response.message = "reset to the initial state" + (
-            f"; applied {', '.join(sorted(pending))}" if pending else ""
-        )
-        return response
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> Any:
-        if request.data and not self.paused:
-            self.paused = True
-            response.message = f"paused at model time {self.stepper.t:.6g} s"
-        elif not request.data and self.paused:
-            self.paused = False
-            self.pacer.rebase(self._now_ns())
-            response.message = f"resumed at model time {self.stepper.t:.6g} s"
-        else:
-            response.message = "paused" if self.paused else "running"
-        response.success = True
-        return response
+        with self._lock:
+            if request.data and not self.paused:
+                self.paused = True
+                response.message = f"paused at model time {self.stepper.t:.6g} s"
+            elif not request.data and self.paused:
+                self.paused = False
+                self.pacer.rebase(self._now_ns())
+                response.message = f"resumed at model time {self.stepper.t:.6g} s"
+            else:
+                response.message = "paused" if self.paused else "running"
+            response.success = True
+            return response
 
     # ------------------------------------------------------------------ parameters
     def _pending(self) -> set[str]:
@@ -307,30 +332,31 @@ class HdcNode(Node):
         }
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
-        try:
-            changes = {p.name: value_of(p) for p in params}
-            unknown = [n for n in changes if n not in self._apply]
-            if unknown:
-                return SetParametersResult(
-                    successful=False, reason=f"unknown parameter(s) {unknown}"
-                )
-            proposed = {**self._values, **changes}
-            configs.build(self.model, self._specs, proposed)  # the whole set must be valid
-            live = {n: v for n, v in changes.items() if self._apply[n] == LIVE}
-            new_cfg = configs.build(self.model, self._specs, {**self.cfg.values, **live})
-        except InvalidInputError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        except Exception as exc:
-            return SetParametersResult(successful=False, reason=f"invalid: {exc}")
-        self._values = proposed
-        if live:
-            self._apply_live(new_cfg, live)
-        later = sorted(n for n in changes if self._apply[n] == RESET)
-        if later:
-            self.get_logger().info(f"{', '.join(later)} will apply at the next ~/reset")
-            if not live:
-                self._publish_config("parameters", self._now_ns())
-        return SetParametersResult(successful=True)
+        with self._lock:
+            try:
+                changes = {p.name: value_of(p) for p in params}
+                unknown = [n for n in changes if n not in self._apply]
+                if unknown:
+                    return SetParametersResult(
+                        successful=False, reason=f"unknown parameter(s) {unknown}"
+                    )
+                proposed = {**self._values, **changes}
+                configs.build(self.model, self._specs, proposed)  # the whole set must be valid
+                live = {n: v for n, v in changes.items() if self._apply[n] == LIVE}
+                new_cfg = configs.build(self.model, self._specs, {**self.cfg.values, **live})
+            except InvalidInputError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            except Exception as exc:
+                return SetParametersResult(successful=False, reason=f"invalid: {exc}")
+            self._values = proposed
+            if live:
+                self._apply_live(new_cfg, live)
+            later = sorted(n for n in changes if self._apply[n] == RESET)
+            if later:
+                self.get_logger().info(f"{', '.join(later)} will apply at the next ~/reset")
+                if not live:
+                    self._publish_config("parameters", self._now_ns())
+            return SetParametersResult(successful=True)
 
     def _apply_live(self, cfg: configs.Config, live: dict[str, Any]) -> None:
         old = self.stepper
@@ -347,7 +373,6 @@ class HdcNode(Node):
             now = self._now_ns()
             self._sim_ref = (time.monotonic_ns(), now)
             self._rtf = float(v["real_time_factor"])
-            self._make_timer()
         self._publish_config("parameters", self._now_ns())
 
     # ------------------------------------------------------------------ outputs
@@ -364,10 +389,11 @@ class HdcNode(Node):
         self._publish_latched(self._config_pub, serialize_message(msg), t)
 
     def _publish_diagnostics(self) -> None:
-        try:
-            self._diagnostics()
-        except Exception as exc:  # diagnostics must never stop the device
-            self.get_logger().error(f"diagnostics failed: {exc}", throttle_duration_sec=10.0)
+        with self._lock:
+            try:
+                self._diagnostics()
+            except Exception as exc:  # diagnostics must never stop the device
+                self.get_logger().error(f"diagnostics failed: {exc}", throttle_duration_sec=10.0)
 
     def _diagnostics(self) -> None:
         t0, ticks0, late0, rej0 = self._diag_window
@@ -444,7 +470,10 @@ class HdcNode(Node):
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
-        """Finalize the bag (idempotent); call before destroy_node."""
+        """Stop the tick thread and finalize the bag (idempotent); call before destroy_node."""
+        self._stop.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
         if self._recorder is not None:
             self._recorder.close()
             err = self._recorder.failure()

@@ -41,7 +41,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     import numpy as np
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from std_msgs.msg import Float64
+    from std_msgs.msg import Float64, Float64MultiArray
 
     cmd = [
         sys.executable,
@@ -67,17 +67,10 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     node = rclpy.create_node(f"bench_{random.randrange(1 << 16)}", context=ctx)
     arrivals: list[int] = []
     applied: list[tuple[int, bytes]] = []
-    node.create_subscription(
-        __import__("std_msgs.msg", fromlist=["Float64MultiArray"]).Float64MultiArray,
+    pos_sub = node.create_subscription(
+        Float64MultiArray,
         "/bench/position",
         lambda d: arrivals.append(time.monotonic_ns()),
-        1000,
-        raw=True,
-    )
-    node.create_subscription(
-        Float64,
-        "/bench/applied_valve_voltage",
-        lambda d: applied.append((time.monotonic_ns(), d)),
         1000,
         raw=True,
     )
@@ -98,13 +91,25 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         while time.monotonic() < t_warm:
             ex.spin_once(timeout_sec=0.01)
         arrivals.clear()
-        applied.clear()
         cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
+        t_end = w0 + seconds
+        while time.monotonic() < t_end:  # phase 1: ticks as seen by a position subscriber
+            ex.spin_once(timeout_sec=0.01)
+        cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
+        node.destroy_subscription(pos_sub)
+        node.create_subscription(
+            Float64,
+            "/bench/applied_valve_voltage",
+            lambda d: applied.append((time.monotonic_ns(), d)),
+            1000,
+            raw=True,
+        )
+        time.sleep(0.5)
         sent: dict[bytes, int] = {}
         i = 0
-        t_end = w0 + seconds
-        next_cmd = w0
-        while time.monotonic() < t_end:
+        t_end = time.monotonic() + seconds / 2
+        next_cmd = time.monotonic() + 0.5
+        while time.monotonic() < t_end:  # phase 2: command-to-publish latency
             if time.monotonic() >= next_cmd:
                 i += 1
                 msg = Float64(data=round(1e-4 * i, 6))
@@ -115,7 +120,6 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
                 pub.publish(data)
                 next_cmd += 0.02
             ex.spin_once(timeout_sec=0.002)
-        cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
         n = len(arrivals)
         a = np.array(arrivals, dtype=float) * 1e-9
         period = 1.0 / RATE
@@ -138,7 +142,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     finally:
         proc.send_signal(signal.SIGINT)
         try:
-            _o, err = proc.communicate(timeout=30)
+            proc.communicate(timeout=30)
         except subprocess.TimeoutExpired:
             proc.kill()
             _o, _err = proc.communicate()
@@ -149,7 +153,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     return out
 
 
-def run(seconds: float = 12.0) -> list[dict]:
+def run(seconds: float = 10.0) -> list[dict]:
     """Rows ``{"benchmark", "value", "unit"}``."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env = dict(

@@ -96,7 +96,7 @@ def test_node_process_driven_by_the_command_tool(sig, tmp_path):
         assert _spin_until(executor, fut.done) and fut.result().success
     finally:
         proc.send_signal(sig)
-        out, err = proc.communicate(timeout=30)
+        _out, err = proc.communicate(timeout=30)
         executor.shutdown()
         probe.destroy_node()
         ctx.try_shutdown()

@@ -301,3 +301,21 @@ def all_specs(model: ModelSpec) -> list[ParamSpec]:
     node = node_specs(model)
     names = {s.name for s in node}
     return node + [s for s in model_specs(model) if s.name not in names]
+
+
+def markdown_table(model: ModelSpec) -> str:
+    """The parameter table of ``docs/NODE.md`` for ``model`` (a test keeps them in sync)."""
+    rows = [
+        "| parameter | default | range | applies | description |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for s in all_specs(model):
+        if s.lo is None and s.hi is None:
+            rng = " / ".join(s.choices) if s.choices else ""
+        else:
+            lo = "" if s.lo is None else f"{s.lo:g}"
+            hi = "" if s.hi is None or s.hi == BIG else f"{s.hi:g}"
+            rng = f"[{lo}, {hi}]"
+        default = f"`{s.default!r}`" if not isinstance(s.default, str) else f"`{s.default}`"
+        rows.append(f"| `{s.name}` | {default} | {rng} | {s.apply} | {s.description} |")
+    return "\n".join(rows)

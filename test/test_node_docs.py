@@ -1,0 +1,28 @@
+"""docs/NODE.md's parameter table matches the declarations (name, default, applies)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.node.spec import markdown_table
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "NODE.md"
+
+
+def _rows(text: str) -> dict[str, tuple[str, str]]:
+    out = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 5 and cells[0].startswith("`"):
+            out[cells[0]] = (cells[1], cells[3])
+    return out
+
+
+def test_parameter_table_is_current():
+    want = _rows(markdown_table(registry.get("dry_friction")))
+    have = _rows(DOC.read_text())
+    for name, (default, applies) in want.items():
+        assert name in have, f"{name} missing in docs/NODE.md"
+        if name != "`model`":
+            assert have[name] == (default, applies), name

@@ -35,11 +35,11 @@ fuzzy_hdc:
     cavitation_pressure: 1.0e+4  # Pa absolute, floor of both chamber pressures
 
     # thresholds of the choice rules (support widths, state units)
-    floor_position: 1.0e-4      # m
-    floor_velocity: 1.0e-3      # m/s
-    floor_pressure_a: 1.0e+4     # Pa
-    floor_pressure_b: 1.0e+4     # Pa
-    v_small: 5.0e-3             # m/s, rule 5: velocity uncertainty grows below this |v|
+    uncertainty_floor_position: 1.0e-4      # m
+    uncertainty_floor_velocity: 1.0e-3      # m/s
+    uncertainty_floor_pressure_a: 1.0e+4     # Pa
+    uncertainty_floor_pressure_b: 1.0e+4     # Pa
+    small_velocity: 5.0e-3             # m/s, rule 5: velocity uncertainty grows below this |v|
 
     # initial state (crisp): mid-stroke, at rest, pressures at the static balance
     # pA A_A = pB A_B on the extension orifice line: pA = (p0 + phi^2 pt) / (phi^3 + 1)

@@ -33,7 +33,7 @@ def test_default_file_matches_dataclass_and_initial_state():
     assert cfg.other["dt"] == model.default_dt and cfg.other["method"] == model.default_method
     choice.get(cfg.other["choice"])
     assert cfg.floors() == model.default_floors
-    assert cfg.other["v_small"] == model.default_v_small
+    assert cfg.other["small_velocity"] == model.default_v_small
 
 
 def write(tmp_path, text):

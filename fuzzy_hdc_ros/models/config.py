@@ -2,7 +2,7 @@
 
 The file is ``<node>: {ros__parameters: {...}}``. Keys are split by name: fields of the
 model's params dataclass, ``initial_<state>`` (a float or a trapezoid [a, b, c, d]), and the
-known run/node keys (:data:`OTHER_KEYS`, ``floor_<state>``). Anything else is an error.
+known run/node keys (:data:`OTHER_KEYS`, ``uncertainty_floor_<state>``). Anything else is an error.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.models.base import ModelSpec
 
 DEFAULT_FILE = "config/hdc.yaml"
-#: run and node keys (docs INTERFACE.md), plus the choice thresholds besides floor_<state>
+#: run and node keys (INTERFACE.md) and the choice thresholds besides uncertainty_floor_<state>
 OTHER_KEYS = frozenset(
     {
         "model",
@@ -32,7 +32,7 @@ OTHER_KEYS = frozenset(
         "command_timeout",
         "record_path",
         "use_sim_time",
-        "v_small",
+        "small_velocity",
     }
 )
 
@@ -45,12 +45,14 @@ class ParamsFile:
     model: str
     params: dict[str, Any]  # model params dataclass fields -> value
     initial: dict[str, Any]  # state name -> float or trapezoid
-    other: dict[str, Any]  # OTHER_KEYS and floor_<state>
+    other: dict[str, Any]  # OTHER_KEYS and uncertainty_floor_<state>
 
     def floors(self) -> dict[str, float]:
-        """Choice-rule floors by state name (from ``floor_<state>``)."""
+        """Choice-rule floors by state name (from ``uncertainty_floor_<state>``)."""
         return {
-            k[len("floor_") :]: float(v) for k, v in self.other.items() if k.startswith("floor_")
+            k[len("uncertainty_floor_") :]: float(v)
+            for k, v in self.other.items()
+            if k.startswith("uncertainty_floor_")
         }
 
 
@@ -99,7 +101,9 @@ def split_parameters(
     spec: ModelSpec = registry.get(model_name)
     fields = {f.name for f in dataclasses.fields(spec.params_type)}
     initial_keys = {f"initial_{s}": s for s in spec.state_names}
-    other_keys = set(OTHER_KEYS) | {f"floor_{s}" for s in spec.state_names} | set(extra_keys)
+    other_keys = (
+        set(OTHER_KEYS) | {f"uncertainty_floor_{s}" for s in spec.state_names} | set(extra_keys)
+    )
     params: dict[str, Any] = {}
     initial: dict[str, Any] = {}
     other: dict[str, Any] = {"model": model_name}

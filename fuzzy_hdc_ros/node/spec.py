@@ -16,6 +16,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
+from fuzzy_hdc_ros import experiment
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.solver import choice as choices
@@ -23,8 +24,6 @@ from fuzzy_hdc_ros.solver import choice as choices
 LIVE, RESET, RESTART = "live", "reset", "restart"
 BIG = sys.float_info.max
 
-#: crisp or trapezoid initial values when the model module has no ``default_initial``
-FALLBACK_INITIAL: dict[str, dict[str, float]] = {"dry_friction": {"position": 0.0, "velocity": 1.0}}
 #: the choice function each model starts with
 DEFAULT_CHOICE = {"dry_friction": "friction"}
 
@@ -51,14 +50,8 @@ def model_module(name: str) -> Any:
 
 
 def default_initial(model: ModelSpec, params: Any) -> dict[str, Any]:
-    """Initial values per state: the model module's ``default_initial(params)`` (a mapping
-    or a sequence in state order) or the node's fallback table; missing states are 0."""
-    fn = getattr(model, "default_initial", None) or getattr(
-        model_module(model.name), "default_initial", None
-    )
-    raw: Any = fn(params) if fn is not None else FALLBACK_INITIAL.get(model.name, {})
-    if not hasattr(raw, "keys"):
-        raw = dict(zip(model.state_names, list(raw), strict=False))
+    """Initial values per state (the model's ``default_initial``), as parameter values."""
+    raw = experiment.default_initial(model, params)
     out: dict[str, Any] = {}
     for name in model.state_names:
         v = raw.get(name, 0.0)

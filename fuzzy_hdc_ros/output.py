@@ -61,3 +61,27 @@ def plot_solution(
     return plot_bands(
         data, path, title=title, xlabel="t [s]", input_label=label, log_widths=log_widths
     )
+
+
+def write_bag(sol: Solution, inputs: Sequence[Signal], path: str | Path) -> Path:
+    """The solution as an MCAP bag with the node's topics and layout (log time = model time):
+    bounds per state, ``alpha_levels`` and ``applied_valve_voltage`` (the first input)."""
+    from fuzzy_hdc_ros.bag.writer import BagWriter
+    from fuzzy_hdc_ros.node import layout
+
+    path = Path(path)
+    multi, f64 = "std_msgs/msg/Float64MultiArray", "std_msgs/msg/Float64"
+    prefix = layout.bounds_prefix(sol.x.shape[2])
+    with BagWriter(path) as w:
+        w.add_topic("/alpha_levels", multi, latched=True)
+        w.add_topic("/applied_valve_voltage", f64)
+        for name in sol.state_names:
+            w.add_topic(f"/{name}", multi)
+        w.write("/alpha_levels", layout.alpha_message(sol.levels), 0)
+        for s, t in enumerate(sol.t):
+            ns = round(t * 1e9)
+            if inputs:
+                w.write("/applied_valve_voltage", layout.float64(inputs[0](t)), ns)
+            for i, name in enumerate(sol.state_names):
+                w.write(f"/{name}", prefix + sol.x[s, i].tobytes(), ns)
+    return path

@@ -1,20 +1,129 @@
-"""``fuzzy-hdc demo``: the main job, in one command that ends by itself."""
+"""``fuzzy-hdc demo``: the main job in one command that ends by itself.
+
+Starts ``hdc_node`` (cylinder model, recording to MCAP), waits for its first state message,
+drives it with a valve-voltage profile for a few seconds, stops it with SIGINT, then prints
+the bag's info, plots its alpha-bands and re-simulates it offline.
+"""
 
 from __future__ import annotations
 
 import argparse
 
+PROFILE = "sine:0.4,0.5"
+#: uncertainty floors raised above the model defaults so that the bands show in the plot
+DEMO_PARAMS = {
+    "model": "hdc",
+    "rate_hz": 200.0,
+    "choice": "floor",
+    "uncertainty_floor_position": 0.002,
+    "uncertainty_floor_velocity": 0.01,
+    "uncertainty_floor_pressure_a": 2.0e5,
+    "uncertainty_floor_pressure_b": 2.0e5,
+}
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", default="out/demo", help="directory for the results")
+    p.add_argument("--profile", default=PROFILE, help=f"U profile (default {PROFILE})")
+    p.add_argument("-d", "--duration", type=float, default=6.0, help="seconds of driving (6)")
+    p.add_argument(
+        "--start-timeout",
+        type=float,
+        default=300.0,
+        help="seconds to wait for the node's first message (JIT compile; 300)",
+    )
+
+
+def _wait_first_state(stop, timeout: float) -> bool:
+    """Spin until a ``position`` message arrives (the node has compiled and ticks)."""
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64MultiArray
+
+    from fuzzy_hdc_ros.bag.ros import ros_context
+
+    got = []
+    with ros_context("fuzzy_hdc_demo_wait") as (ctx, node):
+        node.create_subscription(Float64MultiArray, "position", got.append, 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        end = time.monotonic() + timeout
+        while not got and not stop() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.1)
+        ex.shutdown(timeout_sec=0.5)
+    return bool(got)
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+    import random
+    import signal
+    import subprocess
+    import sys
+    import time
     from pathlib import Path
 
-    from fuzzy_hdc_ros.paper import reproduce
+    from fuzzy_hdc_ros.bag.info import format_info
+    from fuzzy_hdc_ros.bag.reader import BagReader
+    from fuzzy_hdc_ros.cli.main import main as cli
+    from fuzzy_hdc_ros.errors import FuzzyHdcError
+    from fuzzy_hdc_ros.resimulate import resimulate
 
     out = Path(args.output)
-    paths = reproduce(out / "figures")
-    print(f"demo: reproduced the seed paper's experiments: {len(paths)} files in {out}/figures")
+    out.mkdir(parents=True, exist_ok=True)
+    bag, png = out / "demo.mcap", out / "demo.png"
+    bag.unlink(missing_ok=True)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 200)))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    ros_args = [
+        a for k, v in {**DEMO_PARAMS, "record_path": str(bag)}.items() for a in ("-p", f"{k}:={v}")
+    ]
+    cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args", *ros_args]
+    print(f"demo: starting hdc_node (domain {os.environ['ROS_DOMAIN_ID']}), recording to {bag}")
+    node = subprocess.Popen(cmd)
+    try:
+        if not _wait_first_state(lambda: node.poll() is not None, args.start_timeout):
+            raise FuzzyHdcError("hdc_node published no state (see its log above)")
+        print(
+            f"demo: node is up; driving valve_voltage with {args.profile} for {args.duration:g} s"
+        )
+        rc = cli(
+            [
+                "command",
+                args.profile,
+                "-d",
+                str(args.duration),
+                "-r",
+                "50",
+                "-w",
+                "1",
+                "--final",
+                "0",
+                "-q",
+            ]
+        )
+        if rc != 0:
+            raise FuzzyHdcError("could not publish the valve-voltage profile")
+        time.sleep(0.5)
+    finally:
+        if node.poll() is None:
+            node.send_signal(signal.SIGINT)
+            try:
+                node.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                node.kill()
+                node.wait()
+    if node.returncode != 0:
+        raise FuzzyHdcError(f"hdc_node exited with code {node.returncode}")
+    print("demo: hdc_node stopped cleanly (SIGINT, exit code 0)\n")
+    with BagReader(bag) as reader:
+        print(format_info(reader, str(bag)))
+    cli(["plot", str(bag), "-o", str(png)])
+    res = resimulate(bag)
+    print(
+        f"demo: offline re-simulation of {res.ticks} recorded ticks reproduces "
+        f"{res.compared} bounds messages with max |difference| = {res.max_abs_diff:.3g}"
+    )
+    print(f"demo: results in {out}/ (demo.mcap, demo.png)")
     return 0

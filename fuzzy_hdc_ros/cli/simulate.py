@@ -79,7 +79,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_SAMPLE_PERIOD,
         help="output interval in s, rounded to whole steps (0.01)",
     )
-    p.add_argument("-o", "--output", help="write the table (.csv)")
+    p.add_argument("-o", "--output", help="write the table (.csv) or a bag (.mcap)")
     p.add_argument("--plot", help="write the alpha-band plot (.png)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
 
@@ -152,12 +152,18 @@ def run(args: argparse.Namespace) -> int:
 
     if not (math.isfinite(args.sample_period) and args.sample_period > 0):
         raise InvalidInputError(f"--sample-period must be > 0, got {args.sample_period}")
+    if args.output and not args.output.endswith((".csv", ".mcap")):
+        raise InvalidInputError(f"output must end in .csv or .mcap, got {args.output!r}")
+    if args.input.endswith(".mcap"):
+        return _resimulate(args)
     stepper, inputs = build(args)
     every = max(1, round(args.sample_period / stepper.dt))
     sol = simulate(stepper, args.t_end, inputs, every, progress=not args.quiet)
-    if args.output:
-        if not args.output.endswith(".csv"):
-            raise InvalidInputError(f"output must end in .csv, got {args.output!r}")
+    if args.output and args.output.endswith(".mcap"):
+        from fuzzy_hdc_ros.output import write_bag
+
+        write_bag(sol, inputs, args.output)
+    elif args.output:
         write_csv(sol, args.output)
     if args.plot:
         title = f"{stepper.model.name}, rule {stepper.rule.name}, K={stepper.x.shape[1]}"
@@ -172,4 +178,24 @@ def run(args: argparse.Namespace) -> int:
     for target in (args.output, args.plot):
         if target:
             print(f"wrote {target}", file=sys.stderr)
+    return 0
+
+
+def _resimulate(args: argparse.Namespace) -> int:
+    """``--input FILE.mcap``: the node's recorded ticks again, compared with its bounds."""
+    from fuzzy_hdc_ros.output import plot_solution, write_csv
+    from fuzzy_hdc_ros.resimulate import as_solution, resimulate
+
+    res = resimulate(args.input)
+    sol = as_solution(res)
+    if args.output:
+        if not args.output.endswith(".csv"):
+            raise InvalidInputError("with --input FILE.mcap the output must be a .csv")
+        write_csv(sol, args.output)
+    if args.plot:
+        plot_solution(sol, args.plot, title=f"{res.model}: re-simulated {args.input}")
+    print(
+        f"re-simulated {res.ticks} ticks of {args.input}: {res.compared} recorded bounds "
+        f"messages, max |difference| = {res.max_abs_diff:.3g}"
+    )
     return 0

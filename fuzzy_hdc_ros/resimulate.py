@@ -1,0 +1,106 @@
+"""Re-simulation of a node recording: the recorded applied inputs, tick by tick, through the
+same stepper the node built; the result is compared with the recorded bounds."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fuzzy_hdc_ros.errors import InvalidInputError
+
+#: bag topics by their last name component
+CONFIG, VOLTAGE, FORCE = "model_config", "applied_valve_voltage", "applied_disturbance_force"
+
+
+@dataclass
+class Resimulation:
+    """Re-simulated states at the recorded bounds messages, and how far they are off."""
+
+    model: str
+    state_names: tuple[str, ...]
+    levels: np.ndarray
+    t: list[float] = field(default_factory=list)  # model time of each compared tick, s
+    x: list[np.ndarray] = field(default_factory=list)  # (n, K, 2) per compared tick
+    ticks: int = 0
+    compared: int = 0
+    max_abs_diff: float = 0.0
+
+
+def _by_last_name(topics) -> dict[str, str]:
+    return {name.rsplit("/", 1)[-1]: name for name in topics}
+
+
+def resimulate(path: str | Path) -> Resimulation:
+    """Replay the applied U (and F_d) of a bag written by ``hdc_node`` with ``record_path``."""
+    from fuzzy_hdc_ros.bag.reader import BagReader
+    from fuzzy_hdc_ros.models import registry
+    from fuzzy_hdc_ros.node import config as configs
+    from fuzzy_hdc_ros.node.spec import all_specs
+
+    with BagReader(path) as reader:
+        names = _by_last_name(reader.topics)
+        if CONFIG not in names or VOLTAGE not in names:
+            raise InvalidInputError(
+                f"{path}: not a hdc_node recording (needs the topics {CONFIG} and {VOLTAGE})"
+            )
+        first = json.loads(next(reader.messages([names[CONFIG]])).msg.data)
+        model = registry.get(first["model"])
+        specs = all_specs(model)
+        bounds = {names[s]: i for i, s in enumerate(model.state_names) if s in names}
+        force = names.get(FORCE)
+        n_in = len(model.inputs)
+        res = Resimulation(model.name, model.state_names, np.array([]))
+        st, inputs, substeps = None, [], 0
+        wanted = [names[CONFIG], names[VOLTAGE], *bounds, *([force] if force else [])]
+        for m in reader.messages(wanted):
+            if m.topic == names[CONFIG]:
+                desc = json.loads(m.msg.data)
+                cfg = configs.build(model, specs, desc["parameters"])
+                if desc["event"] in ("start", "reset") or st is None:
+                    st = cfg.make_stepper()
+                else:  # live parameter change: same state, same model time
+                    new = cfg.make_stepper(st.x)
+                    new.step_index = st.step_index
+                    st = new
+                substeps, res.levels = cfg.substeps, st.levels
+            elif m.topic == names[VOLTAGE]:
+                inputs = [m.msg.data]
+            elif m.topic == force:
+                inputs.append(m.msg.data)
+            else:
+                got = np.asarray(m.msg.data).reshape(st.x.shape[1:])
+                i = bounds[m.topic]
+                if i == 0:
+                    res.t.append(st.t)
+                    res.x.append(st.x.copy())
+                res.compared += 1
+                res.max_abs_diff = max(res.max_abs_diff, float(np.abs(got - st.x[i]).max()))
+                continue
+            tick_done = m.topic == force or force is None or n_in == 1
+            if st is not None and tick_done:
+                err = st.advance_held(substeps, inputs + [0.0] * (n_in - len(inputs)))
+                if err is not None:
+                    raise err
+                res.ticks += 1
+    if res.ticks == 0:
+        raise InvalidInputError(f"{path}: the recording has no ticks")
+    return res
+
+
+def as_solution(res: Resimulation):
+    """The re-simulated samples as a :class:`~fuzzy_hdc_ros.solver.integrate.Solution`."""
+    from fuzzy_hdc_ros.solver.integrate import Solution
+
+    x = np.array(res.x)
+    n = len(res.state_names)
+    return Solution(
+        np.array(res.t),
+        x,
+        np.full((len(x), n), -1, dtype=np.int8),
+        np.zeros((n, 3), dtype=np.int64),
+        res.levels,
+        res.state_names,
+    )

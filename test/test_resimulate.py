@@ -1,0 +1,120 @@
+"""Re-simulation of node recordings (``simulate --input FILE.mcap``), offline bags
+(``simulate -o FILE.mcap``) read back by an independent decoder, and the demo end to end."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from node_helpers import Graph
+from std_msgs.msg import Float64, Float64MultiArray
+
+from fuzzy_hdc_ros.cli.main import main
+from fuzzy_hdc_ros.output import read_csv
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _record(tmp_path: Path, overrides: dict, commands: list[tuple[str, float]]) -> Path:
+    bag = tmp_path / "node.mcap"
+    g = Graph({**overrides, "record_path": str(bag)})
+    try:
+        pos = g.listen("position", Float64MultiArray)
+        pubs = {}
+        for topic, value in commands:
+            pubs.setdefault(topic, g.publisher(Float64, topic)).publish(Float64(data=value))
+            n = len(pos)
+            g.spin_until(lambda n=n: len(pos) >= n + 4)
+    finally:
+        g.close()
+    return bag
+
+
+def test_simulate_input_bag_reproduces_the_recorded_hdc_bounds(tmp_path, capsys):
+    over = {"model": "hdc", "rate_hz": 200.0, "alpha_levels": 4, "publish_every": 2}
+    cmds = [("valve_voltage", 0.5), ("disturbance_force", 200.0), ("valve_voltage", -0.8)]
+    bag = _record(tmp_path, over, cmds)
+    out = tmp_path / "re.csv"
+    assert main(["simulate", "--input", str(bag), "-o", str(out)]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "max |difference| = 0" in line, line
+    header, data = read_csv(out)
+    assert header[1] == "position_lower_0" and header[-1] == "pressure_b_upper_3"
+    assert len(data) >= 6
+    # the re-simulated rows are the recorded bounds, decoded by rosbags (independent reader)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic.endswith("/position")]
+        rec = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages(conns)]
+    np.testing.assert_array_equal(np.array(rec), data[:, 1:9])
+
+
+def test_simulate_output_bag_is_read_back_by_mcap_ros2(tmp_path):
+    from mcap_ros2.reader import read_ros2_messages
+
+    bag = tmp_path / "off.mcap"
+    assert (
+        main(
+            [
+                "simulate",
+                "-K",
+                "3",
+                "--dt",
+                "1e-4",
+                "--t-end",
+                "1",
+                "--init",
+                "position=-0.1,0,0,0.1",
+                "-o",
+                str(bag),
+                "-q",
+            ]
+        )
+        == 0
+    )
+    csv = tmp_path / "off.csv"
+    assert (
+        main(
+            [
+                "simulate",
+                "-K",
+                "3",
+                "--dt",
+                "1e-4",
+                "--t-end",
+                "1",
+                "--init",
+                "position=-0.1,0,0,0.1",
+                "-o",
+                str(csv),
+                "-q",
+            ]
+        )
+        == 0
+    )
+    _, table = read_csv(csv)
+    got = {"/position": [], "/velocity": [], "/applied_valve_voltage": []}
+    for m in read_ros2_messages(str(bag)):
+        if m.channel.topic in got:
+            got[m.channel.topic].append(m.ros_msg.data)
+        if m.channel.topic == "/position":
+            assert [d.label for d in m.ros_msg.layout.dim] == ["alpha", "bound"]
+            assert [d.size for d in m.ros_msg.layout.dim] == [3, 2]
+    np.testing.assert_array_equal(np.array(got["/position"]), table[:, 1:7])
+    np.testing.assert_array_equal(np.array(got["/velocity"]), table[:, 7:13])
+    np.testing.assert_allclose(got["/applied_valve_voltage"], np.sin(table[:, 0]), atol=1e-12)
+
+
+def test_demo_runs_end_to_end(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzy_hdc_ros.cli.main", "demo", "-o", str(tmp_path), "-d", "2"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=REPO,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "stopped cleanly" in proc.stdout and "Topic information" in proc.stdout
+    assert "max |difference| = 0" in proc.stdout
+    assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"

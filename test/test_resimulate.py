@@ -53,46 +53,11 @@ def test_simulate_input_bag_reproduces_the_recorded_hdc_bounds(tmp_path, capsys)
 def test_simulate_output_bag_is_read_back_by_mcap_ros2(tmp_path):
     from mcap_ros2.reader import read_ros2_messages
 
-    bag = tmp_path / "off.mcap"
-    assert (
-        main(
-            [
-                "simulate",
-                "-K",
-                "3",
-                "--dt",
-                "1e-4",
-                "--t-end",
-                "1",
-                "--init",
-                "position=-0.1,0,0,0.1",
-                "-o",
-                str(bag),
-                "-q",
-            ]
-        )
-        == 0
-    )
-    csv = tmp_path / "off.csv"
-    assert (
-        main(
-            [
-                "simulate",
-                "-K",
-                "3",
-                "--dt",
-                "1e-4",
-                "--t-end",
-                "1",
-                "--init",
-                "position=-0.1,0,0,0.1",
-                "-o",
-                str(csv),
-                "-q",
-            ]
-        )
-        == 0
-    )
+    bag, csv = tmp_path / "off.mcap", tmp_path / "off.csv"
+    run = ["simulate", "-K", "3", "--dt", "1e-4", "--t-end", "1", "--init",
+           "position=-0.1,0,0,0.1", "-q", "-o"]  # fmt: skip
+    assert main([*run, str(bag)]) == 0
+    assert main([*run, str(csv)]) == 0
     _, table = read_csv(csv)
     got = {"/position": [], "/velocity": [], "/applied_valve_voltage": []}
     for m in read_ros2_messages(str(bag)):

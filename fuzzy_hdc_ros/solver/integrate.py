@@ -135,58 +135,24 @@ class Stepper:
     ) -> DivergenceError | None:
         """Run n_steps; on divergence the state stays at the last finite value."""
         kinds, spar = pack(list(signals))
-        status, done, bad = integrate(
-            self.model.rhs,
-            self.rule.code,
-            self.rule.func,
-            self.model.post,
-            self.x,
-            self.t,
-            self.dt,
-            int(n_steps),
-            kinds,
-            spar,
-            self._packed,
-            self.cparams,
-            self._method,
-            self._fallback,
-            self._order,
-            int(sample_every),
-            self._none_s if samples is None else samples,
-            self._none_b if branches is None else branches,
-            self.counts,
-            self._work,
-            np.zeros(len(kinds)),
+        return self._run(
+            n_steps, kinds, spar, sample_every, samples, branches, np.zeros(len(kinds))
         )
-        return self._finish(status, done, bad)
 
     def advance_held(self, n_steps: int, values: Sequence[float]) -> DivergenceError | None:
         """Run n_steps with the inputs held constant (zero-order hold, e.g. one node tick)."""
-        held = self._held
-        held[:, 0] = values
+        self._held[:, 0] = values
+        return self._run(n_steps, self._held_kinds, self._held, 0, None, None, self._inputs)
+
+    def _run(self, n_steps, kinds, spar, sample_every, samples, branches, inputs):
         status, done, bad = integrate(
-            self.model.rhs,
-            self.rule.code,
-            self.rule.func,
-            self.model.post,
-            self.x,
-            self.t,
-            self.dt,
-            int(n_steps),
-            self._held_kinds,
-            held,
-            self._packed,
-            self.cparams,
-            self._method,
-            self._fallback,
-            self._order,
-            0,
-            self._none_s,
-            self._none_b,
-            self.counts,
-            self._work,
-            self._inputs,
-        )
+            self.model.rhs, self.rule.code, self.rule.func, self.model.post,
+            self.x, self.t, self.dt, int(n_steps), kinds, spar, self._packed, self.cparams,
+            self._method, self._fallback, self._order, int(sample_every),
+            self._none_s if samples is None else samples,
+            self._none_b if branches is None else branches,
+            self.counts, self._work, inputs,
+        )  # fmt: skip
         return self._finish(status, done, bad)
 
     def _finish(self, status: int, done: int, bad: int) -> DivergenceError | None:

@@ -14,18 +14,12 @@ from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.models.hdc import HdcParams, balance_pressures, check_initial, default_initial
 from fuzzy_hdc_ros.signals import constant, parse
 from fuzzy_hdc_ros.solver import choice
-from fuzzy_hdc_ros.solver.integrate import Stepper, initial_state, simulate
+from fuzzy_hdc_ros.solver.integrate import Stepper, initial_state
+from fuzzy_hdc_ros.studies.hdc_common import run_hdc as run
+from fuzzy_hdc_ros.studies.hdc_common import steady_speed
 
 MODEL = registry.get("hdc")
 CRISP = {"eps": 0.0, "valve_eps": 0.0}
-
-
-def run(params, x0, u, fd="const:0", t_end=0.05, dt=1e-5, method="semi-implicit", k=3,
-        rule="floor", every=1, fallback=None):  # fmt: skip
-    x = initial_state(MODEL, k, x0)
-    cp = choice.pack_params(MODEL.state_names, MODEL.default_floors, MODEL.default_v_small)
-    st = Stepper(MODEL, params, x, dt, choice.get(rule), cp, method, fallback)
-    return simulate(st, t_end, [parse(u) if isinstance(u, str) else u, parse(fd)], every)
 
 
 # ---- an independent crisp model: plain Python floats, the same equations -------------------
@@ -125,40 +119,6 @@ def test_crisp_limit_matches_plain_model(method, start):
         assert ref[:, 0].max() == HdcParams().stroke  # the case does hit the stop
     scale = np.array([0.2, 0.5, 1e7, 1e7])
     np.testing.assert_allclose(results[0] / scale, ref / scale, rtol=0, atol=1e-10)
-
-
-def bisect(f, lo, hi, tol=1e-14):
-    flo = f(lo)
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        if (fm > 0) == (flo > 0):
-            lo, flo = mid, fm
-        else:
-            hi = mid
-        if abs(hi - lo) < tol:
-            break
-    return 0.5 * (lo + hi)
-
-
-def steady_speed(p: HdcParams, u: float) -> float:
-    """Orifice equations and force balance at constant speed, no load, exact sqrt:
-    extension: p0 - pA = (A_A v / (G u))^2, pB - pt = (A_B v / (G u))^2;
-    retraction: pA - pt = (A_A v / (G u))^2, p0 - pB = (A_B v / (G u))^2."""
-    aa, ab, g = p.piston_area_a, p.piston_area_a / p.area_ratio, p.valve_flow_gain
-    p0, pt = p.supply_pressure, p.tank_pressure
-    u = min(max(u, -1.0), 1.0)
-
-    def net_force(v):
-        da, db = (aa * v / (g * u)) ** 2, (ab * v / (g * u)) ** 2
-        pa, pb = (p0 - da, pt + db) if u > 0 else (pt + da, p0 - db)
-        ff = p.viscous_friction * v + math.copysign(1.0, v) * (
-            p.coulomb_friction + p.stiction_friction * math.exp(-abs(v) / p.stribeck_velocity)
-        )
-        return aa * pa - ab * pb - ff
-
-    vmax = g * abs(u) * math.sqrt(p0 - pt) / ab * math.copysign(1.0, u)
-    return bisect(net_force, 1e-9 * math.copysign(1.0, u), vmax)
 
 
 @pytest.mark.parametrize("u", [0.5, 1.0, 1.7, -0.4])

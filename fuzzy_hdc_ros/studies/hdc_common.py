@@ -90,7 +90,16 @@ def steady_speed(p: HdcParams, u: float, load: float = 0.0) -> float:
 
     s = math.copysign(1.0, u)
     vmax = p.valve_flow_gain * abs(u) * math.sqrt(p.supply_pressure - p.tank_pressure) / ab * s
-    return bisect(net_force, 1e-9 * s, vmax)
+    # the fastest root: the net force is not monotone in v (Stribeck), so near stall the
+    # force at 0+ may be negative too; scan down from vmax for the first sign change
+    n = 4000
+    hi = vmax
+    for i in range(n - 1, -1, -1):
+        lo = vmax * (i / n) if i > 0 else 1e-9 * s
+        if (net_force(lo) > 0) != (net_force(hi) > 0):
+            return bisect(net_force, lo, hi)
+        hi = lo
+    raise ValueError(f"no steady speed at u = {u}, load = {load} N (stall)")
 
 
 def stall_load(p: HdcParams, u: float, drop_a: float) -> float:

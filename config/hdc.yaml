@@ -31,7 +31,7 @@ fuzzy_hdc:
     stiction_friction: 65.0     # N, F_s
     stribeck_velocity: 0.0174   # m/s, alpha
     # additions to the paper (docs/HDC.md)
-    sqrt_regularization: 1.0e+3  # Pa, R(x) linear below this pressure drop; 0 = exact sqrt
+    sqrt_regularization: 1.0e+3  # Pa, R(x) linear below this drop; 0 = exact sqrt (study: HDC.md)
     cavitation_pressure: 1.0e+4  # Pa absolute, floor of both chamber pressures
 
     # thresholds of the choice rules (support widths, state units)

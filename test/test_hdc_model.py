@@ -16,7 +16,7 @@ from fuzzy_hdc_ros.signals import constant, parse
 from fuzzy_hdc_ros.solver import choice
 from fuzzy_hdc_ros.solver.integrate import Stepper, initial_state
 from fuzzy_hdc_ros.studies.hdc_common import run_hdc as run
-from fuzzy_hdc_ros.studies.hdc_common import steady_speed
+from fuzzy_hdc_ros.studies.hdc_common import stall_load, steady_pressures, steady_speed
 
 MODEL = registry.get("hdc")
 CRISP = {"eps": 0.0, "valve_eps": 0.0}
@@ -134,6 +134,21 @@ def test_steady_speed_matches_orifice_and_force_balance(u):
     assert 0.0 < sol.core_mid("position")[-1] < p.stroke  # still moving freely
     if u > 1:
         assert abs(v_ref - steady_speed(p, 1.0)) < 1e-12  # saturation |U| <= 1
+
+
+@pytest.mark.parametrize("drop", [1e5, 3e4])
+def test_near_stall_steady_state_is_kept(drop):
+    """Near stall (load with the exact-sqrt drop p0 - pA = drop): the analytic speed solves
+    the orifice/force balance, and the crisp exact-sqrt model started there stays there."""
+    p = HdcParams(sqrt_regularization=0.0, **CRISP)
+    load = stall_load(p, 1.0, drop)
+    v = steady_speed(p, 1.0, load)
+    assert v == pytest.approx(p.valve_flow_gain * math.sqrt(drop) / p.piston_area_a, rel=1e-9)
+    pa, pb = steady_pressures(p, 1.0, v)
+    x0 = {"position": 0.03, "velocity": v, "pressure_a": pa, "pressure_b": pb}
+    sol = run(p, x0, constant(1.0), f"const:{load!r}", t_end=0.1, k=2, every=100)
+    assert sol.failure is None
+    assert np.abs(sol.core_mid("velocity") - v).max() < 1e-6 * v
 
 
 def test_steady_speed_fuzzy_default_core():

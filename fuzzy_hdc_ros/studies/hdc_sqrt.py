@@ -1,6 +1,6 @@
 """Study of the regularization of R(x) = sign(x) sqrt(|x|) near 0 (``sqrt_regularization``).
 
-``python -m fuzzy_hdc_ros.studies.hdc_sqrt`` (about 10 s). For each dp_lin in :data:`DPS`
+``python -m fuzzy_hdc_ros.studies.hdc_sqrt`` (about 6 s). For each dp_lin in :data:`DPS`
 (0 = the paper's exact form) and both integrators at the model's default dt (1e-5 s),
 default parameters otherwise, K = 11, rule ``floor``, default fallback:
 
@@ -10,13 +10,15 @@ default parameters otherwise, K = 11, rule ``floor``, default fallback:
   (dp_lin = 0) with the semi-implicit method at dt = 1e-6 s;
 - ``stops``: U = +1 from y = 0.17 m and U = -1 from y = 0.03 m, 0.15 s each: the piston
   rests at the stop from about 0.07 s with the pressures at p0 and pt, where R is evaluated
-  at 0. ``e_rest``: max |core midpoint - p0 or pt| of both pressures over t >= 0.1 s (Pa),
+  at 0. ``e_crisp``: the crisp model (eps = valve_eps = 0), max |p - p0 or pt| over
+  t >= 0.1 s (Pa); ``e_rest``: the same for both endpoints of the fuzzy core cut;
   ``w_rest``: max pressure support width there (Pa); ``e_stop``: max |core pressure -
   reference| over the whole runs / (p0 - pt), reference as above;
 - steady extension speed at U = 0.5 without load (``e_v``) and at U = 1 near stall, with the
-  load that gives the exact-sqrt pressure drop p0 - pA = 1e5 Pa or 1e4 Pa (``e_v1e5``,
-  ``e_v1e4``; speeds 0.071 and 0.022 m/s): relative error of the core midpoint at the end
-  (0.15 s and 0.3 s) against :func:`~fuzzy_hdc_ros.studies.hdc_common.steady_speed`.
+  load that gives the exact-sqrt pressure drop p0 - pA = 1e5 Pa or 3e4 Pa (``e_v1e5``,
+  ``e_v3e4``; speeds 0.071 and 0.039 m/s, started on the analytic steady state; slower cases
+  stick, static friction exceeding the force margin): relative error of the core midpoint
+  at the end (0.15 s and 0.3 s) against :func:`~fuzzy_hdc_ros.studies.hdc_common.steady_speed`.
 
 ``status`` is ``ok`` when every run stayed finite (no DivergenceError) and every pressure
 support stayed below 2 p0; ``pmax`` is the largest pressure support bound of all runs (MPa).

@@ -22,7 +22,7 @@ def default_initial(model: ModelSpec, params: Any) -> dict[str, Initial]:
 def make_stepper(
     model: str | ModelSpec = "dry_friction",
     k: int = 11,
-    choice: str = "friction",
+    choice: str | None = None,
     dt: float | None = None,
     method: str | None = None,
     params: Mapping[str, float] | None = None,
@@ -34,7 +34,7 @@ def make_stepper(
     """A Stepper at t = 0 with the model's defaults for everything not given."""
     spec = registry.get(model) if isinstance(model, str) else model
     k = check_levels(k)
-    rule = choices.get(choice)
+    rule = choices.get(spec.default_choice if choice is None else choice)
     p = spec.make_params(params)
     init = default_initial(spec, p)
     init.update(initial or {})

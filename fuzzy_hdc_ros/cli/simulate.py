@@ -16,9 +16,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default="dry_friction", help="dry_friction (default) or hdc")
     p.add_argument(
         "--choice",
-        default="friction",
-        help="choice function: hukuhara, core_growth, certain, floor, friction "
-        "(or the paper's number 1..5; default friction)",
+        help="choice function: hukuhara, core_growth, certain, floor, friction (or the "
+        "paper's number 1..5); default: the model's (friction for dry_friction, floor for hdc)",
     )
     p.add_argument("-K", "--levels", type=int, default=11, help="alpha levels K >= 2 (11)")
     p.add_argument("--dt", type=float, help="integration step in s (model default)")

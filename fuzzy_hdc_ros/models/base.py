@@ -59,6 +59,7 @@ class ModelSpec:
     update_order: tuple[int, ...]
     default_floors: Mapping[str, float] = field(default_factory=dict)
     default_v_small: float = 0.0
+    default_choice: str = "floor"
     default_dt: float = 1e-3
     default_method: str = "explicit"
     default_fallback: str = "hukuhara"

@@ -84,6 +84,7 @@ MODEL = ModelSpec(
     update_order=(1, 0),
     default_floors={"position": 0.05, "velocity": 0.05},
     default_v_small=0.05,
+    default_choice="friction",
     default_dt=1e-5,
 )
 

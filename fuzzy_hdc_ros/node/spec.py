@@ -24,9 +24,6 @@ from fuzzy_hdc_ros.solver import choice as choices
 LIVE, RESET, RESTART = "live", "reset", "restart"
 BIG = sys.float_info.max
 
-#: the choice function each model starts with
-DEFAULT_CHOICE = {"dry_friction": "friction"}
-
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -110,7 +107,7 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
         ),
         ParamSpec(
             "choice",
-            DEFAULT_CHOICE.get(model.name, "floor"),
+            model.default_choice,
             "str",
             "choice function (Euler branch rule): "
             + ", ".join(choices.names())

@@ -12,7 +12,7 @@ from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.fuzzy.number import trapezoid_cuts
 from fuzzy_hdc_ros.models.base import ModelSpec
-from fuzzy_hdc_ros.signals import Signal, pack
+from fuzzy_hdc_ros.signals import N_PARAMS, Signal, pack
 from fuzzy_hdc_ros.solver import choice as choices
 from fuzzy_hdc_ros.solver.kernel import (
     DIVERGED,
@@ -65,8 +65,12 @@ class Solution:
 
     t: np.ndarray
     x: np.ndarray
-    branches: np.ndarray  # (S, n) branch of the step ending at t[s]; -1 for the initial row
-    counts: np.ndarray  # (n, 3): branch (i), branch (ii), (ii) wanted but missing
+    #: (S, n) branch of the step ending at t[s]: 0 (i), 1 (ii), 2 (ii) by the g-difference
+    #: fallback; -1 for the initial row
+    branches: np.ndarray
+    #: (n, 3): steps on branch (i), on branch (ii) (g-difference included), (ii) chosen but
+    #: not existing (fallbacks)
+    counts: np.ndarray
     levels: np.ndarray
     state_names: tuple[str, ...]
     failure: DivergenceError | None = None
@@ -119,7 +123,7 @@ class Stepper:
         n_in = len(self.model.inputs)
         self._inputs = np.zeros(n_in)
         self._held_kinds = np.zeros(n_in, dtype=np.int64)  # all CONST
-        self._held = np.zeros((n_in, 5))
+        self._held = np.zeros((n_in, N_PARAMS))
 
     @property
     def t(self) -> float:

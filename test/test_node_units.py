@@ -91,6 +91,8 @@ def test_command_rejects_clamps_and_times_out():
     assert c.accept(3.0, 0) and c.value == 1.0 and c.clamped == 1
     assert c.accept(-0.25, 0) and c.current(int(0.4e9)) == -0.25
     assert c.current(int(0.6e9)) == 0.0 and c.timeouts == 1 and c.timed_out
+    assert c.accept(0.5, int(10e9)) and c.current(int(1e9)) == 0.5  # clock jumped back
+    assert c.current(int(1.4e9)) == 0.5 and c.current(int(1.6e9)) == 0.0
 
 
 def _same(data: bytes, msg) -> None:

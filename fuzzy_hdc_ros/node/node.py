@@ -17,9 +17,11 @@ import time
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -41,6 +43,8 @@ from fuzzy_hdc_ros.node.spec import LIVE, RESET, all_specs
 from fuzzy_hdc_ros.node.timing import Pacer
 
 NODE_NAME = "fuzzy_hdc"
+#: parameters rclpy declares and handles itself
+ROS_OWNED = frozenset({"use_sim_time"})
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
 )
@@ -81,6 +85,17 @@ class HdcNode(Node):
         self.total_ticks = 0
         self._lock = threading.RLock()
         self._stop = threading.Event()
+        self._wake = threading.Event()  # set on every /clock update (use_sim_time)
+        self._sim_active = self.get_clock().ros_time_is_active
+        self._clock_switched = False
+        self._jump = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=Duration(nanoseconds=1),
+                min_backward=Duration(nanoseconds=-1),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_clock_jump,
+        )
         self._create_interfaces()
         self._recorder = self._open_recorder()
         self._start_run(event="start")
@@ -172,6 +187,15 @@ class HdcNode(Node):
             return sim0 + int((time.monotonic_ns() - steady0) * self._rtf)
         return self.get_clock().now().nanoseconds
 
+    def _on_clock_jump(self, jump: Any) -> None:
+        """Every /clock update (use_sim_time) wakes the tick thread; switching between wall
+        and sim time re-bases the schedule. Runs inside the clock update: takes no lock."""
+        change = jump["clock_change"] if isinstance(jump, dict) else jump.clock_change
+        if change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+            self._sim_active = change == ClockChange.ROS_TIME_ACTIVATED
+            self._clock_switched = True
+        self._wake.set()
+
     # ------------------------------------------------------------------ inputs
     def _on_u(self, data: bytes) -> None:
         now = self._now_ns()
@@ -206,7 +230,10 @@ class HdcNode(Node):
                     self.fault = f"internal error in a tick: {exc!r}; model held until ~/reset"
                     self.get_logger().error(self.fault)
                 wait = self._wait_s()
-            if wait > 0:
+            if self._sim_active:  # sim time: wake on the next /clock update at the latest
+                self._wake.wait(wait)
+                self._wake.clear()
+            elif wait > 0:
                 time.sleep(wait)
 
     def _wait_s(self) -> float:
@@ -223,12 +250,23 @@ class HdcNode(Node):
         if self.paused or self.fault is not None:
             return
         now = self._now_ns()
-        for _ in range(self.pacer.plan(now)):
-            if not self._tick(now):
+        if now == 0:  # use_sim_time and no /clock yet: the schedule starts with the clock
+            return
+        if self._clock_switched:  # use_sim_time changed: restart the schedule on the new clock
+            self._clock_switched = False
+            self.pacer.start_ns = None
+            for c in (self.u_cmd, self.f_cmd):
+                c.last_ns = None if c.last_ns is None else now
+        p = self.pacer
+        n = p.plan(now)
+        first = p.slots - n  # schedule slot before the first tick of this batch
+        for i in range(n):
+            if not self._tick(now, first + i + 1):
                 break
 
-    def _tick(self, now: int) -> bool:
-        """One tick: inputs held for ``substeps`` steps, then publish. False on divergence."""
+    def _tick(self, now: int, slot: int) -> bool:
+        """One tick (ending at schedule ``slot``): inputs held for ``substeps`` steps, then
+        publish. False on divergence."""
         st = self.stepper
         u = self.u_cmd.current(now)
         inputs = self._inputs
@@ -242,8 +280,17 @@ class HdcNode(Node):
             return False
         self.ticks += 1
         self.total_ticks += 1
-        t = self._now_ns()
         rec = self._recorder
+        if self._clock_pub is not None:
+            # the node is the time source: /clock first, then everything stamped with it
+            p = self.pacer
+            t = int(p.start_ns + slot * p.period_ns)
+            msg = layout.clock(t // 1_000_000_000, t % 1_000_000_000)
+            self._clock_pub.publish(msg)
+            if rec is not None:
+                rec.write(self._clock_pub.topic_name, msg, t)
+        else:
+            t = self._now_ns()
         msg = layout.float64(u)
         self._u_pub.publish(msg)
         if rec is not None:
@@ -255,12 +302,6 @@ class HdcNode(Node):
                 rec.write(self._f_pub.topic_name, msg, t)
         if self.ticks % self._publish_every == 0:
             self._publish_state(t, rec)
-        if self._clock_pub is not None:
-            stamp = int(self.pacer.start_ns + self.pacer.slots * self.pacer.period_ns)
-            msg = layout.clock(stamp // 1_000_000_000, stamp % 1_000_000_000)
-            self._clock_pub.publish(msg)
-            if rec is not None:
-                rec.write(self._clock_pub.topic_name, msg, t)
         return True
 
     def _publish_state(self, t: int, rec: Recorder | None) -> None:
@@ -316,7 +357,7 @@ class HdcNode(Node):
                 response.message = f"paused at model time {self.stepper.t:.6g} s"
             elif not request.data and self.paused:
                 self.paused = False
-                self.pacer.rebase(self._now_ns())
+                self.pacer.start_ns = None  # the next tick re-bases the schedule (no burst)
                 response.message = f"resumed at model time {self.stepper.t:.6g} s"
             else:
                 response.message = "paused" if self.paused else "running"
@@ -334,7 +375,11 @@ class HdcNode(Node):
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         with self._lock:
             try:
-                changes = {p.name: value_of(p) for p in params}
+                # use_sim_time is rclpy's (its TimeSource switches the clock; the jump
+                # callback then re-bases the schedule)
+                changes = {p.name: value_of(p) for p in params if p.name not in ROS_OWNED}
+                if not changes:
+                    return SetParametersResult(successful=True)
                 unknown = [n for n in changes if n not in self._apply]
                 if unknown:
                     return SetParametersResult(
@@ -463,15 +508,21 @@ class HdcNode(Node):
             message,
             values,
         )
-        msg = diag.array(self.get_clock().now().to_msg(), [st])
+        now = self._now_ns()
+        stamp = TimeMsg(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
+        msg = diag.array(stamp, [st])
         self._diag_pub.publish(msg)
         if rec is not None:
-            rec.write(self._diag_pub.topic_name, serialize_message(msg), self._now_ns())
+            rec.write(self._diag_pub.topic_name, serialize_message(msg), now)
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
         """Stop the tick thread and finalize the bag (idempotent); call before destroy_node."""
         self._stop.set()
+        self._wake.set()
+        if self._jump is not None:
+            self._jump.unregister()
+            self._jump = None
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(timeout=5.0)
         if self._recorder is not None:

@@ -43,6 +43,8 @@ class CommandInput:
         """The value to apply now (0 after the timeout, and before the first command)."""
         if self.last_ns is None:
             return 0.0
+        if now_ns < self.last_ns:  # the clock jumped back (a restarted simulation)
+            self.last_ns = now_ns
         if self.timeout > 0 and (now_ns - self.last_ns) * 1e-9 > self.timeout:
             if not self.timed_out:
                 self.timed_out = True

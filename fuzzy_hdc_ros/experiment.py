@@ -38,6 +38,8 @@ def make_stepper(
     p = spec.make_params(params)
     init = default_initial(spec, p)
     init.update(initial or {})
+    if spec.check_initial is not None:
+        spec.check_initial(p, init)
     cparams = choices.pack_params(
         spec.state_names,
         {**spec.default_floors, **(floors or {})},

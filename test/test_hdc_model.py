@@ -349,6 +349,21 @@ def test_unknown_parameter_and_bad_initial_state():
             check_initial(p, bad)
 
 
+def test_make_stepper_checks_the_initial_state_through_the_model_spec():
+    from fuzzy_hdc_ros import experiment
+
+    assert MODEL.check_initial is check_initial
+    assert registry.get("dry_friction").check_initial is None
+    experiment.make_stepper("hdc", k=3, initial={"position": 0.2})  # the end stop is fine
+    with pytest.raises(InvalidInputError, match="stroke"):
+        experiment.make_stepper("hdc", k=3, initial={"position": 0.25})
+    with pytest.raises(InvalidInputError, match="cavitation"):
+        experiment.make_stepper("hdc", k=3, initial={"pressure_b": 0.0})
+    with pytest.raises(InvalidInputError, match="stroke"):  # a bigger stroke moves the limit
+        experiment.make_stepper("hdc", k=3, params={"stroke": 0.3}, initial={"position": 0.35})
+    experiment.make_stepper("hdc", k=3, params={"stroke": 0.3}, initial={"position": 0.25})
+
+
 def test_default_initial_is_static_balance():
     p = HdcParams()
     x0 = default_initial(p)

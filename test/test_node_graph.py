@@ -264,3 +264,33 @@ def test_hdc_extends_for_positive_and_retracts_for_negative_voltage():
         assert g.spin_until(lambda: _core(pos[-1]) < y1 - 1e-3, 30.0)
     finally:
         g.close()
+
+
+def test_hdc_initial_position_outside_the_stroke_rejected_at_run_time():
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import Trigger
+
+    hdc_or_skip()
+    g = Graph({"model": "hdc", "rate_hz": 100.0, "alpha_levels": 5})
+    try:
+        pos = g.listen("position", Float64MultiArray)
+        assert g.spin_until(lambda: len(pos) >= 2, 30.0)
+
+        def set_(name, value):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+            req = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
+            return g.call(SetParameters, "fuzzy_hdc/set_parameters", req).results[0]
+
+        r = set_("initial_position", 0.5)
+        assert not r.successful and "outside the stroke" in r.reason
+        r = set_("stroke", 0.05)  # would put the (default) initial position outside
+        assert not r.successful and "outside the stroke" in r.reason
+        assert g.node.get_parameter("initial_position").value == pytest.approx(0.1)
+        n = len(pos)
+        assert g.spin_until(lambda: len(pos) >= n + 5)  # still running
+        assert set_("initial_position", 0.15).successful
+        assert g.call(Trigger, "fuzzy_hdc/reset", Trigger.Request()).success
+        assert g.node.stepper.x[0, -1].tolist() == [0.15, 0.15]
+    finally:
+        g.close()

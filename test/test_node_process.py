@@ -158,3 +158,31 @@ def test_hdc_params_file_loads():
         proc.send_signal(signal.SIGINT)
     _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
+
+
+def test_initial_position_outside_the_stroke_exits_2_with_the_reason():
+    from node_helpers import hdc_or_skip
+
+    hdc_or_skip()
+    env = ros_env(random.randint(1, 200))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzy_hdc_ros.node.main",
+            "--ros-args",
+            "-p",
+            "model:=hdc",
+            "-p",
+            "initial_position:=0.5",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if "hdc_node: error" in ln]
+    assert len(lines) == 1, proc.stderr
+    assert "initial position 0.5 m is outside the stroke [0, 0.2] m" in lines[0]
+    assert "Traceback" not in proc.stderr

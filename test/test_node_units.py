@@ -120,3 +120,20 @@ def test_wire_formats_match_rclpy():
         js = JointState(name=[joint], position=[0.1], velocity=[-0.2], effort=[3.0])
         js.header.stamp.sec, js.header.stamp.nanosec = 12, 345
         _same(layout.JointStateTemplate(joint).encode(12, 345, 0.1, -0.2, 3.0), js)
+
+
+def test_initial_state_checked_by_the_model():
+    hdc = registry.get("hdc")
+    specs = all_specs(hdc)
+    vals = {s.name: s.default for s in specs}
+    assert config.build(hdc, specs, vals).x0.shape == (4, 11, 2)
+    for over, word in (
+        ({"initial_position": 0.5}, "outside the stroke"),
+        ({"initial_position": [-0.01, 0.0, 0.0, 0.01]}, "outside the stroke"),
+        ({"initial_pressure_a": 0.0}, "cavitation"),
+        ({"stroke": 0.05}, "outside the stroke"),  # default initial_position 0.1 m
+    ):
+        with pytest.raises(InvalidInputError, match=word) as info:
+            config.build(hdc, specs, {**vals, **over})
+        assert str(info.value).startswith("initial state rejected: ")
+        assert "\n" not in str(info.value)

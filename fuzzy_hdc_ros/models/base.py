@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -48,6 +48,9 @@ class ModelSpec:
     ``rhs`` and ``post`` are numba functions with the RHS/POST signatures of
     :mod:`fuzzy_hdc_ros.solver.signatures`. ``update_order`` is the component order of the
     semi-implicit method. By convention state 0 is the position and state 1 the velocity.
+    ``check_initial(params, values)`` (optional) rejects an initial state outside the
+    model's domain with InvalidInputError; ``values`` maps state names to a crisp value or
+    a trapezoid [a, b, c, d].
     """
 
     name: str
@@ -62,6 +65,7 @@ class ModelSpec:
     default_dt: float = 1e-3
     default_method: str = "explicit"
     default_fallback: str = "hukuhara"
+    check_initial: Callable[[Any, Mapping[str, Any]], None] | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:

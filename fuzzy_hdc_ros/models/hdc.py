@@ -312,4 +312,5 @@ MODEL = ModelSpec(
     # the clamps of post() make cuts degenerate (equal across levels); branch (ii) then fails
     # the nesting test and branch (i) would grow the widths without bound (docs/HDC.md)
     default_fallback="g-difference",
+    check_initial=check_initial,
 )

@@ -108,5 +108,10 @@ def build(model: ModelSpec, specs: list[ParamSpec], values: Mapping[str, Any]) -
     floors = {n: vals[f"uncertainty_floor_{n}"] for n in model.state_names}
     cparams = choices.pack_params(model.state_names, floors, vals["small_velocity"])
     init = {n: _initial(n, vals[f"initial_{n}"]) for n in model.state_names}
+    if model.check_initial is not None:
+        try:
+            model.check_initial(params, init)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"initial state rejected: {exc}") from None
     x0 = initial_state(model, k, init)
     return Config(model, vals, params, k, rule, cparams, n_sub, x0)

@@ -216,6 +216,28 @@ def test_ticks_equal_one_long_run_bitwise():
     np.testing.assert_array_equal(a.x, b.x)
 
 
+@pytest.mark.parametrize(
+    ("model", "rule", "u"),
+    [("dry_friction", "friction", [0.3]), ("hdc", "floor", [0.4, 50.0])],
+)
+def test_fast_tick_call_is_bitwise_the_dispatcher_call(model, rule, u):
+    a = make_stepper(model, 5, rule)
+    b = make_stepper(model, 5, rule)
+    assert a._fast is not None  # the entry point of the cached kernel was found
+    b._fast = None  # the plain numba dispatcher call
+    for _ in range(20):
+        assert a.advance_held(50, u) is None and b.advance_held(50, u) is None
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.counts, b.counts)
+    assert a.step_index == b.step_index == 1000
+    # a replaced state array of another layout is not passed to the unchecked entry point:
+    # the dispatcher rejects it as before
+    a.x = np.asfortranarray(a.x)
+    assert not a._fast_ok()
+    with pytest.raises(TypeError, match="No matching definition"):
+        a.advance_held(1, u)
+
+
 def test_bad_solver_input():
     from fuzzy_hdc_ros.errors import InvalidInputError
 

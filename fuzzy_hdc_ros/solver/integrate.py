@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from fuzzy_hdc_ros.fuzzy.number import trapezoid_cuts
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.signals import Signal, pack
 from fuzzy_hdc_ros.solver import choice as choices
+from fuzzy_hdc_ros.solver import fastcall
 from fuzzy_hdc_ros.solver.kernel import (
     DIVERGED,
     EXPLICIT,
@@ -22,6 +24,7 @@ from fuzzy_hdc_ros.solver.kernel import (
     SEMI_IMPLICIT,
     integrate,
 )
+from fuzzy_hdc_ros.solver.signatures import CHOOSE, POST, RHS
 
 METHODS = {"explicit": EXPLICIT, "semi-implicit": SEMI_IMPLICIT}
 FALLBACKS = {"hukuhara": FALLBACK_I, "g-difference": FALLBACK_G}
@@ -120,6 +123,36 @@ class Stepper:
         self._inputs = np.zeros(n_in)
         self._held_kinds = np.zeros(n_in, dtype=np.int64)  # all CONST
         self._held = np.zeros((n_in, 5))
+        self._fast: Any = None  # (entry point, rhs, choose, post): advance_held's fast call
+        self._fast_checked: tuple = ()
+        entry = fastcall.entry_point(integrate)
+        if entry is not None:
+            try:
+                self._fast = (
+                    entry,
+                    fastcall.FunctionAddress(self.model.rhs, RHS),
+                    fastcall.FunctionAddress(self.rule.func, CHOOSE),
+                    fastcall.FunctionAddress(self.model.post, POST),
+                )
+            except Exception:  # an unusual function object: the dispatcher handles it
+                self._fast = None
+
+    def _fast_ok(self) -> bool:
+        """The arrays the caller may replace still have the kernel's exact types."""
+        key = (id(self.x), id(self.counts), id(self.cparams), id(self._packed))
+        if key != self._fast_checked:
+            ok = (
+                fastcall.is_array(self.x, np.float64, 3)
+                and fastcall.is_array(self.counts, np.int64, 2)
+                and fastcall.is_array(self.cparams, np.float64, 1)
+                and fastcall.is_array(self._packed, np.float64, 1)
+                and self.x.shape == self._work.shape[1:]
+                and self.counts.shape == (self.x.shape[0], 3)
+            )
+            if not ok:
+                return False
+            self._fast_checked = key
+        return True
 
     @property
     def t(self) -> float:
@@ -164,13 +197,18 @@ class Stepper:
         """Run n_steps with the inputs held constant (zero-order hold, e.g. one node tick)."""
         held = self._held
         held[:, 0] = values
-        status, done, bad = integrate(
-            self.model.rhs,
+        fast = self._fast
+        if fast is not None and self._fast_ok():
+            call, rhs, choose, post = fast
+        else:
+            call, rhs, choose, post = integrate, self.model.rhs, self.rule.func, self.model.post
+        status, done, bad = call(
+            rhs,
             self.rule.code,
-            self.rule.func,
-            self.model.post,
+            choose,
+            post,
             self.x,
-            self.t,
+            float(self.t),
             self.dt,
             int(n_steps),
             self._held_kinds,

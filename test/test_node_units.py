@@ -137,3 +137,19 @@ def test_initial_state_checked_by_the_model():
             config.build(hdc, specs, {**vals, **over})
         assert str(info.value).startswith("initial state rejected: ")
         assert "\n" not in str(info.value)
+
+
+def test_joint_effort_is_the_hydraulic_force_for_hdc_and_u_for_dry_friction():
+    from fuzzy_hdc_ros.node.joint import effort_function
+
+    hdc = registry.get("hdc")
+    specs = all_specs(hdc)
+    cfg = config.build(hdc, specs, {s.name: s.default for s in specs})
+    x = cfg.x0.copy()
+    x[2, -1] = [2.0e6, 2.2e6]
+    x[3, -1] = [1.0e6, 1.2e6]
+    p = cfg.params
+    want = p.piston_area_a * 2.1e6 - p.piston_area_b * 1.1e6
+    assert effort_function(hdc, p)(x, np.array([0.3, 0.0])) == pytest.approx(want, rel=1e-12)
+    cfg = config.build(DF, *_values())
+    assert effort_function(DF, cfg.params)(cfg.x0, np.array([0.7])) == 0.7

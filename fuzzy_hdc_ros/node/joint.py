@@ -37,14 +37,17 @@ def effort_function(model: ModelSpec, params: Any) -> Effort:
     names = model.state_names
     if "pressure_a" in names and "pressure_b" in names:
         ia, ib = names.index("pressure_a"), names.index("pressure_b")
-        a_a = _area(params, "A_A", "area_a", "a_a")
-        a_b = _area(params, "A_B", "area_b", "a_b")
+        a_a = _area(params, "piston_area_a", "A_A", "area_a", "a_a")
+        a_b = _area(params, "piston_area_b", "A_B", "area_b", "a_b")
         phi = _area(params, "phi", "area_ratio")
         if a_a is not None and a_b is None and phi:
             a_b = a_a / phi
         if a_a is not None and a_b is not None:
-            aa, ab = a_a, a_b
-            return lambda x, u: (
-                0.5 * (aa * (x[ia, -1, 0] + x[ia, -1, 1]) - ab * (x[ib, -1, 0] + x[ib, -1, 1]))
-            )
+            aa, ab = 0.5 * a_a, 0.5 * a_b
+
+            def effort(x: np.ndarray, u: np.ndarray) -> float:
+                pa, pb = x[ia, -1].tolist(), x[ib, -1].tolist()
+                return aa * (pa[0] + pa[1]) - ab * (pb[0] + pb[1])
+
+            return effort
     return lambda x, u: float(u[0])

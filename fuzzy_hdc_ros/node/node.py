@@ -132,6 +132,13 @@ class HdcNode(Node):
             if self._n_in > 1
             else None
         )
+        self._bounds_out = [_Output(p) for p in self._bounds_pubs]
+        self._u_out = _Output(self._u_pub)
+        self._f_out = _Output(self._f_pub) if self._f_pub is not None else None
+        self._joint_out = _Output(self._joint_pub)
+        self._clock_out = _Output(self._clock_pub) if self._clock_pub is not None else None
+        self._u_topic = self._u_sub.topic_name
+        self._f_topic = self._f_sub.topic_name if self._f_sub is not None else ""
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self._joint = layout.JointStateTemplate(str(self.cfg.values["joint_name"]))
@@ -185,6 +192,8 @@ class HdcNode(Node):
         if self._publish_clock:
             steady0, sim0 = self._sim_ref
             return sim0 + int((time.monotonic_ns() - steady0) * self._rtf)
+        if not self._sim_active:  # the ROS clock without sim time is the system clock
+            return time.time_ns()
         return self.get_clock().now().nanoseconds
 
     def _on_clock_jump(self, jump: Any) -> None:
@@ -206,7 +215,7 @@ class HdcNode(Node):
                 "rejected a non-finite valve_voltage command", throttle_duration_sec=1.0
             )
         if self._recorder is not None:
-            self._recorder.write(self._u_sub.topic_name, bytes(data), now)
+            self._recorder.write(self._u_topic, bytes(data), now)
 
     def _on_f(self, data: bytes) -> None:
         now = self._now_ns()
@@ -216,8 +225,8 @@ class HdcNode(Node):
             self.get_logger().warn(
                 "rejected a non-finite disturbance_force command", throttle_duration_sec=1.0
             )
-        if self._recorder is not None and self._f_sub is not None:
-            self._recorder.write(self._f_sub.topic_name, bytes(data), now)
+        if self._recorder is not None:
+            self._recorder.write(self._f_topic, bytes(data), now)
 
     # ------------------------------------------------------------------ ticks
     def _tick_loop(self) -> None:
@@ -281,25 +290,28 @@ class HdcNode(Node):
         self.ticks += 1
         self.total_ticks += 1
         rec = self._recorder
-        if self._clock_pub is not None:
+        o = self._clock_out
+        if o is not None:
             # the node is the time source: /clock first, then everything stamped with it
             p = self.pacer
             t = int(p.start_ns + slot * p.period_ns)
             msg = layout.clock(t // 1_000_000_000, t % 1_000_000_000)
-            self._clock_pub.publish(msg)
+            o.publish(msg)
             if rec is not None:
-                rec.write(self._clock_pub.topic_name, msg, t)
+                rec.write(o.topic, msg, t)
         else:
             t = self._now_ns()
-        msg = layout.float64(u)
-        self._u_pub.publish(msg)
+        o = self._u_out
+        msg = _F64 + _pack_d(u)
+        o.publish(msg)
         if rec is not None:
-            rec.write(self._u_pub.topic_name, msg, t)
-        if self._f_pub is not None:
-            msg = layout.float64(float(inputs[1]))
-            self._f_pub.publish(msg)
+            rec.write(o.topic, msg, t)
+        o = self._f_out
+        if o is not None:
+            msg = _F64 + _pack_d(inputs[1])
+            o.publish(msg)
             if rec is not None:
-                rec.write(self._f_pub.topic_name, msg, t)
+                rec.write(o.topic, msg, t)
         if self.ticks % self._publish_every == 0:
             self._publish_state(t, rec)
         return True
@@ -307,22 +319,23 @@ class HdcNode(Node):
     def _publish_state(self, t: int, rec: Recorder | None) -> None:
         x = self.stepper.x
         prefix = self._prefix
-        for i, pub in enumerate(self._bounds_pubs):
+        for i, o in enumerate(self._bounds_out):
             msg = prefix + x[i].tobytes()
-            pub.publish(msg)
+            o.publish(msg)
             if rec is not None:
-                rec.write(pub.topic_name, msg, t)
-        kc = x.shape[1] - 1
+                rec.write(o.topic, msg, t)
+        core = x[:2, -1].tolist()  # [[y_lo, y_up], [v_lo, v_up]] at the core
         msg = self._joint.encode(
             t // 1_000_000_000,
             t % 1_000_000_000,
-            0.5 * (x[0, kc, 0] + x[0, kc, 1]),
-            0.5 * (x[1, kc, 0] + x[1, kc, 1]),
+            0.5 * (core[0][0] + core[0][1]),
+            0.5 * (core[1][0] + core[1][1]),
             self._effort(x, self._inputs),
         )
-        self._joint_pub.publish(msg)
+        o = self._joint_out
+        o.publish(msg)
         if rec is not None:
-            rec.write(self._joint_pub.topic_name, msg, t)
+            rec.write(o.topic, msg, t)
 
     def _enter_fault(self, err: DivergenceError) -> None:
         x = self.stepper.x
@@ -531,6 +544,24 @@ class HdcNode(Node):
             if err and not self._recorder.reported:
                 self.get_logger().error(err)
             self._recorder = None
+
+
+class _Output:
+    """A publisher's fastest publish path for serialized bytes and its resolved topic name,
+    both looked up once (``Publisher.publish`` checks the type and takes the handle's
+    context on every call; ``topic_name`` is a call into rcl). The tick thread is stopped
+    before the publishers are destroyed (:meth:`HdcNode.close`)."""
+
+    __slots__ = ("publish", "topic")
+
+    def __init__(self, pub: Any) -> None:
+        self.topic: str = pub.topic_name
+        raw = getattr(getattr(pub, "_Publisher__publisher", None), "publish_raw", None)
+        self.publish = raw if callable(raw) else pub.publish
+
+
+_F64 = b"\x00\x01\x00\x00"  # CDR header of std_msgs/Float64 (little endian)
+_pack_d = struct.Struct("<d").pack
 
 
 def _type_name(cls: type) -> str:

@@ -16,6 +16,9 @@ the stepper from its initial state at its ``tick`` (tick counter since that rese
 from __future__ import annotations
 
 import json
+import threading
+import time
+from collections import deque
 from typing import Any
 
 from fuzzy_hdc_ros.node.config import Config
@@ -77,11 +80,31 @@ def custom_data(cfg: Config) -> dict[str, str]:
     }
 
 
-class Recorder:
-    """A BagWriter that never raises: an unwritable path or a full disk is reported once
-    (``error``) and later messages are counted in ``dropped``."""
+#: the writer thread sleeps YIELD_S after every YIELD_EVERY messages (about 100 us of work)
+YIELD_EVERY, YIELD_S = 8, 2e-5
 
-    def __init__(self, path: str, compression: str, data: dict[str, str]) -> None:
+
+class Recorder:
+    """A BagWriter fed from a queue by its own thread, and that never raises: an unwritable
+    path or a full disk is reported once (``error``) and later messages are counted in
+    ``dropped``.
+
+    :meth:`write` only appends ``(topic, bytes, t)`` to a deque (well under a microsecond,
+    safe from any thread); the writer thread drains it every ``interval`` s, so MCAP framing
+    and chunk compression (a 768 KiB zstd chunk takes milliseconds) never run inside a
+    tick. Order is kept (one deque). Beyond ``max_queued`` waiting messages (a disk that
+    cannot keep up) new ones are dropped and counted. :meth:`close` writes what is queued,
+    then finalizes the bag.
+    """
+
+    def __init__(
+        self,
+        path: str,
+        compression: str,
+        data: dict[str, str],
+        interval: float = 0.02,
+        max_queued: int = 200_000,
+    ) -> None:
         from fuzzy_hdc_ros.bag.writer import BagWriter
 
         self.path = path
@@ -89,12 +112,20 @@ class Recorder:
         self.reported = False
         self._dropped = 0
         self._writer: Any = None
+        self._queue: deque[tuple[str, bytes, int]] = deque()
+        self._max_queued = max_queued
+        self._interval = interval
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(
                 path, compression=compression, on_error="drop", custom_data=data
             )
         except Exception as exc:  # BagWriteError, OSError, a bad path
             self.error = f"cannot record to {path}: {exc}"
+            return
+        self._thread = threading.Thread(target=self._run, name="hdc_recorder", daemon=True)
+        self._thread.start()
 
     @property
     def ok(self) -> bool:
@@ -107,6 +138,10 @@ class Recorder:
     @property
     def written(self) -> int:
         return self._writer.written if self._writer is not None else 0
+
+    @property
+    def queued(self) -> int:
+        return len(self._queue)
 
     def failure(self) -> str | None:
         """The error text once writing has failed (None while fine)."""
@@ -123,18 +158,40 @@ class Recorder:
             self.error = self.error or f"recording {name} failed: {exc}"
 
     def write(self, topic: str, data: bytes, t_ns: int) -> None:
-        w = self._writer
-        if w is None:
+        """Queue one serialized message (log time = publish time = ``t_ns``)."""
+        if self._writer is None or len(self._queue) >= self._max_queued:
             self._dropped += 1
             return
-        try:
-            w.write(topic, data, t_ns, t_ns)
-        except Exception as exc:  # never stop the model for the bag
-            self._dropped += 1
-            self.error = self.error or f"recording failed: {exc}"
+        self._queue.append((topic, data, t_ns))
+
+    def _drain(self, yield_every: int = 0) -> None:
+        """Write what is queued; every ``yield_every`` messages sleep briefly, which hands
+        the GIL to a tick that is waiting for it (the interpreter would otherwise let this
+        thread keep it for the whole switch interval, 5 ms by default)."""
+        q, w = self._queue, self._writer
+        n = 0
+        while q:
+            topic, data, t = q.popleft()
+            try:
+                w.write(topic, data, t, t)
+            except Exception as exc:  # never stop the model for the bag
+                self._dropped += 1
+                self.error = self.error or f"recording failed: {exc}"
+            n += 1
+            if yield_every and n % yield_every == 0:
+                time.sleep(YIELD_S)
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._interval):
+            self._drain(YIELD_EVERY)
 
     def close(self) -> None:
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join(timeout=30.0)
+            self._thread = None
         if self._writer is not None:
+            self._drain()
             try:
                 self._writer.close()
             except Exception as exc:

@@ -263,6 +263,36 @@ def test_uncompressed_and_thread_safe_writes(tmp_path: Path):
     assert values == [float(i) for i in range(300)]
 
 
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_fast_message_path_writes_the_same_bytes_as_mcap(tmp_path: Path, compression: str):
+    import random
+
+    rng = random.Random(3)
+    items = []
+    for i in range(3000):  # several chunks, out-of-order log times, four channels
+        topic = f"/t{rng.randrange(4)}"
+        t = T0 + i * 1000 + rng.randrange(-5000, 5000)
+        items.append((topic, bytes(rng.randrange(256) for _ in range(rng.randrange(8, 200))), t))
+    paths = []
+    for fast in (True, False):
+        (tmp_path / str(fast)).mkdir()
+        path = tmp_path / str(fast) / "bag.mcap"  # the name is in the metadata
+        w = BagWriter(path, compression=compression, chunk_size=4096, chunk_interval=None)
+        if fast:
+            assert w._add != w._mcap.add_message  # the fast path is in use
+        else:
+            w._add = w._mcap.add_message
+        for k in range(4):
+            w.add_topic(f"/t{k}", "std_msgs/msg/Float64MultiArray")
+        for topic, data, t in items:
+            w.write(topic, data, t, t + 7)
+        w.close()
+        paths.append(path)
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+    with BagReader(paths[0]) as r:
+        assert sum(t.message_count for t in r.topics.values()) == len(items)
+
+
 def test_unwritable_path_and_full_disk_raise_bag_write_error(tmp_path: Path):
     with pytest.raises(BagWriteError, match="cannot create bag"):
         BagWriter(tmp_path / "no" / "such" / "dir.mcap")

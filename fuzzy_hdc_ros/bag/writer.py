@@ -15,6 +15,7 @@ at most ``chunk_size`` bytes and ``chunk_interval`` s of data (defaults 768 KiB,
 from __future__ import annotations
 
 import contextlib
+import struct
 import threading
 import warnings
 from collections.abc import Iterable
@@ -41,6 +42,58 @@ def library_string() -> str:
     except PackageNotFoundError:
         mcap_version = "unknown"
     return f"mcap-python {mcap_version}; fuzzy_hdc_ros rosbag2-compatible writer"
+
+
+#: a Message record's fixed part: opcode, record length, channel id, sequence, log and
+#: publish time (little endian, as mcap's RecordBuilder writes it)
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+
+
+def _fast_add_message(writer: Any) -> Any:
+    """``Writer.add_message`` in a few Python operations instead of about forty (the mcap
+    version pinned in requirements.txt, chunked writing): the same statistics, chunk
+    message index and Message record bytes, then mcap's own chunk check. None (use
+    ``add_message``) when the writer's internals are not the expected ones.
+    ``test_bag_format.py`` checks that the file is byte-identical."""
+    try:
+        from mcap.opcode import Opcode
+        from mcap.records import MessageIndex
+
+        stats = writer._Writer__statistics
+        chunk = writer._Writer__chunk_builder
+        maybe_finalize = writer._Writer__maybe_finalize_chunk
+        _ = (chunk.record_writer._buffer, chunk.message_indices, chunk.num_messages)
+        _ = (stats.message_count, stats.channel_message_counts, stats.message_end_time)
+    except (AttributeError, ImportError):
+        return None
+    if chunk is None:
+        return None
+    opcode, head = int(Opcode.MESSAGE), _MESSAGE_HEAD.pack
+
+    def add_message(channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = MessageIndex(
+                channel_id=channel_id, records=[]
+            )
+        buf = chunk.record_writer._buffer
+        index.records.append((log_time, buf.tell()))
+        chunk.num_messages += 1
+        buf.write(head(opcode, 22 + len(data), channel_id, 0, log_time, publish_time))
+        buf.write(data)
+        maybe_finalize()
+
+    return add_message
 
 
 class _CountingFile:
@@ -139,6 +192,7 @@ class BagWriter:
             "none": CompressionType.NONE,
         }[compression]
         self._mcap = Writer(self._file, chunk_size=self.chunk_size, compression=ctype)
+        self._add = _fast_add_message(self._mcap) or self._mcap.add_message
         try:
             self._mcap.start(profile="ros2", library=library_string())
             self._file.flush()
@@ -246,7 +300,7 @@ class BagWriter:
                 raise BagError(f"unknown topic {topic}: call add_topic first")
             before = self._file.written
             try:
-                self._mcap.add_message(channel_id, log_time, data, pub_time)
+                self._add(channel_id, log_time, data, pub_time)
                 if self._file.written != before:  # a chunk went out: push it to the OS
                     self._chunk_t0 = None
                     self._sync()

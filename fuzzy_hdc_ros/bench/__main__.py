@@ -10,7 +10,7 @@ import importlib
 import sys
 
 #: section -> module under fuzzy_hdc_ros.bench with ``run() -> list[dict]``
-SECTIONS = {"dry_friction": "dry_friction", "hdc": "hdc", "bags": "bags"}
+SECTIONS = {"dry_friction": "dry_friction", "hdc": "hdc", "bags": "bags", "node": "node"}
 
 
 def format_table(rows: list[dict]) -> str:

@@ -1,20 +1,26 @@
 """Node benchmark: ``hdc_node`` at 1 kHz in its own process, seen from this process.
 
-Rows: start-up time to the first ``position`` message (JIT cache warmed by a first start),
-late ticks as seen by a subscriber (a tick is late when its ``position`` message arrives
-more than one period behind the schedule fitted to the median), the node's own late/dropped
-counts (diagnostics), CPU per tick (utime+stime of the node process / ticks), and
+``python -m fuzzy_hdc_ros.bench node`` (or ``python -m fuzzy_hdc_ros.bench.node``).
+Rows: start-up time to the first ``position`` message (JIT cache warmed by a first start);
+late ticks as seen by a subscriber in this process, two ways: by arrival (a ``position``
+message arriving more than one period behind the schedule fitted to the median; includes
+the delivery and the subscriber's own delays) and by the ``joint_states`` stamp (the
+node's publication time, same test; what the node did, seen over the wire); the node's own
+late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process / ticks);
 command-to-publish latency (``valve_voltage`` sent here -> the ``applied_valve_voltage``
-carrying that value received here; median and p99), each with recording off and on.
-Model: ``hdc`` at K = 11 when registered, else ``dry_friction`` at K = 11 (said in the
-rows). About a minute on two cores.
+carrying that value received here; median and p99); the 1-minute load average. Each with
+recording off and on. The subscriber uses raw subscriptions of only the topics it needs
+and rclpy's C++ EventsExecutor when available. Model: ``hdc`` at K = 11 (``dry_friction``
+if hdc is not registered; said in the rows). About a minute on two cores.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -23,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 RATE = 1000.0
+K = 11
 
 
 def _model() -> str:
@@ -37,10 +44,36 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _executor(ctx: Any) -> Any:
+    """The lightest executor available: rclpy's C++ EventsExecutor (about 10 us per callback,
+    so the measuring side does not limit the measurement), else SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        return EventsExecutor(context=ctx)
+    except Exception:
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=ctx)
+
+
+def _late(times_ns: list[int], period: float) -> int:
+    """Ticks more than one period behind the schedule fitted to the median offset."""
+    import numpy as np
+
+    if not times_ns:
+        return 0
+    a = np.array(times_ns, dtype=float) * 1e-9
+    offs = a - np.arange(len(a)) * period
+    return int(np.sum(offs - np.median(offs) > period))
+
+
 def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict[str, Any]:
     import numpy as np
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, Float64MultiArray
 
     cmd = [
@@ -53,7 +86,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         "-p",
         f"rate_hz:={RATE}",
         "-p",
-        "alpha_levels:=11",
+        f"alpha_levels:={K}",
         "-p",
         "command_timeout:=0.0",
         "-r",
@@ -66,17 +99,26 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node(f"bench_{random.randrange(1 << 16)}", context=ctx)
     arrivals: list[int] = []
+    stamps: list[int] = []
     applied: list[tuple[int, bytes]] = []
+    diags: list[Any] = []
+    mono = time.monotonic_ns
+
+    def on_joint(d: bytes) -> None:  # header.stamp: int32 sec, uint32 nanosec after the CDR header
+        sec, nsec = struct.unpack_from("<iI", d, 4)
+        stamps.append(sec * 1_000_000_000 + nsec)
+
     pos_sub = node.create_subscription(
-        Float64MultiArray,
-        "/bench/position",
-        lambda d: arrivals.append(time.monotonic_ns()),
-        1000,
-        raw=True,
+        Float64MultiArray, "/bench/position", lambda d: arrivals.append(mono()), 1000, raw=True
     )
+    joint_sub = node.create_subscription(
+        JointState, "/bench/joint_states", on_joint, 1000, raw=True
+    )
+    node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
     pub = node.create_publisher(Float64, "/bench/valve_voltage", 10)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = _executor(ctx)
     ex.add_node(node)
+    load0 = os.getloadavg()[0]
     t_start = time.monotonic_ns()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     out: dict[str, Any] = {}
@@ -91,16 +133,23 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         while time.monotonic() < t_warm:
             ex.spin_once(timeout_sec=0.01)
         arrivals.clear()
+        stamps.clear()
+        diags.clear()
         cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
         t_end = w0 + seconds
-        while time.monotonic() < t_end:  # phase 1: ticks as seen by a position subscriber
+        while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
             ex.spin_once(timeout_sec=0.01)
         cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
+        n, n_stamps = len(arrivals), len(stamps)
+        late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
+        node_late = _diag_value(diags, "late_ticks_window", sum_all=True)
+        node_dropped = _diag_value(diags, "dropped_ticks")
         node.destroy_subscription(pos_sub)
+        node.destroy_subscription(joint_sub)
         node.create_subscription(
             Float64,
             "/bench/applied_valve_voltage",
-            lambda d: applied.append((time.monotonic_ns(), d)),
+            lambda d: applied.append((mono(), d)),
             1000,
             raw=True,
         )
@@ -112,19 +161,11 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         while time.monotonic() < t_end:  # phase 2: command-to-publish latency
             if time.monotonic() >= next_cmd:
                 i += 1
-                msg = Float64(data=round(1e-4 * i, 6))
-                from rclpy.serialization import serialize_message
-
-                data = serialize_message(msg)
-                sent[data[4:12]] = time.monotonic_ns()
+                data = serialize_message(Float64(data=round(1e-4 * i, 6)))
+                sent[data[4:12]] = mono()
                 pub.publish(data)
                 next_cmd += 0.02
             ex.spin_once(timeout_sec=0.002)
-        n = len(arrivals)
-        a = np.array(arrivals, dtype=float) * 1e-9
-        period = 1.0 / RATE
-        offs = a - np.arange(n) * period
-        late = int(np.sum(offs - np.median(offs) > period)) if n else 0
         seen: dict[bytes, int] = {}
         for t, d in applied:
             seen.setdefault(d[4:12], t)
@@ -134,6 +175,9 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
             rate=n / (w1 - w0),
             late=late,
             late_pct=100.0 * late / max(n, 1),
+            late_stamp_pct=100.0 * late_stamp / max(n_stamps, 1),
+            node_late_pct=100.0 * node_late / max(n, 1) if node_late is not None else math.nan,
+            node_dropped=node_dropped if node_dropped is not None else math.nan,
             cpu_per_tick_us=(cpu1 - cpu0) / max(n, 1) * 1e6,
             cpu_pct=100.0 * (cpu1 - cpu0) / (w1 - w0),
             lat_median_ms=float(np.median(lat)) * 1e3 if lat.size else float("nan"),
@@ -147,10 +191,24 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
             proc.kill()
             _o, _err = proc.communicate()
         out["exit_code"] = proc.returncode
+        out["load"] = max(load0, os.getloadavg()[0])
         ex.shutdown()
         node.destroy_node()
         ctx.try_shutdown()
     return out
+
+
+def _diag_value(diags: list[Any], key: str, sum_all: bool = False) -> float | None:
+    """A key of the node's /diagnostics: the last value, or the sum over the messages."""
+    vals = []
+    for m in diags:
+        for st in m.status:
+            for kv in st.values:
+                if kv.key == key:
+                    vals.append(float(kv.value))
+    if not vals:
+        return None
+    return sum(vals) if sum_all else vals[-1]
 
 
 def run(seconds: float = 10.0) -> list[dict]:
@@ -164,7 +222,7 @@ def run(seconds: float = 10.0) -> list[dict]:
     root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
     model = _model()
-    tag = f"{model}, K=11, {RATE:g} Hz"
+    tag = f"{model}, K={K}, {RATE:g} Hz"
     _run_once(model, None, 0.5, env)  # warm the JIT cache
     rows: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
@@ -185,10 +243,21 @@ def run(seconds: float = 10.0) -> list[dict]:
         rows += [
             {"benchmark": f"received rate ({t})", "value": round(r["rate"], 1), "unit": "Hz"},
             {
-                "benchmark": f"late ticks seen by a subscriber ({t})",
+                "benchmark": f"late ticks seen by a subscriber, by arrival ({t})",
                 "value": round(r["late_pct"], 2),
                 "unit": "%",
             },
+            {
+                "benchmark": f"late ticks seen by a subscriber, by joint_states stamp ({t})",
+                "value": round(r["late_stamp_pct"], 2),
+                "unit": "%",
+            },
+            {
+                "benchmark": f"late ticks counted by the node ({t})",
+                "value": round(r["node_late_pct"], 2),
+                "unit": "%",
+            },
+            {"benchmark": f"dropped ticks ({t})", "value": r["node_dropped"], "unit": ""},
             {
                 "benchmark": f"CPU per tick ({t})",
                 "value": round(r["cpu_per_tick_us"], 1),
@@ -206,6 +275,7 @@ def run(seconds: float = 10.0) -> list[dict]:
                 "unit": "ms",
             },
             {"benchmark": f"exit code after SIGINT ({t})", "value": r["exit_code"], "unit": ""},
+            {"benchmark": f"machine load, 1 min ({t})", "value": round(r["load"], 2), "unit": ""},
         ]
     rows.append(
         {

@@ -62,6 +62,7 @@ def _fast_add_message(writer: Any) -> Any:
         stats = writer._Writer__statistics
         chunk = writer._Writer__chunk_builder
         maybe_finalize = writer._Writer__maybe_finalize_chunk
+        chunk_size = int(writer._Writer__chunk_size)
         _ = (chunk.record_writer._buffer, chunk.message_indices, chunk.num_messages)
         _ = (stats.message_count, stats.channel_message_counts, stats.message_end_time)
     except (AttributeError, ImportError):
@@ -89,9 +90,9 @@ def _fast_add_message(writer: Any) -> Any:
         buf = chunk.record_writer._buffer
         index.records.append((log_time, buf.tell()))
         chunk.num_messages += 1
-        buf.write(head(opcode, 22 + len(data), channel_id, 0, log_time, publish_time))
-        buf.write(data)
-        maybe_finalize()
+        buf.write(head(opcode, 22 + len(data), channel_id, 0, log_time, publish_time) + data)
+        if buf.tell() > chunk_size:  # mcap's __maybe_finalize_chunk test (chunk.count)
+            maybe_finalize()
 
     return add_message
 
@@ -291,36 +292,47 @@ class BagWriter:
         log_time = int(log_time_ns)
         pub_time = log_time if publish_time_ns is None else int(publish_time_ns)
         with self._lock:
-            if self.failed:
-                return self._failed_write()
-            if self.closed:
-                raise BagError("bag writer is closed")
-            channel_id = self._channels.get(topic)
-            if channel_id is None:
-                raise BagError(f"unknown topic {topic}: call add_topic first")
-            before = self._file.written
-            try:
-                self._add(channel_id, log_time, data, pub_time)
-                if self._file.written != before:  # a chunk went out: push it to the OS
-                    self._chunk_t0 = None
-                    self._sync()
-                elif self._chunk_t0 is None:
-                    self._chunk_t0 = log_time
-                elif (
-                    self._interval_ns is not None and log_time - self._chunk_t0 >= self._interval_ns
-                ):
-                    self._mcap.flush()
-                    self._chunk_t0 = None
-                    self._sync()
-            except OSError as exc:
-                self._io_error(exc)
-                return False
-            rec = self._topics[topic]
-            rec.message_count += 1
-            self.written += 1
-            self._start = log_time if self._start is None else min(self._start, log_time)
-            self._end = log_time if self._end is None else max(self._end, log_time)
-            return True
+            return self._write_locked(topic, data, log_time, pub_time)
+
+    def write_serialized(self, items: Iterable[tuple[str, bytes, int, int]]) -> int:
+        """Write ``(topic, cdr_bytes, log_time_ns, publish_time_ns)`` items under one lock
+        (a recorder thread's batch); returns how many went in. Same rules as :meth:`write`."""
+        n = 0
+        with self._lock:
+            for topic, data, log_time, pub_time in items:
+                n += self._write_locked(topic, data, log_time, pub_time)
+        return n
+
+    def _write_locked(self, topic: str, data: bytes, log_time: int, pub_time: int) -> bool:
+        if self.failed:
+            return self._failed_write()
+        if self.closed:
+            raise BagError("bag writer is closed")
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            raise BagError(f"unknown topic {topic}: call add_topic first")
+        before = self._file.written
+        try:
+            self._add(channel_id, log_time, data, pub_time)
+            if self._file.written != before:  # a chunk went out: push it to the OS
+                self._chunk_t0 = None
+                self._sync()
+            elif self._chunk_t0 is None:
+                self._chunk_t0 = log_time
+            elif self._interval_ns is not None and log_time - self._chunk_t0 >= self._interval_ns:
+                self._mcap.flush()
+                self._chunk_t0 = None
+                self._sync()
+        except OSError as exc:
+            self._io_error(exc)
+            return False
+        self._topics[topic].message_count += 1
+        self.written += 1
+        if self._start is None or log_time < self._start:
+            self._start = log_time
+        if self._end is None or log_time > self._end:
+            self._end = log_time
+        return True
 
     def write_many(self, items: Iterable[tuple[str, Any, int, int | None]]) -> int:
         """Write ``(topic, msg, log_time_ns, publish_time_ns)`` items; returns how many went in."""

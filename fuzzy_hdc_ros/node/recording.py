@@ -169,16 +169,15 @@ class Recorder:
         the GIL to a tick that is waiting for it (the interpreter would otherwise let this
         thread keep it for the whole switch interval, 5 ms by default)."""
         q, w = self._queue, self._writer
-        n = 0
+        step = yield_every or 1 << 30
         while q:
-            topic, data, t = q.popleft()
+            batch = [q.popleft() for _ in range(min(step, len(q)))]
             try:
-                w.write(topic, data, t, t)
+                w.write_serialized((topic, data, t, t) for topic, data, t in batch)
             except Exception as exc:  # never stop the model for the bag
-                self._dropped += 1
+                self._dropped += len(batch)
                 self.error = self.error or f"recording failed: {exc}"
-            n += 1
-            if yield_every and n % yield_every == 0:
+            if yield_every:
                 time.sleep(YIELD_S)
 
     def _run(self) -> None:

@@ -12,6 +12,9 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
+#: sys.setswitchinterval of the node process (s)
+SWITCH_INTERVAL = 5e-4
+
 
 def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) -> int:
     """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code."""
@@ -23,6 +26,9 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
     from fuzzy_hdc_ros.node.node import HdcNode
 
     stop = stop or threading.Event()
+    # the tick thread, the executor and the recorder share the GIL: a thread that wants it
+    # gets it after at most this long (default 5 ms, five ticks at 1 kHz)
+    sys.setswitchinterval(SWITCH_INTERVAL)
     in_main = threading.current_thread() is threading.main_thread()
     old: dict[int, Any] = {}
     if in_main:

@@ -80,8 +80,8 @@ def custom_data(cfg: Config) -> dict[str, str]:
     }
 
 
-#: the writer thread sleeps YIELD_S after every YIELD_EVERY messages (about 100 us of work)
-YIELD_EVERY, YIELD_S = 8, 2e-5
+#: the writer thread sleeps YIELD_S after every YIELD_EVERY messages (about 120 us of work)
+YIELD_EVERY, YIELD_S = 32, 2e-5
 
 
 class Recorder:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from fuzzy_hdc_ros.models import registry
-from fuzzy_hdc_ros.node.spec import markdown_table
+from fuzzy_hdc_ros.node.spec import all_specs, markdown_table
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "NODE.md"
 
@@ -13,7 +14,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "NODE.md"
 def _rows(text: str) -> dict[str, tuple[str, str]]:
     out = {}
     for line in text.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
         if len(cells) == 5 and cells[0].startswith("`"):
             out[cells[0]] = (cells[1], cells[3])
     return out
@@ -22,6 +23,7 @@ def _rows(text: str) -> dict[str, tuple[str, str]]:
 def test_parameter_table_is_current():
     want = _rows(markdown_table(registry.get("dry_friction")))
     have = _rows(DOC.read_text())
+    assert len(want) == len(all_specs(registry.get("dry_friction")))  # no row lost
     for name, (default, applies) in want.items():
         assert name in have, f"{name} missing in docs/NODE.md"
         if name != "`model`":

@@ -186,3 +186,68 @@ def test_initial_position_outside_the_stroke_exits_2_with_the_reason():
     assert len(lines) == 1, proc.stderr
     assert "initial position 0.5 m is outside the stroke [0, 0.2] m" in lines[0]
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("executor", ["events", "single_threaded"])
+def test_node_process_services_parameters_and_diagnostics(executor):
+    """Both executors of ``hdc_node`` serve ~/pause, parameter sets and the 1 Hz
+    diagnostics timer (steady clock), and stop on SIGINT with exit code 0."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64
+    from std_srvs.srv import SetBool
+
+    domain = random.randint(1, 200)
+    node_cmd = [
+        sys.executable,
+        "-m",
+        "fuzzy_hdc_ros.node.main",
+        "--ros-args",
+        "-p",
+        "model:=dry_friction",
+        "-p",
+        "rate_hz:=100",
+        "-p",
+        "dt:=1e-4",
+        "-p",
+        f"executor:={executor}",
+        "-r",
+        "__ns:=/ex",
+    ]
+    proc = subprocess.Popen(
+        node_cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    probe = rclpy.create_node(f"probe_{random.randrange(1 << 16)}", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(probe)
+    diags, applied = [], []
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+    probe.create_subscription(Float64, "/ex/applied_valve_voltage", applied.append, 100)
+    try:
+        assert _spin_until(ex, lambda: len(diags) >= 2)
+        pub = probe.create_publisher(Float64, "/ex/valve_voltage", 10)
+        assert _spin_until(ex, lambda: pub.get_subscription_count() >= 1)
+        pub.publish(Float64(data=0.3))
+        assert _spin_until(ex, lambda: any(m.data == 0.3 for m in applied))
+        client = probe.create_client(SetParameters, "/ex/fuzzy_hdc/set_parameters")
+        assert _spin_until(ex, client.service_is_ready)
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=2.0)
+        fut = client.call_async(
+            SetParameters.Request(parameters=[Parameter(name="delta", value=pv)])
+        )
+        assert _spin_until(ex, fut.done) and not fut.result().results[0].successful
+        pause = probe.create_client(SetBool, "/ex/fuzzy_hdc/pause")
+        assert _spin_until(ex, pause.service_is_ready)
+        fut = pause.call_async(SetBool.Request(data=True))
+        assert _spin_until(ex, fut.done) and fut.result().success
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=30)
+        ex.shutdown()
+        probe.destroy_node()
+        ctx.try_shutdown()
+    assert proc.returncode == 0, err

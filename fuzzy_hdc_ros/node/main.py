@@ -19,7 +19,6 @@ SWITCH_INTERVAL = 5e-4
 def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) -> int:
     """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from fuzzy_hdc_ros.errors import FuzzyHdcError
@@ -48,7 +47,7 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
         except (FuzzyHdcError, ValueError) as exc:
             print(f"hdc_node: error: {exc}", file=sys.stderr)
             return 2
-        executor = SingleThreadedExecutor(context=ctx)
+        executor = make_executor(str(node.get_parameter("executor").value), ctx)
         executor.add_node(node)
         node.get_logger().info(
             f"{node.model.name}: K={node.cfg.k}, {1 / node.cfg.period:g} Hz ticks of "
@@ -67,6 +66,22 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
         for s, h in old.items():
             signal.signal(s, h)
     return code
+
+
+def make_executor(kind: str, ctx: Any) -> Any:
+    """``events``: rclpy's C++ EventsExecutor (commands reach the node in about half the
+    time of the Python executor, which also competes less with the tick thread for the GIL);
+    ``single_threaded`` (or events not available): rclpy's SingleThreadedExecutor."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    if kind == "events":
+        try:
+            from rclpy.experimental.events_executor import EventsExecutor
+
+            return EventsExecutor(context=ctx)
+        except (ImportError, AttributeError):
+            pass
+    return SingleThreadedExecutor(context=ctx)
 
 
 def main(args: Sequence[str] | None = None) -> int:

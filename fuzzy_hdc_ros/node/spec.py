@@ -95,7 +95,7 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             "model",
             model.name,
             "str",
-            "model to run: " + " | ".join(registry.names()) + " (hdc once registered)",
+            "model to run: " + " or ".join(registry.names()),
             RESTART,
             choices=tuple(registry.names()),
         ),
@@ -245,6 +245,15 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
         ParamSpec(
             "joint_name", "piston", "str", "name of the prismatic joint in joint_states", RESTART
         ),
+        ParamSpec(
+            "executor",
+            "events",
+            "str",
+            "executor of hdc_node's main loop: events (rclpy's C++ EventsExecutor; "
+            "single_threaded when it is not available) or single_threaded",
+            RESTART,
+            choices=("events", "single_threaded"),
+        ),
     ]
     for s in model.state_names:
         floor = float(model.default_floors.get(s, 0.0))
@@ -310,5 +319,6 @@ def markdown_table(model: ModelSpec) -> str:
             hi = "" if s.hi is None or s.hi == BIG else f"{s.hi:g}"
             rng = f"[{lo}, {hi}]"
         default = f"`{s.default!r}`" if not isinstance(s.default, str) else f"`{s.default}`"
-        rows.append(f"| `{s.name}` | {default} | {rng} | {s.apply} | {s.description} |")
+        desc = s.description.replace("|", "\\|")  # a literal | would split the cell
+        rows.append(f"| `{s.name}` | {default} | {rng} | {s.apply} | {desc} |")
     return "\n".join(rows)

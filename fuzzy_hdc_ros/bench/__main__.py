@@ -1,6 +1,7 @@
 """``make bench``: run every benchmark section and print one table.
 
-``python -m fuzzy_hdc_ros.bench [SECTION ...]`` runs only the named sections.
+``python -m fuzzy_hdc_ros.bench [SECTION ...]`` runs only the named sections;
+``python -m fuzzy_hdc_ros.bench node`` the node benchmark (not in the default run).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import sys
 
 #: section -> module under fuzzy_hdc_ros.bench with ``run() -> list[dict]``
 SECTIONS = {"dry_friction": "dry_friction", "hdc": "hdc", "bags": "bags", "node": "node"}
+#: what a plain ``make bench`` runs (``node`` needs rclpy and a minute: ask for it by name)
+DEFAULT = ["dry_friction", "hdc", "bags"]
 
 
 def format_table(rows: list[dict]) -> str:
@@ -29,7 +32,7 @@ def format_table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("sections", nargs="*", choices=[[], *SECTIONS], default=[])
-    names = ap.parse_args(argv).sections or list(SECTIONS)
+    names = ap.parse_args(argv).sections or DEFAULT
     rows: list[dict] = []
     for name in names:
         print(f"running {name} ...", file=sys.stderr, flush=True)

@@ -51,7 +51,7 @@ LATCHED = QoSProfile(
 
 
 def default_model() -> str:
-    """``hdc`` once registered, else ``dry_friction``."""
+    """``hdc`` when registered (it is), else ``dry_friction``."""
     return "hdc" if "hdc" in registry.names() else "dry_friction"
 
 

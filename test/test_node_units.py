@@ -91,6 +91,8 @@ def test_command_rejects_clamps_and_times_out():
     assert c.accept(3.0, 0) and c.value == 1.0 and c.clamped == 1
     assert c.accept(-0.25, 0) and c.current(int(0.4e9)) == -0.25
     assert c.current(int(0.6e9)) == 0.0 and c.timeouts == 1 and c.timed_out
+    assert c.accept(0.5, int(10e9)) and c.current(int(1e9)) == 0.5  # clock jumped back
+    assert c.current(int(1.4e9)) == 0.5 and c.current(int(1.6e9)) == 0.0
 
 
 def _same(data: bytes, msg) -> None:
@@ -118,3 +120,36 @@ def test_wire_formats_match_rclpy():
         js = JointState(name=[joint], position=[0.1], velocity=[-0.2], effort=[3.0])
         js.header.stamp.sec, js.header.stamp.nanosec = 12, 345
         _same(layout.JointStateTemplate(joint).encode(12, 345, 0.1, -0.2, 3.0), js)
+
+
+def test_initial_state_checked_by_the_model():
+    hdc = registry.get("hdc")
+    specs = all_specs(hdc)
+    vals = {s.name: s.default for s in specs}
+    assert config.build(hdc, specs, vals).x0.shape == (4, 11, 2)
+    for over, word in (
+        ({"initial_position": 0.5}, "outside the stroke"),
+        ({"initial_position": [-0.01, 0.0, 0.0, 0.01]}, "outside the stroke"),
+        ({"initial_pressure_a": 0.0}, "cavitation"),
+        ({"stroke": 0.05}, "outside the stroke"),  # default initial_position 0.1 m
+    ):
+        with pytest.raises(InvalidInputError, match=word) as info:
+            config.build(hdc, specs, {**vals, **over})
+        assert str(info.value).startswith("initial state rejected: ")
+        assert "\n" not in str(info.value)
+
+
+def test_joint_effort_is_the_hydraulic_force_for_hdc_and_u_for_dry_friction():
+    from fuzzy_hdc_ros.node.joint import effort_function
+
+    hdc = registry.get("hdc")
+    specs = all_specs(hdc)
+    cfg = config.build(hdc, specs, {s.name: s.default for s in specs})
+    x = cfg.x0.copy()
+    x[2, -1] = [2.0e6, 2.2e6]
+    x[3, -1] = [1.0e6, 1.2e6]
+    p = cfg.params
+    want = p.piston_area_a * 2.1e6 - p.piston_area_b * 1.1e6
+    assert effort_function(hdc, p)(x, np.array([0.3, 0.0])) == pytest.approx(want, rel=1e-12)
+    cfg = config.build(DF, *_values())
+    assert effort_function(DF, cfg.params)(cfg.x0, np.array([0.7])) == 0.7

@@ -17,9 +17,11 @@ import time
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -41,13 +43,15 @@ from fuzzy_hdc_ros.node.spec import LIVE, RESET, all_specs
 from fuzzy_hdc_ros.node.timing import Pacer
 
 NODE_NAME = "fuzzy_hdc"
+#: parameters rclpy declares and handles itself
+ROS_OWNED = frozenset({"use_sim_time"})
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
 )
 
 
 def default_model() -> str:
-    """``hdc`` once registered, else ``dry_friction``."""
+    """``hdc`` when registered (it is), else ``dry_friction``."""
     return "hdc" if "hdc" in registry.names() else "dry_friction"
 
 
@@ -81,6 +85,17 @@ class HdcNode(Node):
         self.total_ticks = 0
         self._lock = threading.RLock()
         self._stop = threading.Event()
+        self._wake = threading.Event()  # set on every /clock update (use_sim_time)
+        self._sim_active = self.get_clock().ros_time_is_active
+        self._clock_switched = False
+        self._jump = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=Duration(nanoseconds=1),
+                min_backward=Duration(nanoseconds=-1),
+                on_clock_change=True,
+            ),
+            post_callback=self._on_clock_jump,
+        )
         self._create_interfaces()
         self._recorder = self._open_recorder()
         self._start_run(event="start")
@@ -117,6 +132,13 @@ class HdcNode(Node):
             if self._n_in > 1
             else None
         )
+        self._bounds_out = [_Output(p) for p in self._bounds_pubs]
+        self._u_out = _Output(self._u_pub)
+        self._f_out = _Output(self._f_pub) if self._f_pub is not None else None
+        self._joint_out = _Output(self._joint_pub)
+        self._clock_out = _Output(self._clock_pub) if self._clock_pub is not None else None
+        self._u_topic = self._u_sub.topic_name
+        self._f_topic = self._f_sub.topic_name if self._f_sub is not None else ""
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self._joint = layout.JointStateTemplate(str(self.cfg.values["joint_name"]))
@@ -170,7 +192,18 @@ class HdcNode(Node):
         if self._publish_clock:
             steady0, sim0 = self._sim_ref
             return sim0 + int((time.monotonic_ns() - steady0) * self._rtf)
+        if not self._sim_active:  # the ROS clock without sim time is the system clock
+            return time.time_ns()
         return self.get_clock().now().nanoseconds
+
+    def _on_clock_jump(self, jump: Any) -> None:
+        """Every /clock update (use_sim_time) wakes the tick thread; switching between wall
+        and sim time re-bases the schedule. Runs inside the clock update: takes no lock."""
+        change = jump["clock_change"] if isinstance(jump, dict) else jump.clock_change
+        if change in (ClockChange.ROS_TIME_ACTIVATED, ClockChange.ROS_TIME_DEACTIVATED):
+            self._sim_active = change == ClockChange.ROS_TIME_ACTIVATED
+            self._clock_switched = True
+        self._wake.set()
 
     # ------------------------------------------------------------------ inputs
     def _on_u(self, data: bytes) -> None:
@@ -182,7 +215,7 @@ class HdcNode(Node):
                 "rejected a non-finite valve_voltage command", throttle_duration_sec=1.0
             )
         if self._recorder is not None:
-            self._recorder.write(self._u_sub.topic_name, bytes(data), now)
+            self._recorder.write(self._u_topic, bytes(data), now)
 
     def _on_f(self, data: bytes) -> None:
         now = self._now_ns()
@@ -192,8 +225,8 @@ class HdcNode(Node):
             self.get_logger().warn(
                 "rejected a non-finite disturbance_force command", throttle_duration_sec=1.0
             )
-        if self._recorder is not None and self._f_sub is not None:
-            self._recorder.write(self._f_sub.topic_name, bytes(data), now)
+        if self._recorder is not None:
+            self._recorder.write(self._f_topic, bytes(data), now)
 
     # ------------------------------------------------------------------ ticks
     def _tick_loop(self) -> None:
@@ -206,7 +239,10 @@ class HdcNode(Node):
                     self.fault = f"internal error in a tick: {exc!r}; model held until ~/reset"
                     self.get_logger().error(self.fault)
                 wait = self._wait_s()
-            if wait > 0:
+            if self._sim_active:  # sim time: wake on the next /clock update at the latest
+                self._wake.wait(wait)
+                self._wake.clear()
+            elif wait > 0:
                 time.sleep(wait)
 
     def _wait_s(self) -> float:
@@ -223,12 +259,23 @@ class HdcNode(Node):
         if self.paused or self.fault is not None:
             return
         now = self._now_ns()
-        for _ in range(self.pacer.plan(now)):
-            if not self._tick(now):
+        if now == 0:  # use_sim_time and no /clock yet: the schedule starts with the clock
+            return
+        if self._clock_switched:  # use_sim_time changed: restart the schedule on the new clock
+            self._clock_switched = False
+            self.pacer.start_ns = None
+            for c in (self.u_cmd, self.f_cmd):
+                c.last_ns = None if c.last_ns is None else now
+        p = self.pacer
+        n = p.plan(now)
+        first = p.slots - n  # schedule slot before the first tick of this batch
+        for i in range(n):
+            if not self._tick(now, first + i + 1):
                 break
 
-    def _tick(self, now: int) -> bool:
-        """One tick: inputs held for ``substeps`` steps, then publish. False on divergence."""
+    def _tick(self, now: int, slot: int) -> bool:
+        """One tick (ending at schedule ``slot``): inputs held for ``substeps`` steps, then
+        publish. False on divergence."""
         st = self.stepper
         u = self.u_cmd.current(now)
         inputs = self._inputs
@@ -242,46 +289,53 @@ class HdcNode(Node):
             return False
         self.ticks += 1
         self.total_ticks += 1
-        t = self._now_ns()
         rec = self._recorder
-        msg = layout.float64(u)
-        self._u_pub.publish(msg)
-        if rec is not None:
-            rec.write(self._u_pub.topic_name, msg, t)
-        if self._f_pub is not None:
-            msg = layout.float64(float(inputs[1]))
-            self._f_pub.publish(msg)
+        o = self._clock_out
+        if o is not None:
+            # the node is the time source: /clock first, then everything stamped with it
+            p = self.pacer
+            t = int(p.start_ns + slot * p.period_ns)
+            msg = layout.clock(t // 1_000_000_000, t % 1_000_000_000)
+            o.publish(msg)
             if rec is not None:
-                rec.write(self._f_pub.topic_name, msg, t)
+                rec.write(o.topic, msg, t)
+        else:
+            t = self._now_ns()
+        o = self._u_out
+        msg = _F64 + _pack_d(u)
+        o.publish(msg)
+        if rec is not None:
+            rec.write(o.topic, msg, t)
+        o = self._f_out
+        if o is not None:
+            msg = _F64 + _pack_d(inputs[1])
+            o.publish(msg)
+            if rec is not None:
+                rec.write(o.topic, msg, t)
         if self.ticks % self._publish_every == 0:
             self._publish_state(t, rec)
-        if self._clock_pub is not None:
-            stamp = int(self.pacer.start_ns + self.pacer.slots * self.pacer.period_ns)
-            msg = layout.clock(stamp // 1_000_000_000, stamp % 1_000_000_000)
-            self._clock_pub.publish(msg)
-            if rec is not None:
-                rec.write(self._clock_pub.topic_name, msg, t)
         return True
 
     def _publish_state(self, t: int, rec: Recorder | None) -> None:
         x = self.stepper.x
         prefix = self._prefix
-        for i, pub in enumerate(self._bounds_pubs):
+        for i, o in enumerate(self._bounds_out):
             msg = prefix + x[i].tobytes()
-            pub.publish(msg)
+            o.publish(msg)
             if rec is not None:
-                rec.write(pub.topic_name, msg, t)
-        kc = x.shape[1] - 1
+                rec.write(o.topic, msg, t)
+        core = x[:2, -1].tolist()  # [[y_lo, y_up], [v_lo, v_up]] at the core
         msg = self._joint.encode(
             t // 1_000_000_000,
             t % 1_000_000_000,
-            0.5 * (x[0, kc, 0] + x[0, kc, 1]),
-            0.5 * (x[1, kc, 0] + x[1, kc, 1]),
+            0.5 * (core[0][0] + core[0][1]),
+            0.5 * (core[1][0] + core[1][1]),
             self._effort(x, self._inputs),
         )
-        self._joint_pub.publish(msg)
+        o = self._joint_out
+        o.publish(msg)
         if rec is not None:
-            rec.write(self._joint_pub.topic_name, msg, t)
+            rec.write(o.topic, msg, t)
 
     def _enter_fault(self, err: DivergenceError) -> None:
         x = self.stepper.x
@@ -316,7 +370,7 @@ class HdcNode(Node):
                 response.message = f"paused at model time {self.stepper.t:.6g} s"
             elif not request.data and self.paused:
                 self.paused = False
-                self.pacer.rebase(self._now_ns())
+                self.pacer.start_ns = None  # the next tick re-bases the schedule (no burst)
                 response.message = f"resumed at model time {self.stepper.t:.6g} s"
             else:
                 response.message = "paused" if self.paused else "running"
@@ -334,7 +388,11 @@ class HdcNode(Node):
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         with self._lock:
             try:
-                changes = {p.name: value_of(p) for p in params}
+                # use_sim_time is rclpy's (its TimeSource switches the clock; the jump
+                # callback then re-bases the schedule)
+                changes = {p.name: value_of(p) for p in params if p.name not in ROS_OWNED}
+                if not changes:
+                    return SetParametersResult(successful=True)
                 unknown = [n for n in changes if n not in self._apply]
                 if unknown:
                     return SetParametersResult(
@@ -463,15 +521,21 @@ class HdcNode(Node):
             message,
             values,
         )
-        msg = diag.array(self.get_clock().now().to_msg(), [st])
+        now = self._now_ns()
+        stamp = TimeMsg(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
+        msg = diag.array(stamp, [st])
         self._diag_pub.publish(msg)
         if rec is not None:
-            rec.write(self._diag_pub.topic_name, serialize_message(msg), self._now_ns())
+            rec.write(self._diag_pub.topic_name, serialize_message(msg), now)
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
         """Stop the tick thread and finalize the bag (idempotent); call before destroy_node."""
         self._stop.set()
+        self._wake.set()
+        if self._jump is not None:
+            self._jump.unregister()
+            self._jump = None
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(timeout=5.0)
         if self._recorder is not None:
@@ -480,6 +544,24 @@ class HdcNode(Node):
             if err and not self._recorder.reported:
                 self.get_logger().error(err)
             self._recorder = None
+
+
+class _Output:
+    """A publisher's fastest publish path for serialized bytes and its resolved topic name,
+    both looked up once (``Publisher.publish`` checks the type and takes the handle's
+    context on every call; ``topic_name`` is a call into rcl). The tick thread is stopped
+    before the publishers are destroyed (:meth:`HdcNode.close`)."""
+
+    __slots__ = ("publish", "topic")
+
+    def __init__(self, pub: Any) -> None:
+        self.topic: str = pub.topic_name
+        raw = getattr(getattr(pub, "_Publisher__publisher", None), "publish_raw", None)
+        self.publish = raw if callable(raw) else pub.publish
+
+
+_F64 = b"\x00\x01\x00\x00"  # CDR header of std_msgs/Float64 (little endian)
+_pack_d = struct.Struct("<d").pack
 
 
 def _type_name(cls: type) -> str:

@@ -2,15 +2,19 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.experiment import make_stepper
+from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.output import csv_header, read_csv
 from fuzzy_hdc_ros.signals import parse
 from fuzzy_hdc_ros.solver.integrate import simulate
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def test_csv_has_the_interface_columns_and_the_api_values(tmp_path):
@@ -109,3 +113,49 @@ def test_figures_writes_one_png_per_experiment(tmp_path):
     assert main(["figures", "-o", str(tmp_path), "--dt", "1e-3", "--t-end", "1", "-K", "3"]) == 0
     pngs = sorted(p.stem for p in tmp_path.glob("*.png"))
     assert pngs == sorted(e.key for e in EXPERIMENTS)
+
+
+def test_params_file_sets_the_run_and_options_override_it(tmp_path):
+    import yaml
+
+    cfg = yaml.safe_load((REPO / "config" / "hdc.yaml").read_text())["fuzzy_hdc"]["ros__parameters"]
+    out = tmp_path / "pf.csv"
+    args = [
+        "simulate",
+        "--params-file",
+        str(REPO / "config" / "hdc.yaml"),
+        "--input",
+        "const:0.5",
+        "--t-end",
+        "0.02",
+        "--param",
+        "mass=40",
+        "-K",
+        "3",
+        "-o",
+        str(out),
+        "-q",
+    ]
+    assert main(args) == 0
+    _, data = read_csv(out)
+    fields = set(registry.get("hdc").make_params().__dataclass_fields__)
+    params = {k: v for k, v in cfg.items() if k in fields} | {"mass": 40.0}
+    init = {k[len("initial_") :]: v for k, v in cfg.items() if k.startswith("initial_")}
+    floors = {
+        k[len("uncertainty_floor_") :]: v
+        for k, v in cfg.items()
+        if k.startswith("uncertainty_floor_")
+    }
+    st = make_stepper(
+        "hdc",
+        3,
+        cfg["choice"],
+        cfg["dt"],
+        cfg["method"],
+        params,
+        init,
+        floors,
+        cfg["small_velocity"],
+    )
+    sol = simulate(st, 0.02, [parse("const:0.5"), parse("const:0")], round(0.01 / cfg["dt"]))
+    np.testing.assert_array_equal(data[:, 1:], sol.x.reshape(len(sol.t), -1))

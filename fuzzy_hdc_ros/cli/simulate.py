@@ -13,13 +13,20 @@ DEFAULT_SAMPLE_PERIOD = 0.01
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", default="dry_friction", help="dry_friction (default) or hdc")
+    p.add_argument("--model", help="dry_friction (default) or hdc")
+    p.add_argument(
+        "--params-file",
+        metavar="FILE.yaml",
+        help="a node params file (config/hdc.yaml, config/dry_friction.yaml): model, "
+        "parameters, K, choice, dt, method, thresholds, initial state; the "
+        "options given here override it",
+    )
     p.add_argument(
         "--choice",
         help="choice function: hukuhara, core_growth, certain, floor, friction (or the "
         "paper's number 1..5); default: the model's (friction for dry_friction, floor for hdc)",
     )
-    p.add_argument("-K", "--levels", type=int, default=11, help="alpha levels K >= 2 (11)")
+    p.add_argument("-K", "--levels", type=int, help="alpha levels K >= 2 (11)")
     p.add_argument("--dt", type=float, help="integration step in s (model default)")
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="end time in s (20)")
     p.add_argument("--method", choices=["explicit", "semi-implicit"], help="integrator")
@@ -109,14 +116,34 @@ def _initial(text: str, name: str) -> float | list[float]:
     return parts
 
 
+def _first(*values):
+    """The first value that is not None (command line, then params file, then default)."""
+    return next((v for v in values if v is not None), None)
+
+
+def _params_file(path: str):
+    """A node params file, split; node-only keys (rate_hz, publish_every, ...) are ignored."""
+    from fuzzy_hdc_ros.models import registry
+    from fuzzy_hdc_ros.models.config import read_params_file
+    from fuzzy_hdc_ros.node.spec import all_specs
+
+    node_keys = {s.name for m in registry.names() for s in all_specs(registry.get(m))}
+    return read_params_file(path, extra_keys=node_keys)
+
+
 def build(args: argparse.Namespace):
     """Stepper and input signals from the parsed options (validation included)."""
     from fuzzy_hdc_ros import signals
     from fuzzy_hdc_ros.experiment import make_stepper
     from fuzzy_hdc_ros.models import registry
 
-    model = registry.get(args.model)
-    params = {k: _number(v, k) for k, v in _pairs(args.param, "--param").items()}
+    base = _params_file(args.params_file) if args.params_file else None
+    model = registry.get(args.model or (base.model if base else "dry_friction"))
+    if base is not None and base.model != model.name:
+        raise InvalidInputError(f"--model {model.name} contradicts {args.params_file}")
+    other = base.other if base else {}
+    params = dict(base.params) if base else {}
+    params |= {k: _number(v, k) for k, v in _pairs(args.param, "--param").items()}
     if args.eps is not None:
         if not (math.isfinite(args.eps) and args.eps > 0):
             raise InvalidInputError(f"eps must be > 0, got {args.eps} (use --crisp-friction)")
@@ -125,18 +152,20 @@ def build(args: argparse.Namespace):
         params["eps"] = 0.0
     if args.delta is not None:
         params["delta"] = args.delta
-    init = {k: _initial(v, k) for k, v in _pairs(args.init, "--init").items()}
-    floors = {k: _number(v, f"floor {k}") for k, v in _pairs(args.floor, "--floor").items()}
+    init = dict(base.initial) if base else {}
+    init |= {k: _initial(v, k) for k, v in _pairs(args.init, "--init").items()}
+    floors = base.floors() if base else {}
+    floors |= {k: _number(v, f"floor {k}") for k, v in _pairs(args.floor, "--floor").items()}
     stepper = make_stepper(
         model,
-        args.levels,
-        args.choice,
-        args.dt,
-        args.method,
+        _first(args.levels, other.get("alpha_levels"), 11),
+        _first(args.choice, other.get("choice")),
+        _first(args.dt, other.get("dt")),
+        _first(args.method, other.get("method")),
         params,
         init,
         floors,
-        args.v_small,
+        _first(args.v_small, other.get("small_velocity")),
         args.fallback,
     )
     inputs = [signals.parse(args.input)]

@@ -267,6 +267,14 @@ class HdcNode(Node):
             for c in (self.u_cmd, self.f_cmd):
                 c.last_ns = None if c.last_ns is None else now
         p = self.pacer
+        if self._publish_clock and p.start_ns is not None:
+            # the node is its own time source: when it falls behind, it slows its clock (the
+            # achieved real-time factor drops) instead of dropping ticks and jumping /clock
+            ahead = min(p.max_catch_up * p.period_ns, p.max_lag * 1e9)
+            limit = int(p.start_ns + p.slots * p.period_ns + ahead)
+            if now > limit:
+                self._sim_ref = (time.monotonic_ns(), limit)
+                now = limit
         n = p.plan(now)
         first = p.slots - n  # schedule slot before the first tick of this batch
         for i in range(n):

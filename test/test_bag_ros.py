@@ -158,7 +158,7 @@ def test_play_reference_talker(graph):
     got: list[str] = []
     node.create_subscription(String, "/topic", lambda m: got.append(m.data), 10)
     play = subprocess.Popen(
-        cli_command("play", str(reference_bag("talker")), "-d", "2", "-r", "5"),
+        cli_command("play", str(reference_bag("talker")), "-d", "6", "-r", "5"),  # discovery
         env=ros_env(domain),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
+import random
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -86,3 +91,33 @@ def ros_env(domain: int) -> dict[str, str]:
     )
     env.setdefault("AMENT_PREFIX_PATH", os.environ.get("VIRTUAL_ENV", ""))
     return env
+
+
+@contextlib.contextmanager
+def probe_graph(domain: int, name: str = "probe") -> Iterator[tuple[Any, Any]]:
+    """``(node, executor)`` on a fresh rclpy context in ``domain``; shut down on exit."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node(f"{name}_{random.randrange(1 << 16)}", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def spin_until(executor: Any, cond: Callable[[], bool], limit: float = 30.0) -> bool:
+    """Spin until ``cond()`` holds or ``limit`` seconds pass; returns ``cond()``."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return cond()

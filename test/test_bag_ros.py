@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import random
 import signal
 import subprocess
@@ -10,7 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
-from bag_helpers import cli_command, reference_bag, ros_env
+from bag_helpers import cli_command, probe_graph, reference_bag, ros_env, spin_until
 
 from fuzzy_hdc_ros.bag.reader import BagReader
 
@@ -19,29 +18,10 @@ rclpy = pytest.importorskip("rclpy")
 
 @pytest.fixture
 def graph():
-    """(context, node, domain) on a fresh context."""
-    from rclpy.executors import SingleThreadedExecutor
-
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    """(None, node, executor, domain) on a fresh context."""
     domain = random.randint(1, 200)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node(f"bag_test_{random.randrange(1 << 16)}", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    yield ctx, node, executor, domain
-    executor.shutdown()
-    node.destroy_node()
-    ctx.try_shutdown()
-
-
-def _spin_until(executor, cond, limit: float = 20.0) -> bool:
-    end = time.monotonic() + limit
-    while time.monotonic() < end:
-        if cond():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return cond()
+    with probe_graph(domain, "bag_test") as (node, executor):
+        yield None, node, executor, domain
 
 
 def test_record_then_play_round_trip(graph, tmp_path: Path):
@@ -65,7 +45,7 @@ def test_record_then_play_round_trip(graph, tmp_path: Path):
         text=True,
     )
     try:
-        assert _spin_until(
+        assert spin_until(
             executor,
             lambda: (
                 pub_pos.get_subscription_count() >= 1
@@ -125,7 +105,7 @@ def test_record_then_play_round_trip(graph, tmp_path: Path):
         text=True,
     )
     try:
-        _spin_until(executor, lambda: len(got) >= n and got_alpha, limit=30)
+        spin_until(executor, lambda: len(got) >= n and got_alpha, limit=30)
     finally:
         _out, err = play.communicate(timeout=30)
     assert play.returncode == 0, err
@@ -165,7 +145,7 @@ def test_play_reference_talker(graph):
         text=True,
     )
     try:
-        _spin_until(executor, lambda: len(got) >= 10, limit=30)
+        spin_until(executor, lambda: len(got) >= 10, limit=30)
     finally:
         _, err = play.communicate(timeout=30)
     assert play.returncode == 0, err

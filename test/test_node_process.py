@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from bag_helpers import cli_command, ros_env
+from bag_helpers import cli_command, probe_graph, ros_env, spin_until
 from node_helpers import Graph  # noqa: F401 - sets ROS_AUTOMATIC_DISCOVERY_RANGE
 
 rclpy = pytest.importorskip("rclpy")
@@ -18,20 +18,8 @@ rclpy = pytest.importorskip("rclpy")
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _spin_until(executor, cond, limit=30.0):
-    import time
-
-    end = time.monotonic() + limit
-    while time.monotonic() < end:
-        if cond():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return cond()
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_node_process_driven_by_the_command_tool(sig, tmp_path):
-    from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64, Float64MultiArray
     from std_srvs.srv import SetBool
 
@@ -59,47 +47,40 @@ def test_node_process_driven_by_the_command_tool(sig, tmp_path):
     proc = subprocess.Popen(
         node_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    probe = rclpy.create_node(f"probe_{random.randrange(1 << 16)}", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(probe)
-    pos, applied = [], []
-    probe.create_subscription(Float64MultiArray, "/proc/position", pos.append, 50)
-    probe.create_subscription(Float64, "/proc/applied_valve_voltage", applied.append, 500)
-    try:
-        assert _spin_until(executor, lambda: len(pos) >= 3), proc.stderr
-        cmd = subprocess.run(
-            cli_command(
-                "command",
-                "const:0.25",
-                "--topic",
-                "/proc/valve_voltage",
-                "--rate",
-                "20",
-                "--times",
-                "10",
-                "-w",
-                "1",
-                "-q",
-            ),
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-        assert cmd.returncode == 0, cmd.stderr
-        assert _spin_until(executor, lambda: any(m.data == 0.25 for m in applied))
-        client = probe.create_client(SetBool, "/proc/fuzzy_hdc/pause")
-        assert _spin_until(executor, client.service_is_ready)
-        fut = client.call_async(SetBool.Request(data=True))
-        assert _spin_until(executor, fut.done) and fut.result().success
-    finally:
-        proc.send_signal(sig)
-        _out, err = proc.communicate(timeout=30)
-        executor.shutdown()
-        probe.destroy_node()
-        ctx.try_shutdown()
+    with probe_graph(domain) as (probe, executor):
+        pos, applied = [], []
+        probe.create_subscription(Float64MultiArray, "/proc/position", pos.append, 50)
+        probe.create_subscription(Float64, "/proc/applied_valve_voltage", applied.append, 500)
+        try:
+            assert spin_until(executor, lambda: len(pos) >= 3), proc.stderr
+            cmd = subprocess.run(
+                cli_command(
+                    "command",
+                    "const:0.25",
+                    "--topic",
+                    "/proc/valve_voltage",
+                    "--rate",
+                    "20",
+                    "--times",
+                    "10",
+                    "-w",
+                    "1",
+                    "-q",
+                ),
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+            assert cmd.returncode == 0, cmd.stderr
+            assert spin_until(executor, lambda: any(m.data == 0.25 for m in applied))
+            client = probe.create_client(SetBool, "/proc/fuzzy_hdc/pause")
+            assert spin_until(executor, client.service_is_ready)
+            fut = client.call_async(SetBool.Request(data=True))
+            assert spin_until(executor, fut.done) and fut.result().success
+        finally:
+            proc.send_signal(sig)
+            _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     with BagReader(bag) as r:
         assert r.has_summary  # finalized on the signal
@@ -195,7 +176,6 @@ def test_node_process_services_parameters_and_diagnostics(executor):
     from diagnostic_msgs.msg import DiagnosticArray
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64
     from std_srvs.srv import SetBool
 
@@ -219,35 +199,28 @@ def test_node_process_services_parameters_and_diagnostics(executor):
     proc = subprocess.Popen(
         node_cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    probe = rclpy.create_node(f"probe_{random.randrange(1 << 16)}", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(probe)
-    diags, applied = [], []
-    probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
-    probe.create_subscription(Float64, "/ex/applied_valve_voltage", applied.append, 100)
-    try:
-        assert _spin_until(ex, lambda: len(diags) >= 2)
-        pub = probe.create_publisher(Float64, "/ex/valve_voltage", 10)
-        assert _spin_until(ex, lambda: pub.get_subscription_count() >= 1)
-        pub.publish(Float64(data=0.3))
-        assert _spin_until(ex, lambda: any(m.data == 0.3 for m in applied))
-        client = probe.create_client(SetParameters, "/ex/fuzzy_hdc/set_parameters")
-        assert _spin_until(ex, client.service_is_ready)
-        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=2.0)
-        fut = client.call_async(
-            SetParameters.Request(parameters=[Parameter(name="delta", value=pv)])
-        )
-        assert _spin_until(ex, fut.done) and not fut.result().results[0].successful
-        pause = probe.create_client(SetBool, "/ex/fuzzy_hdc/pause")
-        assert _spin_until(ex, pause.service_is_ready)
-        fut = pause.call_async(SetBool.Request(data=True))
-        assert _spin_until(ex, fut.done) and fut.result().success
-    finally:
-        proc.send_signal(signal.SIGINT)
-        _out, err = proc.communicate(timeout=30)
-        ex.shutdown()
-        probe.destroy_node()
-        ctx.try_shutdown()
+    with probe_graph(domain) as (probe, ex):
+        diags, applied = [], []
+        probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+        probe.create_subscription(Float64, "/ex/applied_valve_voltage", applied.append, 100)
+        try:
+            assert spin_until(ex, lambda: len(diags) >= 2)
+            pub = probe.create_publisher(Float64, "/ex/valve_voltage", 10)
+            assert spin_until(ex, lambda: pub.get_subscription_count() >= 1)
+            pub.publish(Float64(data=0.3))
+            assert spin_until(ex, lambda: any(m.data == 0.3 for m in applied))
+            client = probe.create_client(SetParameters, "/ex/fuzzy_hdc/set_parameters")
+            assert spin_until(ex, client.service_is_ready)
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=2.0)
+            fut = client.call_async(
+                SetParameters.Request(parameters=[Parameter(name="delta", value=pv)])
+            )
+            assert spin_until(ex, fut.done) and not fut.result().results[0].successful
+            pause = probe.create_client(SetBool, "/ex/fuzzy_hdc/pause")
+            assert spin_until(ex, pause.service_is_ready)
+            fut = pause.call_async(SetBool.Request(data=True))
+            assert spin_until(ex, fut.done) and fut.result().success
+        finally:
+            proc.send_signal(signal.SIGINT)
+            _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err

@@ -29,19 +29,16 @@ class Resimulation:
     max_abs_diff: float = 0.0
 
 
-def _by_last_name(topics) -> dict[str, str]:
-    return {name.rsplit("/", 1)[-1]: name for name in topics}
-
-
 def resimulate(path: str | Path) -> Resimulation:
     """Replay the applied U (and F_d) of a bag written by ``hdc_node`` with ``record_path``."""
+    from fuzzy_hdc_ros.bag.bands import last_name
     from fuzzy_hdc_ros.bag.reader import BagReader
     from fuzzy_hdc_ros.models import registry
     from fuzzy_hdc_ros.node import config as configs
     from fuzzy_hdc_ros.node.spec import all_specs
 
     with BagReader(path) as reader:
-        names = _by_last_name(reader.topics)
+        names = {last_name(name): name for name in reader.topics}
         if CONFIG not in names or VOLTAGE not in names:
             raise InvalidInputError(
                 f"{path}: not a hdc_node recording (needs the topics {CONFIG} and {VOLTAGE})"

@@ -59,7 +59,8 @@ class BandData:
     fast_path: bool = True
 
 
-def _last(name: str) -> str:
+def last_name(name: str) -> str:
+    """The last component of a topic name (namespaces and remaps do not matter)."""
     return name.rstrip("/").rsplit("/", 1)[-1]
 
 
@@ -68,7 +69,7 @@ def _select(reader: BagReader) -> dict[int, str]:
     roles: dict[int, str] = {}
     taken: set[str] = set()
     for cid, info in sorted(reader._by_channel.items()):
-        role = _last(info.name)
+        role = last_name(info.name)
         ok = (role in STATES or role == ALPHA) and info.type == MULTIARRAY
         ok = ok or (role == VOLTAGE and info.type == FLOAT64)
         if ok and role not in taken:

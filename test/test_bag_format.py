@@ -263,34 +263,64 @@ def test_uncompressed_and_thread_safe_writes(tmp_path: Path):
     assert values == [float(i) for i in range(300)]
 
 
-@pytest.mark.parametrize("compression", ["zstd", "none"])
-def test_fast_message_path_writes_the_same_bytes_as_mcap(tmp_path: Path, compression: str):
+@pytest.mark.parametrize(
+    ("compression", "interval"), [("zstd", None), ("none", None), ("zstd", 0.4)]
+)
+def test_batched_framing_writes_the_same_bytes_as_mcap(
+    tmp_path: Path, compression: str, interval: float | None
+):
     import random
 
     rng = random.Random(3)
     items = []
     for i in range(3000):  # several chunks, out-of-order log times, four channels
         topic = f"/t{rng.randrange(4)}"
-        t = T0 + i * 1000 + rng.randrange(-5000, 5000)
+        t = T0 + i * 1_000_000 + rng.randrange(-5_000_000, 5_000_000)
         items.append((topic, bytes(rng.randrange(256) for _ in range(rng.randrange(8, 200))), t))
     paths = []
     for fast in (True, False):
         (tmp_path / str(fast)).mkdir()
         path = tmp_path / str(fast) / "bag.mcap"  # the name is in the metadata
-        w = BagWriter(path, compression=compression, chunk_size=4096, chunk_interval=None)
-        if fast:
-            assert w._add != w._mcap.add_message  # the fast path is in use
-        else:
-            w._add = w._mcap.add_message
+        w = BagWriter(path, compression=compression, chunk_size=4096, chunk_interval=interval)
+        assert w._framer is not None  # the batched path is in use
         for k in range(4):
             w.add_topic(f"/t{k}", "std_msgs/msg/Float64MultiArray")
-        for topic, data, t in items:
-            w.write(topic, data, t, t + 7)
+        if fast:  # batches of random length, some across chunk boundaries
+            i = 0
+            while i < len(items):
+                n = rng.randrange(1, 300)
+                topics, data, times = zip(*items[i : i + n], strict=True)
+                assert w.write_batch(topics, data, times, [t + 7 for t in times]) == len(data)
+                i += n
+        else:  # mcap's own Writer.add_message, one message at a time
+            w._framer = None
+            for topic, data, t in items:
+                assert w.write(topic, data, t, t + 7)
         w.close()
         paths.append(path)
     assert paths[0].read_bytes() == paths[1].read_bytes()
-    with BagReader(paths[0]) as r:
-        assert sum(t.message_count for t in r.topics.values()) == len(items)
+    from mcap.reader import make_reader
+
+    with open(paths[0], "rb") as fh:  # mcap's reader: every message, in file order
+        got = [
+            (c.topic, m.data, m.log_time, m.publish_time - 7)
+            for _s, c, m in make_reader(fh).iter_messages(log_time_order=False)
+        ]
+    assert got == [(topic, data, t, t) for topic, data, t in items]
+
+
+def test_write_batch_rejects_unknown_topics_and_ragged_input_before_writing(tmp_path: Path):
+    w = BagWriter(tmp_path / "b.mcap")
+    w.add_topic("/a", "std_msgs/msg/Float64")
+    with pytest.raises(BagError, match="unknown topic /b"):
+        w.write_batch(["/a", "/b"], [b"x" * 12, b"y" * 12], [T0, T0])
+    with pytest.raises(BagError, match="one topic, log time and publish time"):
+        w.write_batch(["/a"], [b"x" * 12, b"y" * 12], [T0, T0])
+    assert w.write_batch([], [], []) == 0
+    assert w.written == 0 and w.message_counts() == {"/a": 0}
+    w.close()
+    with BagReader(tmp_path / "b.mcap") as r:
+        assert r.topics["/a"].message_count == 0
 
 
 def test_unwritable_path_and_full_disk_raise_bag_write_error(tmp_path: Path):
@@ -340,6 +370,24 @@ def test_io_error_during_writes(tmp_path: Path, mode: str):
         assert w.failed and w.dropped >= 1 and not all(results)
         assert sum(1 for c in caught if "No space left" in str(c.message)) == 1
         assert w.dropped == results.count(False)
+    w.close()  # never raises after the failure
+
+
+@pytest.mark.parametrize("mode", ["raise", "drop"])
+def test_io_error_during_a_batch(tmp_path: Path, mode: str):
+    w = BagWriter(tmp_path / "x.mcap", chunk_size=256, on_error=mode)
+    w.add_topic("/u", "std_msgs/msg/Float64")
+    w._file._fh = _Failing(w._file._fh)
+    w._file._fh.armed = True
+    items = (["/u"] * 100, [b"\0\1\0\0" + bytes(8)] * 100, [T0 + i for i in range(100)])
+    if mode == "raise":
+        with pytest.raises(BagWriteError, match="No space left"):
+            w.write_batch(*items)
+    else:
+        with pytest.warns(RuntimeWarning, match="No space left"):
+            n = w.write_batch(*items)
+        assert w.failed and n < 100 and w.written == n and w.dropped == 100 - n
+        assert w.write_batch(*items) == 0 and w.dropped == 200 - n
     w.close()  # never raises after the failure
 
 

@@ -15,12 +15,14 @@ at most ``chunk_size`` bytes and ``chunk_interval`` s of data (defaults 768 KiB,
 from __future__ import annotations
 
 import contextlib
-import struct
 import threading
 import warnings
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
+
+import numpy as np
 
 from fuzzy_hdc_ros.bag import metadata as md
 from fuzzy_hdc_ros.bag import msgdefs
@@ -44,57 +46,15 @@ def library_string() -> str:
     return f"mcap-python {mcap_version}; fuzzy_hdc_ros rosbag2-compatible writer"
 
 
-#: a Message record's fixed part: opcode, record length, channel id, sequence, log and
-#: publish time (little endian, as mcap's RecordBuilder writes it)
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+@dataclass(frozen=True)
+class _Run:
+    """One :meth:`BagWriter.write_batch` call's messages as arrays."""
 
-
-def _fast_add_message(writer: Any) -> Any:
-    """``Writer.add_message`` in a few Python operations instead of about forty (the mcap
-    version pinned in requirements.txt, chunked writing): the same statistics, chunk
-    message index and Message record bytes, then mcap's own chunk check. None (use
-    ``add_message``) when the writer's internals are not the expected ones.
-    ``test_bag_format.py`` checks that the file is byte-identical."""
-    try:
-        from mcap.opcode import Opcode
-        from mcap.records import MessageIndex
-
-        stats = writer._Writer__statistics
-        chunk = writer._Writer__chunk_builder
-        maybe_finalize = writer._Writer__maybe_finalize_chunk
-        chunk_size = int(writer._Writer__chunk_size)
-        _ = (chunk.record_writer._buffer, chunk.message_indices, chunk.num_messages)
-        _ = (stats.message_count, stats.channel_message_counts, stats.message_end_time)
-    except (AttributeError, ImportError):
-        return None
-    if chunk is None:
-        return None
-    opcode, head = int(Opcode.MESSAGE), _MESSAGE_HEAD.pack
-
-    def add_message(channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
-        if stats.message_count == 0 or log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
-        stats.channel_message_counts[channel_id] += 1
-        stats.message_count += 1
-        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
-            chunk.message_start_time = log_time
-        if log_time > chunk.message_end_time:
-            chunk.message_end_time = log_time
-        index = chunk.message_indices.get(channel_id)
-        if not index:
-            index = chunk.message_indices[channel_id] = MessageIndex(
-                channel_id=channel_id, records=[]
-            )
-        buf = chunk.record_writer._buffer
-        index.records.append((log_time, buf.tell()))
-        chunk.num_messages += 1
-        buf.write(head(opcode, 22 + len(data), channel_id, 0, log_time, publish_time) + data)
-        if buf.tell() > chunk_size:  # mcap's __maybe_finalize_chunk test (chunk.count)
-            maybe_finalize()
-
-    return add_message
+    data: Sequence[bytes]
+    channels: np.ndarray  # uint16
+    lengths: np.ndarray  # int64
+    log_times: np.ndarray  # int64 ns
+    publish_times: np.ndarray  # int64 ns
 
 
 class _CountingFile:
@@ -172,6 +132,7 @@ class BagWriter:
         self._custom_data = custom_data
         self._lock = threading.RLock()
         self._topics: dict[str, md.TopicRecord] = {}
+        self._by_channel: dict[int, md.TopicRecord] = {}
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
         self._start: int | None = None
@@ -193,7 +154,9 @@ class BagWriter:
             "none": CompressionType.NONE,
         }[compression]
         self._mcap = Writer(self._file, chunk_size=self.chunk_size, compression=ctype)
-        self._add = _fast_add_message(self._mcap) or self._mcap.add_message
+        from fuzzy_hdc_ros.bag.framing import framer_for  # numba: imported on first use
+
+        self._framer = framer_for(self._mcap)  # None: mcap's add_message per message
         try:
             self._mcap.start(profile="ros2", library=library_string())
             self._file.flush()
@@ -254,6 +217,7 @@ class BagWriter:
                 return -1
             self._topics[name] = record
             self._channels[name] = channel_id
+            self._by_channel[channel_id] = record
             return channel_id
 
     @property
@@ -275,7 +239,9 @@ class BagWriter:
         log_time_ns: int,
         publish_time_ns: int | None = None,
     ) -> bool:
-        """Write one message (an rclpy message object or its CDR bytes).
+        """Write one message (an rclpy message object or its CDR bytes) through mcap's own
+        ``add_message`` (about 8 us; for many messages at once :meth:`write_batch` is
+        faster).
 
         A message object on an unknown topic registers the topic with default QoS; bytes
         need :meth:`add_topic` first. Returns False when the message was dropped (failed
@@ -292,47 +258,129 @@ class BagWriter:
         log_time = int(log_time_ns)
         pub_time = log_time if publish_time_ns is None else int(publish_time_ns)
         with self._lock:
-            return self._write_locked(topic, data, log_time, pub_time)
+            if self.failed:
+                return self._failed_write(1) == 1
+            if self.closed:
+                raise BagError("bag writer is closed")
+            channel = self._channels.get(topic)
+            if channel is None:
+                raise BagError(f"unknown topic {topic}: call add_topic first")
+            try:
+                self._add_one(channel, data, log_time, pub_time)
+            except OSError as exc:
+                self._io_error(exc)
+                return False
+            self._topics[topic].message_count += 1
+            self._span(1, log_time, log_time)
+            return True
 
-    def write_serialized(self, items: Iterable[tuple[str, bytes, int, int]]) -> int:
-        """Write ``(topic, cdr_bytes, log_time_ns, publish_time_ns)`` items under one lock
-        (a recorder thread's batch); returns how many went in. Same rules as :meth:`write`."""
-        n = 0
+    def write_batch(
+        self,
+        topics: Sequence[str],
+        data: Sequence[bytes],
+        log_times: Sequence[int] | np.ndarray,
+        publish_times: Sequence[int] | np.ndarray | None = None,
+    ) -> int:
+        """Write serialized messages (CDR bytes; times in ns, publish time = log time when
+        not given) in order under one lock; returns how many went in. Topics need
+        :meth:`add_topic` first (BagError before anything is written otherwise). Same error
+        rules as :meth:`write`. The fast path: a batch costs a few C-level calls per message
+        and one compiled call per chunk it touches (:mod:`.framing`)."""
+        n = len(data)
+        logs = np.asarray(log_times, np.int64)
+        pubs = logs if publish_times is None else np.asarray(publish_times, np.int64)
+        if not len(topics) == len(logs) == len(pubs) == n:
+            raise BagError("write_batch needs one topic, log time and publish time per message")
+        if n == 0:
+            return 0
         with self._lock:
-            for topic, data, log_time, pub_time in items:
-                n += self._write_locked(topic, data, log_time, pub_time)
-        return n
+            if self.failed:
+                return self._failed_write(n)
+            if self.closed:
+                raise BagError("bag writer is closed")
+            try:
+                channels = np.fromiter(map(self._channels.__getitem__, topics), np.uint16, n)
+            except KeyError as exc:
+                raise BagError(f"unknown topic {exc.args[0]}: call add_topic first") from None
+            lengths = np.fromiter(map(len, data), np.int64, n)
+            run = _Run(data, channels, lengths, logs, pubs)
+            done = 0
+            try:
+                while done < n:
+                    done = self._write_run(run, done)
+            except OSError as exc:
+                self._count(channels[:done], logs[:done])
+                self._io_error(exc, lost=n - done)
+                return done
+            self._count(channels, logs)
+            return n
 
-    def _write_locked(self, topic: str, data: bytes, log_time: int, pub_time: int) -> bool:
-        if self.failed:
-            return self._failed_write()
-        if self.closed:
-            raise BagError("bag writer is closed")
-        channel_id = self._channels.get(topic)
-        if channel_id is None:
-            raise BagError(f"unknown topic {topic}: call add_topic first")
+    def _write_run(self, run: _Run, i: int) -> int:
+        """Write messages from ``i`` on up to the one that closes the open chunk (for its
+        size, or for spanning ``chunk_interval``); returns the index after the last one."""
+        framer, logs = self._framer, run.log_times
+        if framer is None:
+            c, t, p = int(run.channels[i]), int(logs[i]), int(run.publish_times[i])
+            self._add_one(c, bytes(run.data[i]), t, p)
+            return i + 1
+        j = i + framer.size_limit(run.lengths[i:])
+        by_time = False
+        if self._interval_ns is not None:
+            t0, s = self._chunk_t0, i
+            if t0 is None:  # this message opens the chunk
+                t0, s = int(logs[i]), i + 1
+            hits = np.flatnonzero(logs[s:j] >= t0 + self._interval_ns)
+            if hits.size:
+                j, by_time = s + int(hits[0]) + 1, True
         before = self._file.written
-        try:
-            self._add(channel_id, log_time, data, pub_time)
-            if self._file.written != before:  # a chunk went out: push it to the OS
-                self._chunk_t0 = None
-                self._sync()
-            elif self._chunk_t0 is None:
-                self._chunk_t0 = log_time
-            elif self._interval_ns is not None and log_time - self._chunk_t0 >= self._interval_ns:
-                self._mcap.flush()
-                self._chunk_t0 = None
-                self._sync()
-        except OSError as exc:
-            self._io_error(exc)
-            return False
-        self._topics[topic].message_count += 1
-        self.written += 1
-        if self._start is None or log_time < self._start:
-            self._start = log_time
-        if self._end is None or log_time > self._end:
-            self._end = log_time
-        return True
+        framer.add(
+            b"".join(run.data[i:j]),
+            run.lengths[i:j],
+            run.channels[i:j],
+            logs[i:j],
+            run.publish_times[i:j],
+        )
+        if self._file.written != before:  # a full chunk went out: push it to the OS
+            self._chunk_t0 = None
+            self._sync()
+        elif by_time:
+            self._mcap.flush()
+            self._chunk_t0 = None
+            self._sync()
+        elif self._chunk_t0 is None:
+            self._chunk_t0 = int(logs[i])
+        return j
+
+    def _add_one(self, channel: int, data: bytes, log_time: int, pub_time: int) -> None:
+        """One message through mcap's ``add_message``, which closes a full chunk itself;
+        then the same closing rules as :meth:`_write_run`."""
+        before = self._file.written
+        self._mcap.add_message(channel, log_time, data, pub_time)
+        if self._file.written != before:  # a full chunk went out: push it to the OS
+            self._chunk_t0 = None
+            self._sync()
+        elif self._chunk_t0 is None:
+            self._chunk_t0 = log_time
+        elif self._interval_ns is not None and log_time - self._chunk_t0 >= self._interval_ns:
+            self._mcap.flush()
+            self._chunk_t0 = None
+            self._sync()
+
+    def _count(self, channels: np.ndarray, log_times: np.ndarray) -> None:
+        """Book messages that went in: per-topic counts and the time span."""
+        if not len(channels):
+            return
+        counts = np.bincount(channels)
+        for channel in np.flatnonzero(counts).tolist():
+            self._by_channel[channel].message_count += int(counts[channel])
+        self._span(len(channels), int(log_times.min()), int(log_times.max()))
+
+    def _span(self, n: int, lo: int, hi: int) -> None:
+        self.written += n
+        if self._start is None or lo < self._start:
+            self._start = lo
+        if self._end is None or hi > self._end:
+            self._end = hi
 
     def write_many(self, items: Iterable[tuple[str, Any, int, int | None]]) -> int:
         """Write ``(topic, msg, log_time_ns, publish_time_ns)`` items; returns how many went in."""
@@ -357,15 +405,15 @@ class BagWriter:
 
             os.fsync(self._file.fileno())
 
-    def _failed_write(self) -> bool:
-        self.dropped += 1
+    def _failed_write(self, n: int) -> int:
+        self.dropped += n
         if self._on_error == "raise":
             raise BagWriteError(f"bag {self.path} is not writable any more: {self.error}")
-        return False
+        return 0
 
-    def _io_error(self, exc: OSError) -> None:
+    def _io_error(self, exc: OSError, lost: int = 1) -> None:
         self.failed, self.error = True, exc
-        self.dropped += 1
+        self.dropped += lost
         self._close_quietly()
         text = f"writing bag {self.path} failed: {exc.strerror or exc}"
         if self._on_error == "raise":

@@ -78,10 +78,15 @@ def write_bag(sol: Solution, inputs: Sequence[Signal], path: str | Path) -> Path
         for name in sol.state_names:
             w.add_topic(f"/{name}", multi)
         w.write("/alpha_levels", layout.alpha_message(sol.levels), 0)
+        names = ["/applied_valve_voltage"] * bool(inputs) + [f"/{n}" for n in sol.state_names]
+        topics: list[str] = []
+        data: list[bytes] = []
+        times: list[int] = []
         for s, t in enumerate(sol.t):
-            ns = round(t * 1e9)
             if inputs:
-                w.write("/applied_valve_voltage", layout.float64(inputs[0](t)), ns)
-            for i, name in enumerate(sol.state_names):
-                w.write(f"/{name}", prefix + sol.x[s, i].tobytes(), ns)
+                data.append(layout.float64(inputs[0](t)))
+            data += [prefix + sol.x[s, i].tobytes() for i in range(len(sol.state_names))]
+            topics += names
+            times += [round(t * 1e9)] * len(names)
+        w.write_batch(topics, data, times)
     return path

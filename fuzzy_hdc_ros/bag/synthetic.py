@@ -26,6 +26,10 @@ def bounds_rows(t: np.ndarray, k: int, scale: float, phase: float = 0.0) -> np.n
     return rows
 
 
+#: ticks per write_batch call
+BLOCK = 1000
+
+
 def write_synthetic_bag(
     path: str | Path,
     *,
@@ -61,11 +65,13 @@ def write_synthetic_bag(
         if voltage:
             w.add_topic(f"{prefix}applied_valve_voltage", "std_msgs/msg/Float64")
         head = cdr.encode_multiarray(layout, np.zeros(2 * k))[: -16 * k]
-        for i in range(n):
-            ti = int(times[i])
-            for s in states:
-                w.write(prefix + s, head + rows[s][i].tobytes(), ti)
-            if voltage:
-                w.write(f"{prefix}applied_valve_voltage", cdr.encode_float64(u[i]), ti)
-            count += len(states) + int(voltage)
+        names = [prefix + s for s in states] + [f"{prefix}applied_valve_voltage"] * voltage
+        for a in range(0, n, BLOCK):  # write_batch: one block of ticks at a time
+            b = min(n, a + BLOCK)
+            data: list[bytes] = []
+            for i in range(a, b):
+                data += [head + rows[s][i].tobytes() for s in states]
+                if voltage:
+                    data.append(cdr.encode_float64(u[i]))
+            count += w.write_batch(names * (b - a), data, np.repeat(times[a:b], len(names)))
     return count

@@ -2,7 +2,9 @@
 
 ``run()`` writes a 10-minute, 1 kHz bag with the four bounds topics at K = 11 (2.4 million
 messages) to a temporary directory with :class:`BagWriter`, then times ``info`` (summary
-only) and the plot (load + render). Total about 50 s on one core.
+only) and the plot (load + render). Beside it, the writer alone on the same prebuilt
+messages: ``write`` one at a time (mcap's ``add_message``) against ``write_batch`` (the
+compiled framing), as a ratio in this process. Total about a minute on one core.
 """
 
 from __future__ import annotations
@@ -11,6 +13,31 @@ import os
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+
+
+def _writer_rate(path: Path, batch: int, n: int = 100_000) -> float:
+    """Messages per second into a zstd bag: bounds messages (K = 11) on four topics, by
+    ``write`` (``batch`` = 0) or by ``write_batch`` calls of ``batch`` messages."""
+    from fuzzy_hdc_ros.bag.writer import BagWriter
+
+    rng = np.random.default_rng(1)
+    topics = [f"/s{i % 4}" for i in range(n)]
+    data = [bytes(60) + rng.standard_normal(22).tobytes() for _ in range(n)]
+    times = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) // 4 * 1_000_000
+    with BagWriter(path) as w:
+        for i in range(4):
+            w.add_topic(f"/s{i}", "std_msgs/msg/Float64MultiArray")
+        t = time.perf_counter()
+        if batch:
+            for a in range(0, n, batch):
+                w.write_batch(topics[a : a + batch], data[a : a + batch], times[a : a + batch])
+        else:
+            for topic, d, ti in zip(topics, data, times.tolist(), strict=True):
+                w.write(topic, d, ti)
+        w.close()
+        return n / (time.perf_counter() - t)
 
 
 def run(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[dict]:
@@ -37,6 +64,24 @@ def run(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[d
             }
         )
         rows.append({"benchmark": "bag size", "value": round(size / 2**20, 1), "unit": "MiB"})
+        single = _writer_rate(Path(tmp) / "single.mcap", 0)
+        batched = _writer_rate(Path(tmp) / "batch.mcap", 700)
+        for label, rate in (("write, one message per call", single),
+                            ("write_batch, 700 messages per call", batched)):  # fmt: skip
+            rows.append(
+                {
+                    "benchmark": f"bag writer alone, prebuilt messages, {label}",
+                    "value": round(rate),
+                    "unit": "messages/s",
+                }
+            )
+        rows.append(
+            {
+                "benchmark": "bag writer alone: write_batch / write",
+                "value": round(batched / single, 1),
+                "unit": "x",
+            }
+        )
         t = time.perf_counter()
         with BagReader(bag) as r:
             format_info(r, str(bag))

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -153,3 +155,61 @@ def test_joint_effort_is_the_hydraulic_force_for_hdc_and_u_for_dry_friction():
     assert effort_function(hdc, p)(x, np.array([0.3, 0.0])) == pytest.approx(want, rel=1e-12)
     cfg = config.build(DF, *_values())
     assert effort_function(DF, cfg.params)(cfg.x0, np.array([0.7])) == 0.7
+
+
+def test_recorder_keeps_order_and_times_of_groups_and_single_messages(tmp_path):
+    import os
+    import time
+
+    from mcap.reader import make_reader
+
+    from fuzzy_hdc_ros.node.recording import RECORDER_THREAD, Recorder
+
+    rec = Recorder(str(tmp_path / "r.mcap"), "zstd", {"k": "v"}, interval=0.01)
+    assert rec.ok and rec.error is None
+    for name in ("/a", "/b", "/c"):
+        rec.add_topic(name, "std_msgs/msg/Float64")
+    sent = []
+    for i in range(3000):  # ticks as groups, with single messages in between
+        t = 1_000_000_000 + i * 1_000_000
+        group = [("/a", b"\0\1\0\0" + struct.pack("<d", i)), ("/b", struct.pack("<4xd", -i))]
+        rec.write_group([g[0] for g in group], [g[1] for g in group], t)
+        sent += [(topic, data, t) for topic, data in group]
+        if i % 100 == 0:
+            rec.write("/c", struct.pack("<4xd", 0.5 * i), t + 1)
+            sent.append(("/c", struct.pack("<4xd", 0.5 * i), t + 1))
+    tasks = Path("/proc/self/task")
+    if tasks.is_dir():  # the writer thread has its OS name (set when it starts)
+        for _ in range(100):
+            names = {(tasks / t / "comm").read_text().strip() for t in os.listdir(tasks)}
+            if RECORDER_THREAD in names:
+                break
+            time.sleep(0.01)
+        assert RECORDER_THREAD in names
+    time.sleep(0.05)
+    rec.close()
+    assert rec.written == len(sent) and rec.dropped == 0 and rec.failure() is None
+    with open(tmp_path / "r.mcap", "rb") as fh:  # mcap's reader, in file order
+        got = [
+            (c.topic, m.data, m.log_time)
+            for _s, c, m in make_reader(fh).iter_messages(log_time_order=False)
+        ]
+    assert got == sent
+
+
+def test_recorder_drops_and_counts_beyond_its_queue(tmp_path):
+    from fuzzy_hdc_ros.node.recording import Recorder
+
+    rec = Recorder(str(tmp_path / "r.mcap"), "none", {}, interval=60.0, max_queued=2)
+    rec.add_topic("/a", "std_msgs/msg/Float64")
+    msg = struct.pack("<4xd", 1.0)
+    for t in range(4):  # the writer thread sleeps for a minute: the queue fills up
+        rec.write_group(["/a", "/a", "/a"], [msg] * 3, 10 + t)
+    assert rec.queued == 2 and rec.dropped == 6
+    rec.close()  # writes what is queued
+    assert rec.written == 6 and rec.dropped == 6
+    bad = Recorder(str(tmp_path / "no" / "dir" / "r.mcap"), "zstd", {})
+    assert not bad.ok and "cannot record" in bad.error
+    bad.write_group(["/a"], [msg], 1)  # never raises, counts
+    assert bad.dropped == 1
+    bad.close()

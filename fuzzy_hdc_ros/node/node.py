@@ -297,7 +297,10 @@ class HdcNode(Node):
             return False
         self.ticks += 1
         self.total_ticks += 1
+        # a recorded tick is one Recorder.write_group call: its topics and messages in order
         rec = self._recorder
+        rt: list[str] | None = None if rec is None else []
+        rm: list[bytes] = []
         o = self._clock_out
         if o is not None:
             # the node is the time source: /clock first, then everything stamped with it
@@ -305,33 +308,41 @@ class HdcNode(Node):
             t = int(p.start_ns + slot * p.period_ns)
             msg = layout.clock(t // 1_000_000_000, t % 1_000_000_000)
             o.publish(msg)
-            if rec is not None:
-                rec.write(o.topic, msg, t)
+            if rt is not None:
+                rt.append(o.topic)
+                rm.append(msg)
         else:
             t = self._now_ns()
         o = self._u_out
         msg = _F64 + _pack_d(u)
         o.publish(msg)
-        if rec is not None:
-            rec.write(o.topic, msg, t)
+        if rt is not None:
+            rt.append(o.topic)
+            rm.append(msg)
         o = self._f_out
         if o is not None:
             msg = _F64 + _pack_d(inputs[1])
             o.publish(msg)
-            if rec is not None:
-                rec.write(o.topic, msg, t)
+            if rt is not None:
+                rt.append(o.topic)
+                rm.append(msg)
         if self.ticks % self._publish_every == 0:
-            self._publish_state(t, rec)
+            self._publish_state(t, rt, rm)
+        if rec is not None:
+            rec.write_group(rt, rm, t)
         return True
 
-    def _publish_state(self, t: int, rec: Recorder | None) -> None:
+    def _publish_state(self, t: int, rt: list[str] | None, rm: list[bytes]) -> None:
+        """Publish the bounds and joint_states; with ``rt`` (recording) also append their
+        topics to ``rt`` and the messages to ``rm``."""
         x = self.stepper.x
         prefix = self._prefix
         for i, o in enumerate(self._bounds_out):
             msg = prefix + x[i].tobytes()
             o.publish(msg)
-            if rec is not None:
-                rec.write(o.topic, msg, t)
+            if rt is not None:
+                rt.append(o.topic)
+                rm.append(msg)
         core = x[:2, -1].tolist()  # [[y_lo, y_up], [v_lo, v_up]] at the core
         msg = self._joint.encode(
             t // 1_000_000_000,
@@ -342,8 +353,9 @@ class HdcNode(Node):
         )
         o = self._joint_out
         o.publish(msg)
-        if rec is not None:
-            rec.write(o.topic, msg, t)
+        if rt is not None:
+            rt.append(o.topic)
+            rm.append(msg)
 
     def _enter_fault(self, err: DivergenceError) -> None:
         x = self.stepper.x

@@ -19,7 +19,11 @@ import json
 import threading
 import time
 from collections import deque
+from collections.abc import Sequence
+from itertools import chain
 from typing import Any
+
+import numpy as np
 
 from fuzzy_hdc_ros.node.config import Config
 
@@ -80,8 +84,15 @@ def custom_data(cfg: Config) -> dict[str, str]:
     }
 
 
-#: the writer thread sleeps YIELD_S after every YIELD_EVERY messages (about 120 us of work)
-YIELD_EVERY, YIELD_S = 32, 2e-5
+#: the OS name of the writer thread (``top -H``, /proc/<pid>/task/*/comm)
+RECORDER_THREAD = "hdc_recorder"
+#: the writer thread drains the queue every DRAIN_S, in writes of at most SLICE queued
+#: groups (a 1 kHz tick is one group), sleeping YIELD_S after each. Most of a write's cost
+#: is per call, so fewer, larger writes cost less CPU: 0.1 s / 128 groups measured about
+#: 35 us per 1 kHz tick, 0.25 s / 300 about 22 us (docs/NODE.md). A slice holds the GIL for
+#: a few milliseconds between short C calls; a waiting tick gets it within the
+#: interpreter's switch interval (5 ms)
+DRAIN_S, SLICE, YIELD_S = 0.25, 300, 5e-5
 
 
 class Recorder:
@@ -89,12 +100,14 @@ class Recorder:
     path or a full disk is reported once (``error``) and later messages are counted in
     ``dropped``.
 
-    :meth:`write` only appends ``(topic, bytes, t)`` to a deque (well under a microsecond,
-    safe from any thread); the writer thread drains it every ``interval`` s, so MCAP framing
-    and chunk compression (a 768 KiB zstd chunk takes milliseconds) never run inside a
-    tick. Order is kept (one deque). Beyond ``max_queued`` waiting messages (a disk that
-    cannot keep up) new ones are dropped and counted. :meth:`close` writes what is queued,
-    then finalizes the bag.
+    :meth:`write` and :meth:`write_group` (a tick's messages in one call) only append to a
+    deque (well under a microsecond, safe from any thread); the writer thread drains it
+    every ``interval`` s with :meth:`BagWriter.write_batch`, so MCAP framing and chunk
+    compression (a 768 KiB zstd chunk takes milliseconds, with the GIL released) never run
+    inside a tick. Large batches keep the cost per message low (see DRAIN_S). Order is kept
+    (one deque). Beyond ``max_queued`` waiting groups (a disk that cannot keep up) new
+    messages are dropped and counted. :meth:`close` writes what is queued, then finalizes
+    the bag.
     """
 
     def __init__(
@@ -102,8 +115,8 @@ class Recorder:
         path: str,
         compression: str,
         data: dict[str, str],
-        interval: float = 0.02,
-        max_queued: int = 200_000,
+        interval: float = DRAIN_S,
+        max_queued: int = 50_000,
     ) -> None:
         from fuzzy_hdc_ros.bag.writer import BagWriter
 
@@ -112,7 +125,7 @@ class Recorder:
         self.reported = False
         self._dropped = 0
         self._writer: Any = None
-        self._queue: deque[tuple[str, bytes, int]] = deque()
+        self._queue: deque[tuple[Sequence[str], Sequence[bytes], int]] = deque()
         self._max_queued = max_queued
         self._interval = interval
         self._stop = threading.Event()
@@ -141,6 +154,7 @@ class Recorder:
 
     @property
     def queued(self) -> int:
+        """Groups waiting for the writer thread."""
         return len(self._queue)
 
     def failure(self) -> str | None:
@@ -159,30 +173,37 @@ class Recorder:
 
     def write(self, topic: str, data: bytes, t_ns: int) -> None:
         """Queue one serialized message (log time = publish time = ``t_ns``)."""
-        if self._writer is None or len(self._queue) >= self._max_queued:
-            self._dropped += 1
-            return
-        self._queue.append((topic, data, t_ns))
+        self.write_group((topic,), (data,), t_ns)
 
-    def _drain(self, yield_every: int = 0) -> None:
-        """Write what is queued; every ``yield_every`` messages sleep briefly, which hands
-        the GIL to a tick that is waiting for it (the interpreter would otherwise let this
-        thread keep it for the whole switch interval, 5 ms by default)."""
+    def write_group(self, topics: Sequence[str], data: Sequence[bytes], t_ns: int) -> None:
+        """Queue serialized messages that share one time (``topics[i]`` for ``data[i]``)."""
+        if self._writer is None or len(self._queue) >= self._max_queued:
+            self._dropped += len(data)
+            return
+        self._queue.append((topics, data, t_ns))
+
+    def _drain(self) -> None:
+        """Write what is queued, SLICE messages at a time; the short sleep after each hands
+        the GIL to a tick that waits for it (the interpreter would otherwise let this thread
+        keep it for up to the switch interval, 5 ms by default)."""
         q, w = self._queue, self._writer
-        step = yield_every or 1 << 30
         while q:
-            batch = [q.popleft() for _ in range(min(step, len(q)))]
+            groups = [q.popleft() for _ in range(min(SLICE, len(q)))]
+            topics, data, times = zip(*groups, strict=True)
+            sizes = np.fromiter(map(len, topics), np.int64, len(groups))
+            data = list(chain.from_iterable(data))
+            times = np.repeat(np.fromiter(times, np.int64, len(groups)), sizes)
             try:
-                w.write_serialized((topic, data, t, t) for topic, data, t in batch)
+                w.write_batch(list(chain.from_iterable(topics)), data, times)
             except Exception as exc:  # never stop the model for the bag
-                self._dropped += len(batch)
+                self._dropped += len(data)
                 self.error = self.error or f"recording failed: {exc}"
-            if yield_every:
-                time.sleep(YIELD_S)
+            time.sleep(YIELD_S)
 
     def _run(self) -> None:
+        _name_os_thread(RECORDER_THREAD)
         while not self._stop.wait(self._interval):
-            self._drain(YIELD_EVERY)
+            self._drain()
 
     def close(self) -> None:
         if self._thread is not None:
@@ -195,3 +216,15 @@ class Recorder:
                 self._writer.close()
             except Exception as exc:
                 self.error = self.error or f"closing {self.path} failed: {exc}"
+
+
+def _name_os_thread(name: str) -> None:
+    """Give the calling thread an OS name (Linux ``prctl(PR_SET_NAME)``; Python 3.11 names
+    only its own thread objects); nothing where that is not available."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)  # the process's own symbols: libc's prctl on Linux
+        libc.prctl(15, name.encode()[:15], 0, 0, 0)  # 15 = PR_SET_NAME
+    except (OSError, AttributeError):
+        pass

@@ -1,7 +1,7 @@
 """``make bench``: run every benchmark section and print one table.
 
-``python -m fuzzy_hdc_ros.bench [SECTION ...]`` runs only the named sections;
-``python -m fuzzy_hdc_ros.bench node`` the node benchmark (not in the default run).
+``python -m fuzzy_hdc_ros.bench [SECTION ...]`` runs only the named sections, e.g.
+``python -m fuzzy_hdc_ros.bench node`` the node benchmark alone.
 """
 
 from __future__ import annotations

@@ -9,9 +9,13 @@ node's publication time, same test; what the node did, seen over the wire); the 
 late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process / ticks);
 command-to-publish latency (``valve_voltage`` sent here -> the ``applied_valve_voltage``
 carrying that value received here; median and p99); the 1-minute load average. Each with
-recording off and on. The subscriber uses raw subscriptions of only the topics it needs
-and rclpy's C++ EventsExecutor when available. Model: ``hdc`` at K = 11 (``dry_friction``
-if hdc is not registered; said in the rows). About a minute on two cores.
+recording off and on, as the median over PAIRS alternating off/on runs (a node's CPU varies
+by several percent between runs on a shared machine); the recording overhead is the median
+of the pairs' CPU ratios, with the smallest and largest, beside the CPU of the recorder
+thread alone (found by its OS name). The subscriber uses raw subscriptions of only the
+topics it needs and rclpy's C++ EventsExecutor when available. Model: ``hdc`` at K = 11
+(``dry_friction`` if hdc is not registered; said in the rows). About two and a half minutes
+on two cores.
 """
 
 from __future__ import annotations
@@ -30,6 +34,9 @@ from typing import Any
 
 RATE = 1000.0
 K = 11
+#: off/on pairs: the node's CPU varies by several percent between runs on a shared machine,
+#: so the recording overhead is the median of the pairs' ratios
+PAIRS = 3
 
 
 def _model() -> str:
@@ -38,10 +45,27 @@ def _model() -> str:
     return "hdc" if "hdc" in registry.names() else "dry_friction"
 
 
-def _cpu_s(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as fh:
-        fields = fh.read().rsplit(")", 1)[1].split()
+def _cpu_s(pid: int, tid: int | None = None) -> float:
+    """utime + stime of a process (or of one of its threads) in seconds."""
+    path = f"/proc/{pid}/stat" if tid is None else f"/proc/{pid}/task/{tid}/stat"
+    try:
+        with open(path) as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return math.nan
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _thread_id(pid: int, name: str) -> int | None:
+    """The id of the thread of ``pid`` whose OS name is ``name`` (None if there is none)."""
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as fh:
+                if fh.read().strip() == name:
+                    return int(tid)
+        except OSError:
+            continue
+    return None
 
 
 def _executor(ctx: Any) -> Any:
@@ -75,6 +99,8 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, Float64MultiArray
+
+    from fuzzy_hdc_ros.node.recording import RECORDER_THREAD
 
     cmd = [
         sys.executable,
@@ -135,11 +161,14 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         arrivals.clear()
         stamps.clear()
         diags.clear()
+        rec_tid = _thread_id(proc.pid, RECORDER_THREAD) if record else None
         cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
+        rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         t_end = w0 + seconds
         while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
             ex.spin_once(timeout_sec=0.01)
         cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
+        rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         n, n_stamps = len(arrivals), len(stamps)
         late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
         node_late = _diag_value(diags, "late_ticks_window", sum_all=True)
@@ -179,6 +208,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
             node_late_pct=100.0 * node_late / max(n, 1) if node_late is not None else math.nan,
             node_dropped=node_dropped if node_dropped is not None else math.nan,
             cpu_per_tick_us=(cpu1 - cpu0) / max(n, 1) * 1e6,
+            recorder_per_tick_us=(rec1 - rec0) / max(n, 1) * 1e6,
             cpu_pct=100.0 * (cpu1 - cpu0) / (w1 - w0),
             lat_median_ms=float(np.median(lat)) * 1e3 if lat.size else float("nan"),
             lat_p99_ms=float(np.percentile(lat, 99)) * 1e3 if lat.size else float("nan"),
@@ -211,8 +241,14 @@ def _diag_value(diags: list[Any], key: str, sum_all: bool = False) -> float | No
     return sum(vals) if sum_all else vals[-1]
 
 
-def run(seconds: float = 10.0) -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit"}``."""
+def _median(runs: list[dict[str, Any]], key: str) -> float:
+    import numpy as np
+
+    return float(np.median([r[key] for r in runs]))
+
+
+def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
+    """Rows ``{"benchmark", "value", "unit"}``: medians over ``pairs`` off/on pairs."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env = dict(
         os.environ,
@@ -224,66 +260,64 @@ def run(seconds: float = 10.0) -> list[dict]:
     model = _model()
     tag = f"{model}, K={K}, {RATE:g} Hz"
     _run_once(model, None, 0.5, env)  # warm the JIT cache
-    rows: list[dict] = []
+    res: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
-        res = {
-            "off": _run_once(model, None, seconds, env),
-            "on": _run_once(model, str(Path(tmp) / "bench.mcap"), seconds, env),
-        }
-    off, on = res["off"], res["on"]
-    rows.append(
+        for i in range(pairs):  # alternating, so that slow phases of the machine hit both
+            res["off"].append(_run_once(model, None, seconds, env))
+            res["on"].append(_run_once(model, str(Path(tmp) / f"bench{i}.mcap"), seconds, env))
+    n = f"median of {pairs}"
+    rows: list[dict] = [
         {
-            "benchmark": f"start to first position message ({tag}, warm cache)",
-            "value": round(off["startup_s"], 2),
+            "benchmark": f"start to first position message ({tag}, warm cache, {n})",
+            "value": round(_median(res["off"], "startup_s"), 2),
             "unit": "s",
         }
-    )
-    for key, r in res.items():
-        t = f"{tag}, recording {key}"
-        rows += [
-            {"benchmark": f"received rate ({t})", "value": round(r["rate"], 1), "unit": "Hz"},
-            {
-                "benchmark": f"late ticks seen by a subscriber, by arrival ({t})",
-                "value": round(r["late_pct"], 2),
-                "unit": "%",
-            },
-            {
-                "benchmark": f"late ticks seen by a subscriber, by joint_states stamp ({t})",
-                "value": round(r["late_stamp_pct"], 2),
-                "unit": "%",
-            },
-            {
-                "benchmark": f"late ticks counted by the node ({t})",
-                "value": round(r["node_late_pct"], 2),
-                "unit": "%",
-            },
-            {"benchmark": f"dropped ticks ({t})", "value": r["node_dropped"], "unit": ""},
-            {
-                "benchmark": f"CPU per tick ({t})",
-                "value": round(r["cpu_per_tick_us"], 1),
-                "unit": "us",
-            },
-            {"benchmark": f"CPU ({t})", "value": round(r["cpu_pct"], 1), "unit": "% of a core"},
-            {
-                "benchmark": f"command-to-publish latency median ({t})",
-                "value": round(r["lat_median_ms"], 2),
-                "unit": "ms",
-            },
-            {
-                "benchmark": f"command-to-publish latency p99 ({t})",
-                "value": round(r["lat_p99_ms"], 2),
-                "unit": "ms",
-            },
-            {"benchmark": f"exit code after SIGINT ({t})", "value": r["exit_code"], "unit": ""},
-            {"benchmark": f"machine load, 1 min ({t})", "value": round(r["load"], 2), "unit": ""},
-        ]
+    ]
+    per_run = [
+        ("received rate", "rate", 1, "Hz"),
+        ("late ticks seen by a subscriber, by arrival", "late_pct", 2, "%"),
+        ("late ticks seen by a subscriber, by joint_states stamp", "late_stamp_pct", 2, "%"),
+        ("late ticks counted by the node", "node_late_pct", 2, "%"),
+        ("dropped ticks", "node_dropped", 0, ""),
+        ("CPU per tick", "cpu_per_tick_us", 1, "us"),
+        ("CPU", "cpu_pct", 1, "% of a core"),
+        ("command-to-publish latency median", "lat_median_ms", 2, "ms"),
+        ("command-to-publish latency p99", "lat_p99_ms", 2, "ms"),
+        ("exit code after SIGINT (largest)", "exit_code", 0, ""),
+        ("machine load, 1 min", "load", 2, ""),
+    ]
+    for key, runs in res.items():
+        t = f"{tag}, recording {key}, {n}"
+        for label, field, digits, unit in per_run:
+            if field == "exit_code":
+                value: float = max(r[field] for r in runs)
+            else:
+                value = round(_median(runs, field), digits)
+            rows.append({"benchmark": f"{label} ({t})", "value": value, "unit": unit})
+    on = res["on"]
     rows.append(
         {
-            "benchmark": f"CPU overhead of recording every topic ({tag})",
-            "value": round(100 * (on["cpu_per_tick_us"] / off["cpu_per_tick_us"] - 1), 1),
-            "unit": "%",
+            "benchmark": f"CPU per tick of the recorder thread ({tag}, {n})",
+            "value": round(_median(on, "recorder_per_tick_us"), 1),
+            "unit": "us",
         }
     )
+    ratios = sorted(
+        100 * (b["cpu_per_tick_us"] / a["cpu_per_tick_us"] - 1)
+        for a, b in zip(res["off"], on, strict=True)
+    )
+    for label, value in (
+        (f"median of {pairs} pairs", ratios[len(ratios) // 2]),
+        ("smallest pair", ratios[0]),
+        ("largest pair", ratios[-1]),
+    ):
+        rows.append(
+            {
+                "benchmark": f"CPU overhead of recording every topic ({tag}, {label})",
+                "value": round(value, 1),
+                "unit": "%",
+            }
+        )
     return rows
 
 

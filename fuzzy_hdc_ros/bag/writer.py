@@ -240,8 +240,8 @@ class BagWriter:
         publish_time_ns: int | None = None,
     ) -> bool:
         """Write one message (an rclpy message object or its CDR bytes) through mcap's own
-        ``add_message`` (about 8 us; for many messages at once :meth:`write_batch` is
-        faster).
+        ``add_message``; for many messages at once :meth:`write_batch` is several times
+        faster (``python -m fuzzy_hdc_ros.bench bags``).
 
         A message object on an unknown topic registers the topic with default QoS; bytes
         need :meth:`add_topic` first. Returns False when the message was dropped (failed
@@ -340,7 +340,21 @@ class BagWriter:
             logs[i:j],
             run.publish_times[i:j],
         )
-        if self._file.written != before:  # a full chunk went out: push it to the OS
+        self._after_add(before, by_time, int(logs[i]))
+        return j
+
+    def _add_one(self, channel: int, data: bytes, log_time: int, pub_time: int) -> None:
+        """One message through mcap's ``add_message`` (which closes a full chunk itself)."""
+        t0, interval = self._chunk_t0, self._interval_ns
+        by_time = t0 is not None and interval is not None and log_time - t0 >= interval
+        before = self._file.written
+        self._mcap.add_message(channel, log_time, data, pub_time)
+        self._after_add(before, by_time, log_time)
+
+    def _after_add(self, before: int, by_time: bool, first_log_time: int) -> None:
+        """After adding messages: push a chunk that went out (full) to the OS, or close the
+        chunk that now spans ``chunk_interval``, or start timing a chunk just opened."""
+        if self._file.written != before:
             self._chunk_t0 = None
             self._sync()
         elif by_time:
@@ -348,23 +362,7 @@ class BagWriter:
             self._chunk_t0 = None
             self._sync()
         elif self._chunk_t0 is None:
-            self._chunk_t0 = int(logs[i])
-        return j
-
-    def _add_one(self, channel: int, data: bytes, log_time: int, pub_time: int) -> None:
-        """One message through mcap's ``add_message``, which closes a full chunk itself;
-        then the same closing rules as :meth:`_write_run`."""
-        before = self._file.written
-        self._mcap.add_message(channel, log_time, data, pub_time)
-        if self._file.written != before:  # a full chunk went out: push it to the OS
-            self._chunk_t0 = None
-            self._sync()
-        elif self._chunk_t0 is None:
-            self._chunk_t0 = log_time
-        elif self._interval_ns is not None and log_time - self._chunk_t0 >= self._interval_ns:
-            self._mcap.flush()
-            self._chunk_t0 = None
-            self._sync()
+            self._chunk_t0 = first_log_time
 
     def _count(self, channels: np.ndarray, log_times: np.ndarray) -> None:
         """Book messages that went in: per-topic counts and the time span."""

@@ -10,12 +10,12 @@ late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process
 command-to-publish latency (``valve_voltage`` sent here -> the ``applied_valve_voltage``
 carrying that value received here; median and p99); the 1-minute load average. Each with
 recording off and on, as the median over PAIRS alternating off/on runs (a node's CPU varies
-by several percent between runs on a shared machine); the recording overhead is the median
-of the pairs' CPU ratios, with the smallest and largest, beside the CPU of the recorder
-thread alone (found by its OS name). The subscriber uses raw subscriptions of only the
-topics it needs and rclpy's C++ EventsExecutor when available. Model: ``hdc`` at K = 11
-(``dry_friction`` if hdc is not registered; said in the rows). About two and a half minutes
-on two cores.
+by several percent between runs on a shared machine). The recording overhead is the ratio
+of the two medians, beside the recorder thread's own CPU (found by its OS name) and the
+per-pair ratios (median, smallest, largest). The subscriber uses raw subscriptions of only
+the topics it needs and rclpy's C++ EventsExecutor when available. Model: ``hdc`` at
+K = 11 (``dry_friction`` if hdc is not registered; said in the rows). About two and a half
+minutes on two cores.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ from typing import Any
 
 RATE = 1000.0
 K = 11
-#: off/on pairs: the node's CPU varies by several percent between runs on a shared machine,
-#: so the recording overhead is the median of the pairs' ratios
-PAIRS = 3
+#: off/on runs, alternating: the node's CPU varies by several percent between runs on a
+#: shared machine, so the overhead is taken from the medians
+PAIRS = 5
 
 
 def _model() -> str:
@@ -302,12 +302,15 @@ def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
             "unit": "us",
         }
     )
+    off_cpu, on_cpu = _median(res["off"], "cpu_per_tick_us"), _median(on, "cpu_per_tick_us")
     ratios = sorted(
         100 * (b["cpu_per_tick_us"] / a["cpu_per_tick_us"] - 1)
         for a, b in zip(res["off"], on, strict=True)
     )
     for label, value in (
-        (f"median of {pairs} pairs", ratios[len(ratios) // 2]),
+        (f"ratio of the medians of {pairs} runs each", 100 * (on_cpu / off_cpu - 1)),
+        ("recorder thread / median CPU per tick off", 100 * rows[-1]["value"] / off_cpu),
+        (f"median of {pairs} pair ratios", ratios[len(ratios) // 2]),
         ("smallest pair", ratios[0]),
         ("largest pair", ratios[-1]),
     ):

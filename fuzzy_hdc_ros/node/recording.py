@@ -183,7 +183,7 @@ class Recorder:
         self._queue.append((topics, data, t_ns))
 
     def _drain(self) -> None:
-        """Write what is queued, SLICE messages at a time; the short sleep after each hands
+        """Write what is queued, SLICE groups at a time; the short sleep after each hands
         the GIL to a tick that waits for it (the interpreter would otherwise let this thread
         keep it for up to the switch interval, 5 ms by default)."""
         q, w = self._queue, self._writer

@@ -206,27 +206,28 @@ class HdcNode(Node):
         self._wake.set()
 
     # ------------------------------------------------------------------ inputs
-    def _on_u(self, data: bytes) -> None:
+    def _accept(self, cmd: CommandInput, topic: str, data: bytes) -> bool:
+        """Hand a received command (raw Float64) to its input under the lock and record it
+        as received; False when the input rejected it."""
         now = self._now_ns()
         with self._lock:
-            ok = self.u_cmd.accept(_decode_float64(data), now)
-        if not ok:
+            ok = cmd.accept(_decode_float64(data), now)
+        if self._recorder is not None:
+            self._recorder.write(topic, bytes(data), now)
+        return ok
+
+    # one warning call site per topic: rclpy throttles per call site
+    def _on_u(self, data: bytes) -> None:
+        if not self._accept(self.u_cmd, self._u_topic, data):
             self.get_logger().warn(
                 "rejected a non-finite valve_voltage command", throttle_duration_sec=1.0
             )
-        if self._recorder is not None:
-            self._recorder.write(self._u_topic, bytes(data), now)
 
     def _on_f(self, data: bytes) -> None:
-        now = self._now_ns()
-        with self._lock:
-            ok = self.f_cmd.accept(_decode_float64(data), now)
-        if not ok:
+        if not self._accept(self.f_cmd, self._f_topic, data):
             self.get_logger().warn(
                 "rejected a non-finite disturbance_force command", throttle_duration_sec=1.0
             )
-        if self._recorder is not None:
-            self._recorder.write(self._f_topic, bytes(data), now)
 
     # ------------------------------------------------------------------ ticks
     def _tick_loop(self) -> None:

@@ -17,6 +17,7 @@ SECTIONS = {
     "extension": "extension",
     "node": "node",
     "bags": "bags",
+    "sweep": "sweep",
 }
 #: what a plain ``make bench`` runs: every section
 DEFAULT = list(SECTIONS)

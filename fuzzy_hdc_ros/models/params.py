@@ -69,6 +69,15 @@ class Samples:
     picks: np.ndarray
 
 
+def _allowed(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    """The valid range as text: ``in [0, 1]``, ``> 0``, ``<= 5``."""
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo:g}"
+    return f"<= {hi:g}"
+
+
 def _fmt(v: float) -> str:
     return f"{v:.6g}"
 
@@ -109,25 +118,26 @@ class FuzzyParams:
         a, b, c, d = self.trapezoid(f.name)
         lo, hi, open_ = meta.get("min"), meta.get("max"), meta.get("lo_open", False)
         unit = meta.get("unit", "")
+        unit = "" if unit in ("", "1") else f" {unit}"
         crisp = a == d
         shown = _fmt(a) if crisp else f"({', '.join(_fmt(v) for v in (a, b, c, d))})"
-        if lo is not None and (a < lo or (open_ and a <= lo)):
-            op = ">" if open_ else ">="
-            if crisp:
-                raise InvalidInputError(f"{f.name} must be {op} {lo:g} {unit}, got {shown}")
+        below = lo is not None and (a < lo or (open_ and a <= lo))
+        above = hi is not None and d > hi
+        if not (below or above):
+            return
+        allowed = _allowed(lo, hi, open_) + unit
+        if crisp:
+            raise InvalidInputError(f"{f.name} must be {allowed}, got {shown}")
+        if below:
             upto = 1.0 if (b < lo or (open_ and b <= lo)) else (lo - a) / (b - a)
-            raise InvalidInputError(
-                f"{f.name} = {shown} {unit}: its cuts from alpha = 0 up to alpha = "
-                f"{upto:.3g} reach below {lo:g} (it must be {op} {lo:g} at every level)"
-            )
-        if hi is not None and d > hi:
-            if crisp:
-                raise InvalidInputError(f"{f.name} must be <= {hi:g} {unit}, got {shown}")
+            where = f"below {lo:g}"
+        else:
             upto = 1.0 if c > hi else (d - hi) / (d - c)
-            raise InvalidInputError(
-                f"{f.name} = {shown} {unit}: its cuts from alpha = 0 up to alpha = "
-                f"{upto:.3g} reach above {hi:g} (it must be <= {hi:g} at every level)"
-            )
+            where = f"above {hi:g}"
+        raise InvalidInputError(
+            f"{f.name} = {shown}{unit}: its cuts from alpha = 0 up to alpha = "
+            f"{upto:.3g} reach {where} (it must be {allowed} at every level)"
+        )
 
     # ------------------------------------------------------------------ views
     def trapezoid(self, name: str) -> tuple[float, float, float, float]:

@@ -88,6 +88,30 @@ def test_oscillator_with_a_fuzzy_initial_position_matches_the_discrete_solution(
     np.testing.assert_allclose(ext.x[0], exact, atol=3e-3)
 
 
+def test_oscillator_with_a_fuzzy_stiffness_matches_the_dense_envelope():
+    """x'' = -w2 x with fuzzy w2, x0 = 1, v0 = 0: x_n(w2) is the (0, 0) entry of the n-th
+    power of the semi-implicit step matrix, not monotone in w2 at t = 3 s, so the cut's ends
+    are not enough. The reference is x_n over a dense grid of every cut (closed form, no
+    integration); the sampled envelope lies inside it (an inner approximation) and within
+    the sampling tolerance of it (64 samples: 1.3e-7; the vertices alone miss by 5.7e-5)."""
+    trap, h, n = (3.0, 4.0, 4.0, 6.0), 1e-3, 3000
+    init = {"position": 1.0, "velocity": 0.0}
+    ext = ExtensionStepper(OSCILLATOR, OscillatorParams(w2=trap), init, h, K, "semi-implicit",
+                           samples=64, seed=3)  # fmt: skip
+    ext.advance(n, [parse("const:0")])
+    cuts = cuts_at(*trap, alpha_levels(K))
+    ref = np.empty((K, 2))
+    for k, (lo, hi) in enumerate(cuts):
+        xs = []
+        for w2 in np.linspace(lo, hi, 2001):
+            step = np.array([[1 - h * h * w2, h], [-h * w2, 1.0]])
+            xs.append(np.linalg.matrix_power(step, n)[0, 0])
+        ref[k] = min(xs), max(xs)
+    assert np.all(ext.x[0, :, 0] >= ref[:, 0] - 1e-6) and np.all(ext.x[0, :, 1] <= ref[:, 1] + 1e-6)
+    np.testing.assert_allclose(ext.x[0], ref, atol=1e-5)
+    assert nested(ext.x)
+
+
 def test_fuzzy_stiffness_envelope_converges_from_inside_as_n_grows():
     """The Sobol points of N samples are the first N of a larger design with the same seed,
     so the envelope can only grow with N: an inner approximation that converges."""

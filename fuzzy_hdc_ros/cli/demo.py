@@ -2,7 +2,10 @@
 
 Starts ``hdc_node`` (cylinder model, recording to MCAP), waits for its first state message,
 drives it with a valve-voltage profile for a few seconds, stops it with SIGINT, then prints
-the bag's info, plots its alpha-bands and re-simulates it offline.
+the bag's info, plots its alpha-bands and re-simulates it offline. The cylinder runs with
+``config/hdc_uncertain.yaml`` (fuzzy friction, bulk modulus and load), so the bands come from
+declared uncertainty; a last offline run draws the attainable set over the gH bands for the
+first seconds of the same profile (``demo_attainable.png``).
 """
 
 from __future__ import annotations
@@ -10,16 +13,12 @@ from __future__ import annotations
 import argparse
 
 PROFILE = "sine:0.4,0.5"
-#: uncertainty floors raised above the model defaults so that the bands show in the plot
-DEMO_PARAMS = {
-    "model": "hdc",
-    "rate_hz": 200.0,
-    "choice": "floor",
-    "uncertainty_floor_position": 0.002,
-    "uncertainty_floor_velocity": 0.01,
-    "uncertainty_floor_pressure_a": 2.0e5,
-    "uncertainty_floor_pressure_b": 2.0e5,
-}
+#: the uncertain cylinder; everything else is the params file's or the model's default
+PARAMS_FILE = "config/hdc_uncertain.yaml"
+DEMO_PARAMS = {"rate_hz": 200.0}
+#: seconds of the offline attainable-set run (vertices of the cuts only: N = 0, see
+#: docs/UNCERTAINTY.md for how close that is to larger N)
+ATTAINABLE_T_END = 2.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -70,17 +69,20 @@ def run(args: argparse.Namespace) -> int:
     from fuzzy_hdc_ros.errors import FuzzyHdcError
     from fuzzy_hdc_ros.interface.topics import VALVE_VOLTAGE
     from fuzzy_hdc_ros.offline.resimulate import resimulate
+    from fuzzy_hdc_ros.resources import share_file
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    bag, png = out / "demo.mcap", out / "demo.png"
+    bag, png, attainable = out / "demo.mcap", out / "demo.png", out / "demo_attainable.png"
+    params_file = str(share_file(PARAMS_FILE))
     bag.unlink(missing_ok=True)
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 200)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ros_args = [
         a for k, v in {**DEMO_PARAMS, "record_path": str(bag)}.items() for a in ("-p", f"{k}:={v}")
     ]
-    cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args", *ros_args]
+    cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args"]
+    cmd += ["--params-file", params_file, *ros_args]
     print(f"demo: starting hdc_node (domain {os.environ['ROS_DOMAIN_ID']}), recording to {bag}")
     node = subprocess.Popen(cmd)
     try:
@@ -138,5 +140,16 @@ def run(args: argparse.Namespace) -> int:
         f"demo: offline re-simulation of {res.ticks} recorded ticks reproduces "
         f"{res.compared} bounds messages with max |difference| = {res.max_abs_diff:.3g}"
     )
-    print(f"demo: results in {out}/ (demo.mcap, demo.png)")
+    print(
+        f"demo: the attainable set of {PARAMS_FILE} over the gH bands for the first "
+        f"{ATTAINABLE_T_END:g} s of {args.profile}"
+    )
+    rc = cli(
+        ["simulate", "--params-file", params_file, "--input", args.profile]
+        + ["--t-end", str(ATTAINABLE_T_END), "--samples", "0", "--overlay-extension"]
+        + ["--plot", str(attainable), "-q"]
+    )
+    if rc != 0:
+        raise FuzzyHdcError("the offline attainable-set run failed")
+    print(f"demo: results in {out}/ (demo.mcap, demo.png, demo_attainable.png)")
     return 0

@@ -6,6 +6,7 @@
   state and the levels 0, 0.5 and 1: the share of output times at which the gH cut contains
   the extension method's cut (``contain``), and the median ratio of their widths
   (``ratio``, gH / attainable; 1 is a tight enclosure);
+- the ranking of the rules per scenario (:func:`ranking`);
 - the convergence of the attainable set in the number of samples N: the support width at
   the end, relative to the largest N.
 
@@ -104,6 +105,28 @@ def gap_table(samples: int, quick: bool = False, rules=RULES) -> list[dict[str, 
     return rows
 
 
+def ranking(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per scenario and rule: the worst state's containment share at alpha = 0
+    (``contain_worst``) and the median over states and levels of |log10 width ratio|
+    (``log_gap``: 0 is a tight enclosure, 1 a factor of ten either way), best first: largest
+    contain_worst, then smallest log_gap. A rule that diverged ranks last."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["scenario"], r["rule"]), []).append(r)
+    out = []
+    for (scenario, rule), rs in groups.items():
+        ratios = [r[f"ratio@{lv:g}"] for r in rs for lv in LEVELS]
+        logs = [abs(np.log10(v)) if v > 0 else np.inf for v in ratios if np.isfinite(v)]
+        ok = all(r["status"] == "ok" for r in rs)
+        out.append({
+            "scenario": scenario, "rule": rule,
+            "contain_worst": min(r["contain@0"] for r in rs) if ok else 0.0,
+            "log_gap": float(np.median(logs)) if logs and ok else float("inf"),
+        })  # fmt: skip
+    out.sort(key=lambda r: (r["scenario"], -r["contain_worst"], r["log_gap"]))
+    return out
+
+
 def convergence(ns: tuple[int, ...], quick: bool = False) -> list[dict[str, Any]]:
     """End support widths of the attainable set for each N, relative to the largest N."""
     rows = []
@@ -141,7 +164,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     assert "linear_width" in choice.names()
     print("## gap (gH against the attainable set)\n")
-    print(markdown(gap_table(args.samples, args.quick)))
+    rows = gap_table(args.samples, args.quick)
+    print(markdown(rows))
+    print("\n## ranking (best first: worst-state containment at alpha = 0, then log gap)\n")
+    print(markdown(ranking(rows)))
     ns = tuple(int(v) for v in args.convergence.split(","))
     print("\n## convergence in N (end support width / that of the largest N)\n")
     print(markdown(convergence(ns, args.quick)))

@@ -56,18 +56,24 @@ class Scenario:
 
 
 def scenarios(quick: bool = False) -> list[Scenario]:
-    """The dry-friction case of the issue and the uncertain cylinder."""
+    """The dry-friction case of the issue, dry friction with fuzzy parameters, the uncertain
+    cylinder."""
     dry = Scenario(
         "dry_friction", "dry_friction", 20.0, ("sin",), 100,
         {"k": 11, "dt": 1e-3,
          "initial": {"position": (-0.05, 0.0, 0.0, 0.05), "velocity": (0.9, 1.0, 1.0, 1.1)}},
+    )  # fmt: skip
+    dpf = read_params_file(share_file("config/dry_friction_uncertain.yaml"))
+    dry_params = Scenario(
+        "dry_friction_uncertain", "dry_friction", 20.0, ("sin",), 100,
+        {"k": 11, "dt": 1e-3, "params": dpf.params, "initial": dpf.initial},
     )  # fmt: skip
     pf = read_params_file(share_file("config/hdc_uncertain.yaml"))
     hdc = Scenario(
         "hdc_uncertain", "hdc", 0.5 if quick else 2.0, ("sine:0.5,1", "const:0"), 1000,
         {"k": 11, "dt": 1e-5, "params": pf.params},
     )  # fmt: skip
-    return [dry, hdc]
+    return [dry, dry_params, hdc]
 
 
 def gap(gh: Solution, ext: Solution) -> dict[str, dict[str, float]]:
@@ -90,9 +96,13 @@ def gap(gh: Solution, ext: Solution) -> dict[str, dict[str, float]]:
     return out
 
 
-def gap_table(samples: int, quick: bool = False, rules=RULES) -> list[dict[str, Any]]:
+def _selected(quick: bool, only: tuple[str, ...] = ()) -> list[Scenario]:
+    return [sc for sc in scenarios(quick) if not only or sc.name in only]
+
+
+def gap_table(samples: int, quick: bool = False, rules=RULES, only=()) -> list[dict[str, Any]]:
     rows = []
-    for sc in scenarios(quick):
+    for sc in _selected(quick, only):
         ext = sc.run(solution="extension", samples=samples)
         for rule in rules:
             t = time.perf_counter()
@@ -127,10 +137,10 @@ def ranking(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def convergence(ns: tuple[int, ...], quick: bool = False) -> list[dict[str, Any]]:
+def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[str, Any]]:
     """End support widths of the attainable set for each N, relative to the largest N."""
     rows = []
-    for sc in scenarios(quick):
+    for sc in _selected(quick, only):
         ends = {}
         for n in ns:
             t = time.perf_counter()
@@ -161,16 +171,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=64, help="extension samples per level (64)")
     ap.add_argument("--quick", action="store_true", help="the cylinder for 0.5 s only")
     ap.add_argument("--convergence", default="0,16,64,256", help="N values of the table")
+    ap.add_argument("--only", default="", help="comma-separated scenario names (all)")
     args = ap.parse_args(argv)
+    only = tuple(v for v in args.only.split(",") if v)
     assert "linear_width" in choice.names()
     print("## gap (gH against the attainable set)\n")
-    rows = gap_table(args.samples, args.quick)
+    rows = gap_table(args.samples, args.quick, only=only)
     print(markdown(rows))
     print("\n## ranking (best first: worst-state containment at alpha = 0, then log gap)\n")
     print(markdown(ranking(rows)))
     ns = tuple(int(v) for v in args.convergence.split(","))
     print("\n## convergence in N (end support width / that of the largest N)\n")
-    print(markdown(convergence(ns, args.quick)))
+    print(markdown(convergence(ns, args.quick, only=only)))
     return 0
 
 

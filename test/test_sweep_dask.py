@@ -10,6 +10,7 @@ from pathlib import Path
 
 import cloudpickle
 import pytest
+import study_specs as studies
 
 from fuzzy_hdc_ros.offline.sweep import spec
 from fuzzy_hdc_ros.offline.sweep.run import dask_client, run_sweep
@@ -76,6 +77,28 @@ def test_the_cluster_gives_the_sequential_table_bit_for_bit_and_reruns_compute_n
     again = run_sweep(sw, tmp_path, client=client, progress=False)
     assert again.computed == [] and again.store.writes == 0 and len(again.cached) == 60
     assert same_table(again.table, sequential.table)
+
+
+def test_a_study_spec_with_extension_runs_gives_the_sequential_table_on_the_cluster(
+    client, tmp_path
+):
+    """config/sweeps/uncertainty_gap.yaml shortened (both models, the params files, every
+    rule, each case paired with its extension run): the same table, enclosure columns
+    included, bit for bit in this process and on the two workers."""
+    doc = studies.read("uncertainty_gap")
+    doc["base"]["K"] = 3
+    doc["extension"]["samples"] = 4
+    for case in doc["cases"]:
+        case["t_end"] = 0.01 if case["label"] == "hdc_uncertain" else 2.0
+    sw = studies.parse(doc, "uncertainty_gap")
+    seq = run_sweep(sw, tmp_path / "seq", sequential=True, progress=False)
+    par = run_sweep(sw, tmp_path / "dask", client=client, progress=False)
+    assert len(par.computed) == len(sw.runs()) == 18 + 3 and not par.lost
+    assert same_table(par.table, seq.table)
+    rows = par.table.to_pylist()
+    assert all(r["status"] == "ok" for r in rows)
+    assert all(0.0 <= r["contain0.velocity"] <= 1.0 for r in rows)
+    assert all(0.0 <= r["contain0.pressure_a"] <= 1.0 for r in rows if r["model"] == "hdc")
 
 
 def test_a_worker_killed_mid_sweep_loses_nothing_and_its_scenario_is_retried(

@@ -7,6 +7,7 @@ import numpy as np
 import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 import pytest
+import study_specs as studies
 
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.errors import InvalidInputError
@@ -14,7 +15,7 @@ from fuzzy_hdc_ros.offline.sweep import run as sweep_run
 from fuzzy_hdc_ros.offline.sweep import spec
 from fuzzy_hdc_ros.offline.sweep.run import run_sweep
 from fuzzy_hdc_ros.offline.sweep.store import Store, scenario_key
-from fuzzy_hdc_ros.offline.sweep.table import enclosure_against_extension, same_table
+from fuzzy_hdc_ros.offline.sweep.table import same_table
 from fuzzy_hdc_ros.solver.factory import make_stepper
 
 W = math.sqrt(3) / 2
@@ -206,22 +207,6 @@ def test_bands_as_mcap_and_csv_hold_every_level_of_the_run(tmp_path):
     assert len(plain.computed) == 2 and len(with_bands.computed) == 2
 
 
-def test_enclosure_hook_compares_supports_sample_by_sample():
-    from fuzzy_hdc_ros.offline.sweep.store import Stored
-
-    t = np.linspace(0.0, 1.0, 5)
-    gh = np.zeros((5, 1, 2))
-    gh[:, 0] = [-1.0, 1.0]
-    ext = np.zeros((5, 1, 2))
-    ext[:, 0] = [[-0.5, 0.5], [-0.5, 0.5], [-2.0, 0.5], [-0.25, 0.25], [0.0, 1.5]]
-    meta = {"state_names": ["position"]}
-    got = enclosure_against_extension(
-        Stored("g", meta, t, gh, gh.copy()), Stored("e", meta, t, ext, ext.copy())
-    )
-    assert got["enclosure.position"] == pytest.approx(3 / 5)
-    assert got["width_ratio.position"] == pytest.approx(np.median([2, 2, 2 / 2.5, 4, 2 / 1.5]))
-
-
 def test_cli_writes_parquet_csv_and_the_markdown_block(tmp_path, capsys):
     spec_path = tmp_path / "mini.yaml"
     spec_path.write_text(
@@ -245,31 +230,32 @@ def test_cli_writes_parquet_csv_and_the_markdown_block(tmp_path, capsys):
     assert "old" not in text and text.endswith("<!-- /sweep-table -->\n\nend\n")
     assert "| floor | ok |" in text and "| certain | ok |" in text
     assert main([*argv, "--dry-run"]) == 0
-    assert "2 scenarios, 2 distinct runs (references included), 0 not in the store" in (
-        capsys.readouterr().out
-    )
+    out = capsys.readouterr().out
+    assert "2 scenarios, 2 distinct runs (references and extension runs included), 0 not" in out
 
 
-def test_the_papers_rules_through_a_sweep_match_the_paper_module_bit_for_bit(tmp_path):
-    """The spec's keys reach the stepper as offline/paper.py passes them (same run, two
-    drivers): every row equals paper.metrics of paper.run."""
+def test_the_papers_spec_through_a_sweep_matches_the_paper_module_bit_for_bit(tmp_path):
+    """config/sweeps/paper_measurements.yaml is offline/paper.py's EXPERIMENTS (same run,
+    two drivers): shortened, every row equals paper.metrics of paper.run, the derived
+    ``paper.*`` columns included."""
     from fuzzy_hdc_ros.offline import paper
 
-    dt, t_end = 1e-4, 4.0
-    sw = spec.parse(
-        {
-            "base": {"K": 11, "dt": dt, "t_end": t_end, "sample_period": paper.SAMPLE_PERIOD},
-            "axes": {"choice": [e.choice for e in paper.EXPERIMENTS[:5]]},
-        }
-    )
-    res = run_sweep(sw, tmp_path, sequential=True, progress=False)
-    for exp, row in zip(paper.EXPERIMENTS[:5], rows(res), strict=True):
+    dt, t_end = 1e-4, 12.0  # past LATE_T = 10 s, so every claim metric has samples
+    doc = studies.shortened(studies.read("paper_measurements"), dt=dt, t_end=t_end)
+    res = run_sweep(studies.parse(doc), tmp_path, sequential=True, progress=False)
+    assert len(rows(res)) == len(paper.EXPERIMENTS)
+    for exp, row in zip(paper.EXPERIMENTS, rows(res), strict=True):
         m = paper.metrics(paper.run(exp, 11, dt, t_end))
-        assert row["choice"] == exp.choice
-        assert (row["final_width.position"], row["final_width.velocity"]) == (
-            m["w_y(T)"], m["w_v(T)"]
-        )  # fmt: skip
-        assert (row["max_width.position"], row["max_width.velocity"]) == (
-            m["max w_y"], m["max w_v"]
-        )  # fmt: skip
-        assert row["final_core.position"] == m["y core(T)"]
+        assert (row["label"], row["choice"]) == (exp.key, exp.choice)
+        got = {
+            "w_y(T)": row["final_width.position"],
+            "w_v(T)": row["final_width.velocity"],
+            "max w_y": row["max_width.position"],
+            "max w_v": row["max_width.velocity"],
+            **{name: row[col] for name, col in paper.STORED_NAMES.items()},
+            "y core(T)": row["final_core.position"],
+            "diverged at s": row["divergence_time"],
+        }
+        assert set(got) == set(m)
+        for k, v in m.items():
+            assert got[k] == v or (math.isnan(got[k]) and math.isnan(v)), (exp.key, k)

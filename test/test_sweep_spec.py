@@ -84,6 +84,26 @@ def test_the_reference_is_each_scenario_with_the_reference_keys_changed():
     assert len({scenario_key(r) for r in sw.references}) == 2
 
 
+def test_a_scenario_keeps_the_keys_its_solution_uses():
+    """gH drops samples and seed; extension drops the choice rule's keys (choice, fallback,
+    v_small, floors), so one extension run serves every rule."""
+    gh = normalize({"choice": "floor", "samples": 8, "seed": 3})
+    assert gh["solution"] == "gh" and "samples" not in gh and "seed" not in gh
+    assert gh == normalize({"choice": "floor"})
+    ext = normalize({"solution": "extension", "choice": "floor", "floors.position": 0.1})
+    assert (ext["samples"], ext["seed"]) == (64, 0)  # make_stepper's defaults
+    assert not {"choice", "fallback", "v_small"} & set(ext)
+    assert not any(k.startswith("floors.") for k in ext)
+    assert scenario_key(ext) == scenario_key(normalize({"solution": "extension", "samples": 64}))
+    sw = spec.parse(
+        {"axes": {"choice": ["floor", "certain", "friction"]}, "extension": {"samples": 16}}
+    )
+    assert len({scenario_key(e) for e in sw.extensions}) == 1
+    assert len(sw.runs()) == 4  # three gH runs and the one extension run they share
+    (twin,) = {scenario_key(e): e for e in sw.extensions}.values()
+    assert twin == normalize({"solution": "extension", "samples": 16})
+
+
 def test_hdc_scenarios_get_the_disturbance_and_the_model_defaults():
     s = normalize({"model": "hdc"})
     assert s["disturbance"] == "const:0"
@@ -114,6 +134,20 @@ BAD = [
     ({"runs": 3}, "runs: unknown section"),
     ({"table": {"columns": ["nope"]}}, "table.columns: unknown column 'nope'"),
     ({"reference": {}}, "reference: give the keys"),
+    ({"axes": {"solution": ["gh", "exact"]}}, "axes.solution: unknown value 'exact'"),
+    ({"base": {"solution": "extension", "samples": -1}}, "base.samples: expected an integer"),
+    ({"base": {"seed": 1.5}}, "base.seed: expected an integer"),
+    ({"extension": {"dt": 1e-4}}, "extension.dt: not set here (the paired runs share"),
+    ({"extension": {"sample_period": 0.1}}, "extension.sample_period: not set here"),
+    ({"extension": {"label": "x"}}, "extension.label: not set here"),
+    ({"extension": {"solution": "gh"}}, "extension.solution: not set here"),
+    ({"extension": {"samples": "many"}}, "extension.samples: expected an integer"),
+    ({"table": {"columns": ["contain0.position"]}}, "unknown column 'contain0.position'"),
+    ({"table": {"metrics": ["nope"]}}, "table.metrics: unknown metric set 'nope'; known: paper"),
+    ({"base": {"model": "hdc"}, "table": {"metrics": ["paper"]}}, "paper is for dry_friction"),
+    ({"table": {"rows": 3}}, "table: expected {columns"),
+    ({"base": {"params_file": "/nonexistent/p.yaml"}}, "base.params_file: cannot read params"),
+    ({"base": {"params_file": 3}}, "base.params_file: expected a name"),
 ]
 
 

@@ -92,7 +92,7 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     from fuzzy_hdc_ros.offline.sweep import spec, table
     from fuzzy_hdc_ros.offline.sweep.run import run_sweep
-    from fuzzy_hdc_ros.offline.sweep.store import Store, scenario_key
+    from fuzzy_hdc_ros.offline.sweep.store import Store
 
     _check(args)
     sweep = spec.load(args.spec)
@@ -100,12 +100,11 @@ def run(args: argparse.Namespace) -> int:
         from pathlib import Path
 
         store = Store(args.store or Path(args.output) / "store")
-        keys = {scenario_key(s) for s in sweep.scenarios}
-        keys |= {scenario_key(r) for r in sweep.references if r is not None}
+        keys = sweep.runs()
         missing = sum(not store.has(k) for k in keys)
         print(
             f"{args.spec}: {len(sweep.scenarios)} scenarios, {len(keys)} distinct runs "
-            f"(references included), {missing} not in the store"
+            f"(references and extension runs included), {missing} not in the store"
         )
         return 0
     res = run_sweep(

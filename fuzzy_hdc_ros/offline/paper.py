@@ -66,23 +66,56 @@ def growth_rate(t: np.ndarray, w: np.ndarray, t_from: float = 5.0) -> float:
     return float(np.polyfit(t[m], np.log(w[m]), 1)[0])
 
 
+#: |core midpoint of v| below which the friction sticks (m/s), and the time after which the
+#: position floor is checked (s)
+SLOW_V, LATE_T = 0.05, 10.0
+#: the claims' numbers that are not plain widths: metrics() name -> sweep column name
+STORED_NAMES = {
+    "rate y 1/s": "paper.rate_y",
+    "mean w_v |v|<0.05": "paper.mean_w_v_slow",
+    "mean w_v |v|>=0.05": "paper.mean_w_v_fast",
+    "min w_y t>10": "paper.min_w_y_late",
+}
+STORED_COLUMNS = tuple(STORED_NAMES.values())
+
+
+def _claims(t: np.ndarray, wy: np.ndarray, wv: np.ndarray, v_mid: np.ndarray) -> dict:
+    small = np.abs(v_mid) < SLOW_V
+    late = t > LATE_T
+    return {
+        "rate y 1/s": growth_rate(t, wy),
+        "mean w_v |v|<0.05": float(wv[small].mean()) if small.any() else float("nan"),
+        "mean w_v |v|>=0.05": float(wv[~small].mean()) if (~small).any() else float("nan"),
+        "min w_y t>10": float(wy[late].min()) if late.any() else float("nan"),
+    }
+
+
 def metrics(sol: Solution) -> dict[str, float]:
     """The numbers the claims are checked with (support widths, 0-level)."""
     wy, wv = sol.width("position"), sol.width("velocity")
-    v = sol.core_mid("velocity")
-    small = np.abs(v) < 0.05
+    claims = _claims(sol.t, wy, wv, sol.core_mid("velocity"))
     return {
         "w_y(T)": float(wy[-1]),
         "w_v(T)": float(wv[-1]),
         "max w_y": float(wy.max()),
         "max w_v": float(wv.max()),
-        "rate y 1/s": growth_rate(sol.t, wy),
-        "mean w_v |v|<0.05": float(wv[small].mean()) if small.any() else float("nan"),
-        "mean w_v |v|>=0.05": float(wv[~small].mean()) if (~small).any() else float("nan"),
-        "min w_y t>10": float(wy[sol.t > 10].min()) if (sol.t > 10).any() else float("nan"),
+        **claims,
         "y core(T)": float(sol.core_mid("position")[-1]),
         "diverged at s": float("nan") if sol.failure is None else sol.failure.t,
     }
+
+
+def stored_metrics(
+    t: np.ndarray, support: np.ndarray, core: np.ndarray, state_names: list[str]
+) -> dict[str, float]:
+    """The claims' numbers of :func:`metrics` that are not widths, core or divergence, from a
+    sweep's stored result (support and core bounds at the samples, ``(S, n, 2)``), by their
+    sweep column names (:data:`STORED_NAMES`)."""
+    iy, iv = state_names.index("position"), state_names.index("velocity")
+    wy = support[:, iy, 1] - support[:, iy, 0]
+    wv = support[:, iv, 1] - support[:, iv, 0]
+    v_mid = 0.5 * (core[:, iv, 0] + core[:, iv, 1])
+    return {STORED_NAMES[k]: v for k, v in _claims(t, wy, wv, v_mid).items()}
 
 
 def reproduce(

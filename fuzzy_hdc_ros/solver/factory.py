@@ -16,6 +16,8 @@ from fuzzy_hdc_ros.solver.integrate import Initial, Stepper, initial_state
 
 #: the two kinds of solution: the fuzzy Euler (gH) method, the sampled attainable set
 SOLUTIONS = ("gh", "extension")
+#: the extension method's Sobol samples per level and scrambling seed unless given
+DEFAULT_SAMPLES, DEFAULT_SEED = 64, 0
 
 
 def default_initial(model: ModelSpec, params: Any) -> dict[str, Initial]:
@@ -36,8 +38,8 @@ def make_stepper(
     v_small: float | None = None,
     fallback: str | None = None,
     solution: str = "gh",
-    samples: int = 64,
-    seed: int = 0,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
     threads: int | None = None,
 ) -> Stepper | ExtensionStepper:
     """A stepper at t = 0 with the model's defaults for everything not given.

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from fuzzy_hdc_ros.device.params_file import read_params_file
+from fuzzy_hdc_ros.offline.enclosure import cut_gap
 from fuzzy_hdc_ros.resources import share_file
 from fuzzy_hdc_ros.solver import choice
 from fuzzy_hdc_ros.solver.factory import make_stepper
@@ -77,7 +78,9 @@ def scenarios(quick: bool = False) -> list[Scenario]:
 
 
 def gap(gh: Solution, ext: Solution) -> dict[str, dict[str, float]]:
-    """Per state and level in LEVELS: the containment share and the median width ratio."""
+    """Per state and level in LEVELS: the containment share and the median width ratio
+    (:func:`~fuzzy_hdc_ros.offline.enclosure.cut_gap` of the gH cut around the attainable
+    one, the common initial state left out)."""
     out: dict[str, dict[str, float]] = {}
     levels = gh.levels
     for i, name in enumerate(gh.state_names):
@@ -85,13 +88,7 @@ def gap(gh: Solution, ext: Solution) -> dict[str, dict[str, float]]:
         g, e = gh.x[1:, i], ext.x[1:, i]  # the first row is the common initial state
         for r in LEVELS:
             k = int(np.argmin(np.abs(levels - r)))
-            scale = 1e-12 * (1.0 + np.abs(e[:, k]).max())
-            inside = (g[:, k, 0] <= e[:, k, 0] + scale) & (g[:, k, 1] >= e[:, k, 1] - scale)
-            we = e[:, k, 1] - e[:, k, 0]
-            wg = g[:, k, 1] - g[:, k, 0]
-            ok = we > scale
-            row[f"contain@{r:g}"] = float(inside.mean())
-            row[f"ratio@{r:g}"] = float(np.median(wg[ok] / we[ok])) if ok.any() else float("nan")
+            row[f"contain@{r:g}"], row[f"ratio@{r:g}"] = cut_gap(g[:, k], e[:, k])
         out[name] = row
     return out
 

@@ -4,17 +4,22 @@ A scenario is a flat mapping of dotted keys to plain values (str, int, float, or
 four floats for a fuzzy number): ``model``, ``K``, ``choice``, ``dt``, ``params.mu``,
 ``initial.position``, ``floors.velocity``, ... :func:`normalize` checks one and fills in the
 model's defaults, so that two ways of writing the same run give the same scenario (and the
-same store key). A new axis of sweeps (``solution`` once the extension method exists, a
-``controller``) is one more entry in :data:`KEYS` and one more argument in
+same store key). ``solution`` chooses the gH method or the attainable set (``extension``,
+with ``samples`` and ``seed``); a scenario keeps only the keys its solution uses, so the
+extension run of several choice rules is one run. ``params_file`` reads a params YAML into
+``model``, ``params.*``, ``initial.*`` and ``floors.*`` (keys given beside it win). A new axis
+of sweeps (a ``controller``) is one more entry in :data:`KEYS` and one more argument in
 :mod:`.scenario`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from fuzzy_hdc_ros.errors import InvalidInputError
@@ -23,6 +28,7 @@ from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.solver import choice as choices
 from fuzzy_hdc_ros.solver import signals
+from fuzzy_hdc_ros.solver.factory import DEFAULT_SAMPLES, DEFAULT_SEED, SOLUTIONS
 from fuzzy_hdc_ros.solver.integrate import FALLBACKS, METHODS
 
 DEFAULT_MODEL = "dry_friction"
@@ -31,8 +37,12 @@ DEFAULT_T_END = 20.0
 DEFAULT_SAMPLE_PERIOD = 0.01
 #: keys whose names after the dot depend on the model: parameters, initial values, floors
 GROUPS = ("params", "initial", "floors")
-#: descriptive keys: shown in the table, not part of the store key
-UNHASHED = frozenset({"label"})
+#: descriptive keys: shown in the table, not part of the store key (a params file's values
+#: are in the scenario's other keys)
+UNHASHED = frozenset({"label", "params_file"})
+#: the keys only the gH method uses (with the floors group), and only the extension method
+GH_ONLY = ("choice", "fallback", "v_small")
+EXTENSION_ONLY = ("samples", "seed")
 
 
 class SpecError(InvalidInputError):
@@ -83,6 +93,12 @@ def _one_of(known: Callable[[], list[str]]) -> Callable[[Any, str], str]:
     return check
 
 
+def _count(v: Any, where: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise SpecError(f"{where}: expected an integer >= 0, got {v!r}")
+    return int(v)
+
+
 def _choice(v: Any, where: str) -> str:
     name = v if isinstance(v, str) else str(v) if isinstance(v, int) else None
     if name is None:
@@ -131,7 +147,11 @@ class Key:
 #: the scenario keys besides the groups, in table order
 KEYS: dict[str, Key] = {
     "label": Key(_label, None, "free text shown in the table (not part of the store key)"),
+    "params_file": Key(_text, None, "a params YAML: its model, parameters, initial values"),
     "model": Key(_one_of(registry.names), lambda m: m.name, "dry_friction or hdc"),
+    "solution": Key(_one_of(lambda: list(SOLUTIONS)), lambda m: "gh", "gh or extension"),
+    "samples": Key(_count, None, "extension: Sobol samples per level"),
+    "seed": Key(_count, None, "extension: the samples' scrambling seed"),
     "K": Key(_levels, lambda m: DEFAULT_K, "alpha levels K >= 2"),
     "choice": Key(_choice, lambda m: m.default_choice, "choice rule (name or paper number)"),
     "method": Key(_one_of(lambda: list(METHODS)), lambda m: m.default_method, "integrator"),
@@ -203,14 +223,30 @@ def table_order(model: ModelSpec) -> list[str]:
     return order
 
 
-def normalize(raw: Mapping[str, Any], origin: Mapping[str, str] | None = None) -> dict[str, Any]:
-    """A complete scenario: every key checked, the model's defaults filled in.
+def normalize(
+    raw: Mapping[str, Any],
+    origin: Mapping[str, str] | None = None,
+    base_dir: str | Path | None = None,
+) -> dict[str, Any]:
+    """A complete scenario: every key checked, the model's defaults filled in, the keys its
+    solution does not use left out.
 
     ``origin`` maps a key to where the spec set it (``axes.dt``, ``cases[2].choice``) for
-    the error message.
+    the error message; a relative ``params_file`` is read from ``base_dir`` (default: the
+    working directory).
     """
-    origin = origin or {}
+    origin = dict(origin or {})
     where = lambda k: origin.get(k, k)  # noqa: E731
+    if "params_file" in raw:
+        path = _text(raw["params_file"], where("params_file"))
+        loaded = params_file_values(path, where("params_file"), base_dir)
+        if "model" in raw and raw["model"] != loaded["model"]:
+            raise SpecError(
+                f"{where('model')}: {raw['model']!r}, but {where('params_file')} is a "
+                f"{loaded['model']} file"
+            )
+        origin |= {k: f"{where('params_file')} ({path}: {k})" for k in loaded if k not in raw}
+        raw = loaded | dict(raw)
     model = registry.get(KEYS["model"].check(raw.get("model", DEFAULT_MODEL), where("model")))
     out: dict[str, Any] = {}
     for name, key in KEYS.items():
@@ -222,8 +258,43 @@ def normalize(raw: Mapping[str, Any], origin: Mapping[str, str] | None = None) -
     for name, value in raw.items():
         if name not in KEYS:
             out[name] = check_value(name, value, where(name), model)
+    if out["solution"] == "extension":
+        out = {k: v for k, v in out.items() if k not in GH_ONLY and not k.startswith("floors.")}
+        out.setdefault("samples", DEFAULT_SAMPLES)
+        out.setdefault("seed", DEFAULT_SEED)
+    else:
+        out = {k: v for k, v in out.items() if k not in EXTENSION_ONLY}
     order = {k: i for i, k in enumerate(table_order(model))}
     return dict(sorted(out.items(), key=lambda kv: order[kv[0]]))
+
+
+def params_file_values(path: str, where: str, base_dir: str | Path | None = None) -> dict[str, Any]:
+    """The scenario keys a params YAML sets: ``model``, ``params.*``, ``initial.*``,
+    ``floors.*`` (the node's other settings, dt and alpha levels among them, are not used)."""
+    full = Path(path)
+    if not full.is_absolute() and base_dir is not None:
+        full = Path(base_dir) / full
+    return dict(_read_params_file(str(full), where))
+
+
+@functools.lru_cache(maxsize=64)
+def _read_params_file(path: str, where: str) -> tuple[tuple[str, Any], ...]:
+    from fuzzy_hdc_ros.device.params_file import read_params_file
+
+    try:
+        pf = read_params_file(path)
+    except InvalidInputError as exc:
+        raise SpecError(f"{where}: {exc}") from None
+    items: list[tuple[str, Any]] = [("model", pf.model)]
+    items += [(f"params.{k}", _frozen(v)) for k, v in pf.params.items()]
+    items += [(f"initial.{k}", _frozen(v)) for k, v in pf.initial.items()]
+    items += [(f"floors.{k}", v) for k, v in pf.floors().items()]
+    return tuple(items)
+
+
+def _frozen(v: Any) -> Any:
+    """A params file's list as a tuple (the cached values stay unchanged)."""
+    return tuple(v) if isinstance(v, list) else v
 
 
 def hashed(scenario: Mapping[str, Any]) -> dict[str, Any]:

@@ -241,12 +241,8 @@ def run_sweep(
     bands_dir = results / "bands"
     version = fuzzy_hdc_ros.__version__
 
-    wanted: dict[str, tuple[dict[str, Any], bool]] = {}
-    for scenario in sweep.scenarios:
-        wanted[scenario_key(scenario)] = (scenario, bands is not None)
-    for ref in sweep.references:
-        if ref is not None:
-            wanted.setdefault(scenario_key(ref), (ref, False))
+    rows = {scenario_key(s) for s in sweep.scenarios}
+    wanted = {k: (s, bands is not None and k in rows) for k, s in sweep.runs().items()}
 
     def done(key: str, want_bands: bool) -> bool:
         if not store.has(key):
@@ -295,7 +291,15 @@ def run_sweep(
             for k in (scenario_key(s) for s in sweep.scenarios)
             if bands_path(bands_dir, k, bands).exists()
         }
-    out.table = tables.build(sweep.scenarios, sweep.references, store, out.lost, band_files)
+    out.table = tables.build(
+        sweep.scenarios,
+        sweep.references,
+        store,
+        out.lost,
+        band_files,
+        sweep.extensions,
+        sweep.metrics,
+    )
     out.paths["parquet"] = tables.write_parquet(out.table, results / "results.parquet")
     if csv:
         out.paths["csv"] = tables.write_csv(out.table, results / "results.csv")

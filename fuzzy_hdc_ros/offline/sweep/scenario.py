@@ -14,6 +14,7 @@ import fuzzy_hdc_ros
 from fuzzy_hdc_ros.errors import FuzzyHdcError
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.solver import signals
+from fuzzy_hdc_ros.solver.extension import ExtensionStepper
 from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import Solution, Stepper, simulate
 
@@ -33,19 +34,26 @@ def _group(scenario: Mapping[str, Any], group: str) -> dict[str, Any]:
     return {k[len(prefix) :]: v for k, v in scenario.items() if k.startswith(prefix)}
 
 
-def make(scenario: Mapping[str, Any]) -> tuple[Stepper, list[signals.Signal], int]:
-    """The stepper, input signals and sampling interval (steps) of a normalized scenario."""
+def make(
+    scenario: Mapping[str, Any],
+) -> tuple[Stepper | ExtensionStepper, list[signals.Signal], int]:
+    """The stepper, input signals and sampling interval (steps) of a normalized scenario:
+    the gH method's :class:`Stepper` or, for ``solution: extension``, the attainable set's
+    :class:`ExtensionStepper` (both from :func:`make_stepper`)."""
+    extension = scenario["solution"] == "extension"
     stepper = make_stepper(
         scenario["model"],
         scenario["K"],
-        scenario["choice"],
+        scenario.get("choice"),
         scenario["dt"],
         scenario["method"],
         _group(scenario, "params"),
         _group(scenario, "initial"),
         _group(scenario, "floors"),
-        scenario["v_small"],
-        scenario["fallback"],
+        scenario.get("v_small"),
+        scenario.get("fallback"),
+        solution=scenario["solution"],
+        **({"samples": scenario["samples"], "seed": scenario["seed"]} if extension else {}),
     )
     inputs = [signals.parse(scenario["input"])]
     if "disturbance" in scenario:
@@ -82,12 +90,16 @@ def run(scenario: Mapping[str, Any], bands: bool = False) -> dict[str, Any]:
     names = list(registry.get(scenario["model"]).state_names)
     meta: dict[str, Any] = {"status": "ok", "error": "", "state_names": names}
     out: dict[str, Any] = {"meta": meta}
+    stepper = None
     try:
         stepper, inputs, every = make(scenario)
         sol = simulate(stepper, scenario["t_end"], inputs, every)
     except SCENARIO_ERRORS as exc:
         meta |= {"status": "error", "error": _one_line(exc), "divergence_time": math.nan}
         sol = None
+    finally:
+        if isinstance(stepper, ExtensionStepper):
+            stepper.close()  # its thread pool
     if sol is not None:
         meta |= summary(sol)
         if sol.failure is not None:

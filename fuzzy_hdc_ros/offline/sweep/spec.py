@@ -1,13 +1,15 @@
 """Sweep specs: YAML in, a checked list of normalized scenarios out (nothing runs here).
 
-A spec has up to five sections::
+A spec has up to six sections::
 
     base:        # every scenario (nested groups or dotted keys: params: {mu: 0.4} = params.mu)
     axes:        # crossed: a list, {values: [...]}, {start, stop, step}, {start, stop, num},
                  # {start, stop, num, scale: log} or {start, stop, factor} per key
     cases:       # a list of partial scenarios, each crossed with the axes
     reference:   # keys to change to turn each scenario into its reference (core error)
-    table:       # {columns: [...]}: the columns of the Markdown table (--markdown)
+    extension:   # keys (samples, seed, ...) of the attainable set each gH scenario is
+                 # compared with ({} for the defaults): the contain/ratio columns
+    table:       # {columns: [...], metrics: [paper]}: the Markdown table (--markdown)
 
 Everything is checked before anything starts: an unknown key, an empty axis, a range whose
 step is zero or points away from ``stop``, a value of the wrong type, each gives a
@@ -29,23 +31,47 @@ import numpy as np
 import yaml
 
 from fuzzy_hdc_ros.offline.sweep import table
-from fuzzy_hdc_ros.offline.sweep.keys import GROUPS, SpecError, hashed, normalize
+from fuzzy_hdc_ros.offline.sweep.keys import GROUPS, SpecError, normalize
+from fuzzy_hdc_ros.offline.sweep.store import scenario_key
 
 MAX_AXIS_VALUES = 10_000
 MAX_SCENARIOS = 100_000
-SECTIONS = ("description", "base", "axes", "cases", "reference", "table")
+SECTIONS = ("description", "base", "axes", "cases", "reference", "extension", "table")
+#: keys the extension section may not set: the paired runs must share their sample times
+NOT_IN_EXTENSION = {
+    "label": "a paired run is no row of its own",
+    "solution": "it is extension",
+    "dt": "the paired runs share their sample times",
+    "sample_period": "the paired runs share their sample times",
+}
 RANGE_KEYS = ("start", "stop", "step", "num", "factor", "scale")
 
 
 @dataclass(frozen=True)
 class Sweep:
-    """The scenarios of a spec in table order, each with its reference scenario (or None)."""
+    """The scenarios of a spec in table order, each with its reference scenario and the
+    extension run it is compared with (or None)."""
 
     name: str
     scenarios: list[dict[str, Any]]
     references: list[dict[str, Any] | None]
     columns: tuple[str, ...] | None = None
     description: str = ""
+    extensions: list[dict[str, Any] | None] | None = None
+    metrics: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.extensions is None:
+            object.__setattr__(self, "extensions", [None] * len(self.scenarios))
+
+    def runs(self) -> dict[str, dict[str, Any]]:
+        """Every distinct run the table needs, by store key: the scenarios, then their
+        references and extension runs (these are rows only if they are scenarios too)."""
+        out = {scenario_key(s): s for s in self.scenarios}
+        for extra in (*self.references, *self.extensions):
+            if extra is not None:
+                out.setdefault(scenario_key(extra), extra)
+        return out
 
 
 class _Loader(yaml.SafeLoader):
@@ -74,15 +100,18 @@ def load(path: str | Path) -> Sweep:
         problem = getattr(exc, "problem", None) or "not valid YAML"
         raise SpecError(f"{path}: {problem}{at}") from None
     try:
-        return parse(doc, path.stem)
+        return parse(doc, path.stem, path.parent)
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
 
 
-def parse(doc: Any, name: str = "sweep") -> Sweep:
-    """Check a spec (the YAML document as Python objects) and expand it."""
+def parse(doc: Any, name: str = "sweep", base_dir: str | Path | None = None) -> Sweep:
+    """Check a spec (the YAML document as Python objects) and expand it; a relative
+    ``params_file`` is read from ``base_dir`` (the spec file's directory)."""
     if not isinstance(doc, Mapping):
-        raise SpecError("a sweep spec is a mapping with base, axes, cases, reference, table")
+        raise SpecError(
+            "a sweep spec is a mapping with base, axes, cases, reference, extension, table"
+        )
     for key in doc:
         if key not in SECTIONS:
             raise SpecError(f"{key}: unknown section; known: {', '.join(SECTIONS)}")
@@ -100,25 +129,34 @@ def parse(doc: Any, name: str = "sweep") -> Sweep:
     if n > MAX_SCENARIOS:
         raise SpecError(f"axes: {n} scenarios, more than the limit of {MAX_SCENARIOS}")
     reference = _reference(doc.get("reference"))
-    scenarios, references = [], []
+    extension = _extension(doc.get("extension"))
+    scenarios, references, extensions = [], [], []
+
+    def changed(values, origin, over):
+        """The scenario with the keys of a reference or extension section changed."""
+        kept = {k: v for k, v in values.items() if k != "label"}
+        return normalize(
+            kept | {k: v for k, (v, _) in over.items()},
+            origin | {k: w for k, (_, w) in over.items()},
+            base_dir,
+        )
+
     for case in cases:
         for combo in itertools.product(*(v for _, v, _ in axes)):
             here = {k: (x, where) for (k, _, where), x in zip(axes, combo, strict=True)}
             raw = base | case | here
             values = {k: v for k, (v, _) in raw.items()}
             origin = {k: w for k, (_, w) in raw.items()}
-            scenario = normalize(values, origin)
+            scenario = normalize(values, origin, base_dir)
             scenarios.append(scenario)
-            if reference is None:
-                references.append(None)
-                continue
-            ref_values = hashed(values) | {k: v for k, (v, _) in reference.items()}
-            ref_origin = origin | {k: w for k, (_, w) in reference.items()}
-            references.append(normalize(ref_values, ref_origin))
-    cols = _columns(doc.get("table"))
+            references.append(None if reference is None else changed(values, origin, reference))
+            paired = extension is not None and scenario["solution"] == "gh"
+            extensions.append(changed(values, origin, extension) if paired else None)
+    cols, metrics = _table(doc.get("table"))
+    available = table.columns(scenarios, reference is not None, extension is not None, metrics)
     if cols is not None:
-        table.check_columns(cols, table.columns(scenarios, reference is not None))
-    return Sweep(name, scenarios, references, cols, description)
+        table.check_columns(cols, available)
+    return Sweep(name, scenarios, references, cols, description, extensions, metrics)
 
 
 def _flatten(m: Any, where: str) -> dict[str, tuple[Any, str]]:
@@ -166,15 +204,36 @@ def _reference(ref: Any) -> dict[str, tuple[Any, str]] | None:
     return out
 
 
-def _columns(table: Any) -> tuple[str, ...] | None:
-    if table is None:
+def _extension(ext: Any) -> dict[str, tuple[Any, str]] | None:
+    if ext is None:
         return None
-    if not isinstance(table, Mapping) or set(table) - {"columns"}:
-        raise SpecError("table: expected {columns: [NAME, ...]}")
-    cols = table.get("columns")
-    if not isinstance(cols, list) or not cols or not all(isinstance(c, str) for c in cols):
+    out = _flatten(ext, "extension")
+    for key, why in NOT_IN_EXTENSION.items():
+        if key in out:
+            raise SpecError(f"extension.{key}: not set here ({why})")
+    return out | {"solution": ("extension", "extension")}
+
+
+def _table(tab: Any) -> tuple[tuple[str, ...] | None, tuple[str, ...]]:
+    """The table section: its Markdown columns (None: the default) and derived metrics."""
+    if tab is None:
+        return None, ()
+    if not isinstance(tab, Mapping) or set(tab) - {"columns", "metrics"}:
+        raise SpecError("table: expected {columns: [NAME, ...], metrics: [SET, ...]}")
+    cols = tab.get("columns")
+    if cols is not None and (
+        not isinstance(cols, list) or not cols or not all(isinstance(c, str) for c in cols)
+    ):
         raise SpecError("table.columns: expected a non-empty list of column names")
-    return tuple(cols)
+    metrics = tab.get("metrics", [])
+    if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
+        raise SpecError("table.metrics: expected a list of names")
+    for m in metrics:
+        if m not in table.DERIVED:
+            raise SpecError(
+                f"table.metrics: unknown metric set {m!r}; known: {', '.join(table.DERIVED)}"
+            )
+    return (None if cols is None else tuple(cols)), tuple(dict.fromkeys(metrics))
 
 
 def _axis(value: Any, where: str) -> list[Any]:

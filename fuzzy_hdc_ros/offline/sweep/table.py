@@ -3,9 +3,10 @@
 Columns: ``scenario`` (its index in the spec), ``key`` (the store key), the scenario's keys
 (flattened: ``params.mu``, ``initial.position``, ...; a column that holds a fuzzy number
 anywhere is text ``a,b,c,d``), ``status`` (ok, diverged, error; lost or missing when the
-store has nothing), ``error``, the metrics of :mod:`.scenario`, the core error against the
-reference scenario where the spec names one, the enclosure of the extension envelope where a
-scenario's ``solution: extension`` counterpart was run, and ``wall_time_s`` (the only column
+store has nothing), ``error``, the metrics of :mod:`.scenario`, the comparison with the
+reference scenario where the spec names one (core error, width ratio), the enclosure of the
+extension envelope where the spec pairs each gH scenario with its ``solution: extension``
+run, a spec's derived metric sets (``table.metrics``), and ``wall_time_s`` (the only column
 that differs between two runs of the same sweep).
 """
 
@@ -17,7 +18,8 @@ import os
 import re
 import struct
 import uuid
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,67 +27,91 @@ import numpy as np
 import pyarrow as pa
 
 from fuzzy_hdc_ros.models import registry
-from fuzzy_hdc_ros.offline.sweep.keys import SpecError, hashed, table_order
+from fuzzy_hdc_ros.offline import paper
+from fuzzy_hdc_ros.offline.enclosure import cut_gap
+from fuzzy_hdc_ros.offline.sweep.keys import SpecError, table_order
 from fuzzy_hdc_ros.offline.sweep.scenario import STATE_METRICS
 from fuzzy_hdc_ros.offline.sweep.store import Store, Stored, scenario_key
 
 #: stored references kept in memory while the table is built (an LRU cache)
 REFERENCE_CACHE = 256
+#: relative: a run's sample counts as within the reference's span up to this much past its
+#: last sample (the two grids' times differ in their last bits)
+TIME_TOLERANCE = 1e-9
 OUTCOME = ("status", "error", "divergence_time", "t_final", "fallbacks")
-#: the key that tells the two kinds of solution apart, and its two values
-SOLUTION_KEY, GH, EXTENSION = "solution", "gh", "extension"
+#: per-state columns of a scenario with a reference
+REFERENCE_METRICS = ("core_error", "core_error_rel", "max_width_ratio")
+#: per-state columns of a gH scenario paired with its extension run: the containment share
+#: and median width ratio at level 0 (the support) and 1 (the core), the stored levels
+ENCLOSURE_METRICS = ("contain0", "ratio0", "contain1", "ratio1")
 
 
-def core_error(run: Stored | None, ref: Stored | None) -> dict[str, float]:
-    """Per state, the largest |core midpoint - the reference's| over the run's samples up to
-    the reference's last sample (the reference linearly interpolated in time); NaN when
-    either has no samples."""
+@dataclass(frozen=True)
+class Derived:
+    """A set of metrics computed from a stored result (spec ``table.metrics: [NAME]``)."""
+
+    columns: tuple[str, ...]
+    models: tuple[str, ...]
+    compute: Callable[[Stored], dict[str, float]]
+    help: str
+
+
+def _paper(st: Stored) -> dict[str, float]:
+    return paper.stored_metrics(st.t, st.support, st.core, st.state_names)
+
+
+#: the derived metric sets by name
+DERIVED: dict[str, Derived] = {
+    "paper": Derived(
+        paper.STORED_COLUMNS,
+        ("dry_friction",),
+        _paper,
+        "the seed paper's Section 4 numbers that are not widths (offline/paper.py)",
+    ),
+}
+
+
+def against_reference(run: Stored | None, ref: Stored | None) -> dict[str, float]:
+    """Per state: ``core_error``, the largest |core midpoint - the reference's| over the
+    run's samples up to the reference's last sample (the reference linearly interpolated in
+    time, held at its ends); ``core_error_rel``, that divided by the range of the
+    reference's core midpoint; ``max_width_ratio``, the run's largest support width over the
+    reference's. NaN when either has no samples."""
     if run is None:
         return {}
     names = run.state_names
-    out = {f"core_error.{n}": math.nan for n in names}
+    out = {f"{m}.{n}": math.nan for m in REFERENCE_METRICS for n in names}
     if ref is None or len(run.t) == 0 or len(ref.t) == 0:
         return out
-    m = run.t <= ref.t[-1]
-    if not m.any():
-        return out
-    for i, n in enumerate(names):
-        mid = 0.5 * (run.core[m, i, 0] + run.core[m, i, 1])
-        ref_mid = 0.5 * (ref.core[:, i, 0] + ref.core[:, i, 1])
-        out[f"core_error.{n}"] = float(np.abs(mid - np.interp(run.t[m], ref.t, ref_mid)).max())
+    m = run.t <= ref.t[-1] + TIME_TOLERANCE * max(1.0, abs(ref.t[-1]))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for i, n in enumerate(names):
+            ref_mid = 0.5 * (ref.core[:, i, 0] + ref.core[:, i, 1])
+            w_run = np.float64(run.meta.get(f"max_width.{n}", math.nan))
+            out[f"max_width_ratio.{n}"] = float(w_run / ref.meta.get(f"max_width.{n}", math.nan))
+            if not m.any():
+                continue
+            mid = 0.5 * (run.core[m, i, 0] + run.core[m, i, 1])
+            err = np.abs(mid - np.interp(run.t[m], ref.t, ref_mid)).max()
+            out[f"core_error.{n}"] = float(err)
+            out[f"core_error_rel.{n}"] = float(err / np.ptp(ref_mid))
     return out
 
 
-def enclosure_against_extension(gh: Stored, ext: Stored) -> dict[str, float]:
-    """The hook for ``solution: extension`` (issue 11): per state, the share of the gH run's
-    samples at which its support contains the extension envelope's support (the envelope
-    interpolated to the gH sample times), and the median ratio of the two support widths.
-    NaN where the two runs share no samples."""
+def enclosure(gh: Stored, ext: Stored) -> dict[str, float]:
+    """Per state, ``contain0``/``ratio0`` and ``contain1``/``ratio1``:
+    :func:`~fuzzy_hdc_ros.offline.enclosure.cut_gap` of the gH support (core) around the
+    extension run's, at the samples both runs have, the common initial state left out (as
+    the uncertainty study's ``gap``). NaN when they share no such sample."""
     names = gh.state_names
+    n = min(len(gh.t), len(ext.t))
+    same = n > 1 and np.array_equal(gh.t[:n], ext.t[:n])
     out: dict[str, float] = {}
-    n_common = min(len(gh.t), len(ext.t))
-    m = gh.t <= ext.t[-1] if n_common else np.zeros(len(gh.t), bool)
-    for i, n in enumerate(names):
-        if not m.any():
-            out[f"enclosure.{n}"] = out[f"width_ratio.{n}"] = math.nan
-            continue
-        lo = np.interp(gh.t[m], ext.t, ext.support[:, i, 0])
-        hi = np.interp(gh.t[m], ext.t, ext.support[:, i, 1])
-        g_lo, g_hi = gh.support[m, i, 0], gh.support[m, i, 1]
-        out[f"enclosure.{n}"] = float(np.mean((g_lo <= lo) & (hi <= g_hi)))
-        w_ext = hi - lo
-        ok = w_ext > 0
-        ratio = (g_hi - g_lo)[ok] / w_ext[ok]
-        out[f"width_ratio.{n}"] = float(np.median(ratio)) if ok.any() else math.nan
+    for i, name in enumerate(names):
+        for level, g, e in ((0, gh.support, ext.support), (1, gh.core, ext.core)):
+            c, r = cut_gap(g[1:n, i], e[1:n, i]) if same else (math.nan, math.nan)
+            out[f"contain{level}.{name}"], out[f"ratio{level}.{name}"] = c, r
     return out
-
-
-def _counterpart(scenario: Mapping[str, Any]) -> dict[str, Any] | None:
-    """The same scenario solved by the extension method, for a gH scenario that names its
-    solution (the ``solution`` key arrives with issue 11); None otherwise."""
-    if scenario.get(SOLUTION_KEY, EXTENSION) != GH:
-        return None
-    return hashed(scenario) | {SOLUTION_KEY: EXTENSION}
 
 
 def _outcome(stored: Stored | None, lost: str | None) -> dict[str, Any]:
@@ -99,34 +125,60 @@ def _outcome(stored: Stored | None, lost: str | None) -> dict[str, Any]:
     return row
 
 
+def _derived(stored: Stored | None, names: Sequence[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for name in names:
+        d = DERIVED[name]
+        if stored is None or len(stored.t) == 0:
+            out |= {c: math.nan for c in d.columns}
+        else:
+            out |= d.compute(stored)
+    return out
+
+
 def rows(
     scenarios: Sequence[Mapping[str, Any]],
     references: Sequence[Mapping[str, Any] | None],
     store: Store,
     lost: Mapping[str, str] | None = None,
     bands: Mapping[str, str] | None = None,
+    extensions: Sequence[Mapping[str, Any] | None] | None = None,
+    metrics: Sequence[str] = (),
 ) -> list[dict[str, Any]]:
     """The table's rows as dicts (the columns in the order they first appear)."""
     lost = lost or {}
+    extensions = extensions if extensions is not None else [None] * len(scenarios)
 
     @functools.lru_cache(maxsize=REFERENCE_CACHE)
     def shared(key: str) -> Stored | None:
-        """A reference or counterpart with its arrays (often the same for many rows)."""
+        """A reference or extension run with its arrays (often the same for many rows)."""
         return store.read(key)
 
     out = []
-    for i, (scenario, reference) in enumerate(zip(scenarios, references, strict=True)):
+    triples = zip(scenarios, references, extensions, strict=True)
+    for i, (scenario, reference, twin) in enumerate(triples):
         key = scenario_key(scenario)
-        twin = _counterpart(scenario)
-        stored = store.read(key, arrays=reference is not None or twin is not None)
+        arrays = reference is not None or twin is not None or bool(metrics)
+        stored = store.read(key, arrays=arrays)
         row: dict[str, Any] = {"scenario": i, "key": key, **scenario}
         row |= _outcome(stored, lost.get(key))
         if reference is not None:
             rkey = scenario_key(reference)
-            row |= core_error(stored, shared(rkey))
+            row |= against_reference(stored, shared(rkey))
             row["reference"] = rkey
-        if twin is not None and stored is not None and (ext := shared(scenario_key(twin))):
-            row |= enclosure_against_extension(stored, ext)
+        if twin is not None:
+            ekey = scenario_key(twin)
+            ext = shared(ekey)
+            if stored is not None:
+                names = stored.state_names
+                row |= (
+                    enclosure(stored, ext)
+                    if ext is not None
+                    else {f"{m}.{n}": math.nan for m in ENCLOSURE_METRICS for n in names}
+                )
+            row["extension"] = ekey
+        if metrics:
+            row |= _derived(stored, metrics)
         if stored is not None:
             row["wall_time_s"] = stored.meta.get("wall_time_s", math.nan)
         if bands is not None and key in bands:
@@ -141,8 +193,9 @@ def _column_order(rows: Iterable[Mapping[str, Any]], scenarios) -> list[str]:
     models = list(dict.fromkeys(s["model"] for s in scenarios))
     states = list(dict.fromkeys(n for m in models for n in registry.get(m).state_names))
     inputs = list(dict.fromkeys(k for m in models for k in table_order(registry.get(m))))
-    per_state = [f"{m}.{n}" for m in (*STATE_METRICS, "core_error") for n in states]
-    first = ["scenario", "key", *inputs, *OUTCOME, *per_state, "reference"]
+    metrics = (*STATE_METRICS, *REFERENCE_METRICS, *ENCLOSURE_METRICS)
+    per_state = [f"{m}.{n}" for m in metrics for n in states]
+    first = ["scenario", "key", *inputs, *OUTCOME, *per_state, "reference", "extension"]
     seen = list(dict.fromkeys(k for r in rows for k in r))
     tail = [k for k in seen if k not in first and k not in ("wall_time_s", "bands_file")]
     order = [*first, *tail, "wall_time_s", "bands_file"]
@@ -177,9 +230,11 @@ def build(
     store: Store,
     lost: Mapping[str, str] | None = None,
     bands: Mapping[str, str] | None = None,
+    extensions: Sequence[Mapping[str, Any] | None] | None = None,
+    metrics: Sequence[str] = (),
 ) -> pa.Table:
     """The results table (pyarrow) of a sweep's scenarios from what the store holds."""
-    rs = rows(scenarios, references, store, lost, bands)
+    rs = rows(scenarios, references, store, lost, bands, extensions, metrics)
     cols = _column_order(rs, scenarios)
     return pa.table({c: _array([r.get(c) for r in rs]) for c in cols})
 
@@ -202,14 +257,28 @@ def same_table(a: pa.Table, b: pa.Table, ignore: Sequence[str] = ("wall_time_s",
     return all(_bits(a.column(c)) == _bits(b.column(c)) for c in a.column_names)
 
 
-def columns(scenarios: Sequence[Mapping[str, Any]], with_reference: bool) -> list[str]:
+def columns(
+    scenarios: Sequence[Mapping[str, Any]],
+    with_reference: bool,
+    with_extension: bool = False,
+    metrics: Sequence[str] = (),
+) -> list[str]:
     """Every column a table of these scenarios can have (to check a spec's table.columns)."""
     models = list(dict.fromkeys(s["model"] for s in scenarios))
     states = list(dict.fromkeys(n for m in models for n in registry.get(m).state_names))
     names = ["scenario", "key", *dict.fromkeys(k for s in scenarios for k in s), *OUTCOME]
     names += [f"{m}.{n}" for m in STATE_METRICS for n in states]
     if with_reference:
-        names += [f"core_error.{n}" for n in states] + ["reference"]
+        names += [f"{m}.{n}" for m in REFERENCE_METRICS for n in states] + ["reference"]
+    if with_extension:
+        names += [f"{m}.{n}" for m in ENCLOSURE_METRICS for n in states] + ["extension"]
+    for m in metrics:
+        d = DERIVED[m]
+        if other := [x for x in models if x not in d.models]:
+            raise SpecError(
+                f"table.metrics: {m} is for {', '.join(d.models)} scenarios, not {other[0]}"
+            )
+        names += d.columns
     return [*names, "wall_time_s", "bands_file"]
 
 
@@ -247,7 +316,7 @@ def markdown(table: pa.Table, columns: Sequence[str] | None = None) -> str:
     and the per-state metrics); numbers to 4 significant digits."""
     data = table.to_pydict()
     if columns is None:
-        skip = {"scenario", "key", "reference", "wall_time_s", "bands_file", "error"}
+        skip = {"scenario", "key", "reference", "extension", "wall_time_s", "bands_file", "error"}
         columns = [
             c for c in data if c not in skip and (len({repr(v) for v in data[c]}) > 1
                                                   or c.split(".")[0] in STATE_METRICS)

@@ -7,6 +7,8 @@
   the extension method's cut (``contain``), and the median ratio of their widths
   (``ratio``, gH / attainable; 1 is a tight enclosure);
 - the ranking of the rules per scenario (:func:`ranking`);
+- the uncertain cylinder's support widths after 4 s per rule, driven and at rest
+  (:func:`long_run`): which rules stay bounded;
 - the convergence of the attainable set in the number of samples N: the support width at
   the end, relative to the largest N.
 
@@ -158,6 +160,26 @@ def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[
     return rows
 
 
+def long_run(t_end: float = 4.0, rules=RULES) -> list[dict[str, Any]]:
+    """The uncertain cylinder's support widths after ``t_end`` s, driven (``sine:0.4,0.5``)
+    and at rest with the valve closed (``const:0``), per rule and for the attainable set
+    (``extension``, cut vertices only): does a rule stay bounded, and near what?"""
+    pf = read_params_file(share_file("config/hdc_uncertain.yaml"))
+    rows = []
+    for rule in (*rules, "extension"):
+        for profile in ("sine:0.4,0.5", "const:0"):
+            kind = (
+                {"solution": "extension", "samples": 0} if rule == "extension" else {"choice": rule}
+            )
+            st = make_stepper("hdc", 11, dt=1e-5, params=pf.params, **kind)
+            sol = simulate(st, t_end, [parse(profile), parse("const:0")], 10000)
+            w = sol.x[-1, :, 0, 1] - sol.x[-1, :, 0, 0]
+            rows.append({"rule": rule, "input": profile,
+                         **{f"w0.{n}": float(v) for n, v in zip(sol.state_names, w, strict=True)},
+                         "status": "diverged" if sol.failure is not None else "ok"})  # fmt: skip
+    return rows
+
+
 def markdown(rows: list[dict[str, Any]], digits: int = 3) -> str:
     cols = list(rows[0])
     fmt = lambda v: f"{v:.{digits}g}" if isinstance(v, float) else str(v)  # noqa: E731
@@ -172,15 +194,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="the cylinder for 0.5 s only")
     ap.add_argument("--convergence", default="0,16,64,256", help="N values of the table")
     ap.add_argument("--only", default="", help="comma-separated scenario names (all)")
+    ap.add_argument("--tables", default="gap,long,convergence", help="which tables (all)")
     args = ap.parse_args(argv)
+    tables = set(args.tables.split(","))
     only = tuple(v for v in args.only.split(",") if v)
     assert "linear_width" in choice.names()
-    print("## gap (gH against the attainable set)\n")
-    rows = gap_table(args.samples, args.quick, only=only)
-    print(markdown(rows))
-    print("\n## ranking (best first: worst-state containment at alpha = 0, then log gap)\n")
-    print(markdown(ranking(rows)))
+    if "gap" in tables:
+        print("## gap (gH against the attainable set)\n")
+        rows = gap_table(args.samples, args.quick, only=only)
+        print(markdown(rows))
+        print("\n## ranking (best first: worst-state containment at alpha = 0, then log gap)\n")
+        print(markdown(ranking(rows)))
+    if "long" in tables and (not only or "hdc_uncertain" in only):
+        print("\n## the cylinder's support widths after 4 s (config/hdc_uncertain.yaml)\n")
+        print(markdown(long_run()))
     ns = tuple(int(v) for v in args.convergence.split(","))
+    if "convergence" not in tables:
+        return 0
     print("\n## convergence in N (end support width / that of the largest N)\n")
     print(markdown(convergence(ns, args.quick, only=only)))
     return 0

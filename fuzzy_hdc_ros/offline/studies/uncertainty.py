@@ -9,8 +9,8 @@
 - the ranking of the rules per scenario (:func:`ranking`);
 - the uncertain cylinder's support widths after 4 s per rule, driven and at rest
   (:func:`long_run`): which rules stay bounded;
-- the convergence of the attainable set in the number of samples N: the support width at
-  the end, relative to the largest N.
+- the convergence of the attainable set in the number of samples N: the support width
+  averaged over the run, relative to the largest N.
 
 The scenarios: dry friction as the issue that asked for this tried it (the paper's equation
 with ``y0 = (-0.05, 0, 0.05)``, ``v0 = (0.9, 1, 1.1)``, K = 11, dt = 1e-3 s, u = sin t, 20 s);
@@ -140,7 +140,8 @@ def ranking(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[str, Any]]:
-    """End support widths of the attainable set for each N, relative to the largest N."""
+    """The attainable set's support width (per state, averaged over the output times) for each
+    N, relative to that of the largest N."""
     rows = []
     for sc in _selected(quick, only):
         ends = {}
@@ -181,10 +182,10 @@ def long_run(t_end: float = 4.0, rules=RULES) -> list[dict[str, Any]]:
 
 
 def markdown(rows: list[dict[str, Any]], digits: int = 3) -> str:
-    cols = list(rows[0])
+    cols = list(dict.fromkeys(c for r in rows for c in r))  # every row's keys, in order
     fmt = lambda v: f"{v:.{digits}g}" if isinstance(v, float) else str(v)  # noqa: E731
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for r in rows]
+    lines += ["| " + " | ".join(fmt(r[c]) if c in r else "" for c in cols) + " |" for r in rows]
     return "\n".join(lines)
 
 
@@ -211,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     ns = tuple(int(v) for v in args.convergence.split(","))
     if "convergence" not in tables:
         return 0
-    print("\n## convergence in N (end support width / that of the largest N)\n")
+    print("\n## convergence in N (mean support width / that of the largest N)\n")
     print(markdown(convergence(ns, args.quick, only=only)))
     return 0
 

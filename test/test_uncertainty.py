@@ -285,3 +285,20 @@ def test_the_node_takes_fuzzy_parameters_as_double_arrays_and_rejects_bad_ones()
         assert g.spin_until(lambda: len(vel) > n + 5)  # still ticking
     finally:
         g.close()
+
+
+def test_the_study_ranks_containment_first_then_the_width_gap():
+    """A rule that contains the attainable set ranks above a tighter one that does not; a
+    diverged rule ranks last; log_gap is the median |log10 ratio| (0.5 for 10^0.5 wide)."""
+    from fuzzy_hdc_ros.offline.studies.uncertainty import LEVELS, ranking
+
+    def row(rule, contain, ratio, status="ok"):
+        vals = {f"contain@{lv:g}": contain for lv in LEVELS}
+        vals |= {f"ratio@{lv:g}": ratio for lv in LEVELS}
+        return {"scenario": "s", "rule": rule, "state": "position", **vals, "status": status}
+
+    rows = [row("tight", 0.5, 1.2), row("wide", 1.0, 10**0.5), row("bad", 1.0, 1.0, "diverged")]
+    ranked = ranking(rows)
+    assert [r["rule"] for r in ranked] == ["wide", "tight", "bad"]
+    assert math.isclose(ranked[0]["log_gap"], 0.5)
+    assert ranked[2]["contain_worst"] == 0.0 and ranked[2]["log_gap"] == math.inf

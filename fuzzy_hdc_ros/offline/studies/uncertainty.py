@@ -7,8 +7,10 @@
   the extension method's cut (``contain``), and the median ratio of their widths
   (``ratio``, gH / attainable; 1 is a tight enclosure);
 - the ranking of the rules per scenario (:func:`ranking`);
-- the convergence of the attainable set in the number of samples N: the support width at
-  the end, relative to the largest N.
+- the uncertain cylinder's support widths after 4 s per rule, driven and at rest
+  (:func:`long_run`): which rules stay bounded;
+- the convergence of the attainable set in the number of samples N: the support width
+  averaged over the run, relative to the largest N.
 
 The scenarios: dry friction as the issue that asked for this tried it (the paper's equation
 with ``y0 = (-0.05, 0, 0.05)``, ``v0 = (0.9, 1, 1.1)``, K = 11, dt = 1e-3 s, u = sin t, 20 s);
@@ -135,7 +137,8 @@ def ranking(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[str, Any]]:
-    """End support widths of the attainable set for each N, relative to the largest N."""
+    """The attainable set's support width (per state, averaged over the output times) for each
+    N, relative to that of the largest N."""
     rows = []
     for sc in _selected(quick, only):
         ends = {}
@@ -155,11 +158,31 @@ def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[
     return rows
 
 
+def long_run(t_end: float = 4.0, rules=RULES) -> list[dict[str, Any]]:
+    """The uncertain cylinder's support widths after ``t_end`` s, driven (``sine:0.4,0.5``)
+    and at rest with the valve closed (``const:0``), per rule and for the attainable set
+    (``extension``, cut vertices only): does a rule stay bounded, and near what?"""
+    pf = read_params_file(share_file("config/hdc_uncertain.yaml"))
+    rows = []
+    for rule in (*rules, "extension"):
+        for profile in ("sine:0.4,0.5", "const:0"):
+            kind = (
+                {"solution": "extension", "samples": 0} if rule == "extension" else {"choice": rule}
+            )
+            st = make_stepper("hdc", 11, dt=1e-5, params=pf.params, **kind)
+            sol = simulate(st, t_end, [parse(profile), parse("const:0")], 10000)
+            w = sol.x[-1, :, 0, 1] - sol.x[-1, :, 0, 0]
+            rows.append({"rule": rule, "input": profile,
+                         **{f"w0.{n}": float(v) for n, v in zip(sol.state_names, w, strict=True)},
+                         "status": "diverged" if sol.failure is not None else "ok"})  # fmt: skip
+    return rows
+
+
 def markdown(rows: list[dict[str, Any]], digits: int = 3) -> str:
-    cols = list(rows[0])
+    cols = list(dict.fromkeys(c for r in rows for c in r))  # every row's keys, in order
     fmt = lambda v: f"{v:.{digits}g}" if isinstance(v, float) else str(v)  # noqa: E731
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for r in rows]
+    lines += ["| " + " | ".join(fmt(r[c]) if c in r else "" for c in cols) + " |" for r in rows]
     return "\n".join(lines)
 
 
@@ -169,16 +192,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="the cylinder for 0.5 s only")
     ap.add_argument("--convergence", default="0,16,64,256", help="N values of the table")
     ap.add_argument("--only", default="", help="comma-separated scenario names (all)")
+    ap.add_argument("--tables", default="gap,long,convergence", help="which tables (all)")
     args = ap.parse_args(argv)
+    tables = set(args.tables.split(","))
     only = tuple(v for v in args.only.split(",") if v)
     assert "linear_width" in choice.names()
-    print("## gap (gH against the attainable set)\n")
-    rows = gap_table(args.samples, args.quick, only=only)
-    print(markdown(rows))
-    print("\n## ranking (best first: worst-state containment at alpha = 0, then log gap)\n")
-    print(markdown(ranking(rows)))
+    if "gap" in tables:
+        print("## gap (gH against the attainable set)\n")
+        rows = gap_table(args.samples, args.quick, only=only)
+        print(markdown(rows))
+        print("\n## ranking (best first: worst-state containment at alpha = 0, then log gap)\n")
+        print(markdown(ranking(rows)))
+    if "long" in tables and (not only or "hdc_uncertain" in only):
+        print("\n## the cylinder's support widths after 4 s (config/hdc_uncertain.yaml)\n")
+        print(markdown(long_run()))
     ns = tuple(int(v) for v in args.convergence.split(","))
-    print("\n## convergence in N (end support width / that of the largest N)\n")
+    if "convergence" not in tables:
+        return 0
+    print("\n## convergence in N (mean support width / that of the largest N)\n")
     print(markdown(convergence(ns, args.quick, only=only)))
     return 0
 

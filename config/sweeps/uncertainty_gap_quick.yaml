@@ -26,5 +26,6 @@ extension:
 table:
   columns: [label, choice, status, contain0.position, ratio0.position, contain0.velocity,
             ratio0.velocity, contain0.pressure_a, ratio0.pressure_a, contain0.pressure_b,
-            ratio0.pressure_b, contain1.position, contain1.velocity, contain1.pressure_a,
-            contain1.pressure_b]
+            ratio0.pressure_b, contain1.position, ratio1.position, contain1.velocity,
+            ratio1.velocity, contain1.pressure_a, ratio1.pressure_a, contain1.pressure_b,
+            ratio1.pressure_b]

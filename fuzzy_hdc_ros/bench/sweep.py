@@ -71,7 +71,10 @@ def run() -> list[dict]:
     n, n_empty, size = len(work.scenarios), len(empty.scenarios), len(work.scenarios) // BLOCKS
     blocks = [
         replace(
-            work, scenarios=work.scenarios[i : i + size], references=work.references[i : i + size]
+            work,
+            scenarios=work.scenarios[i : i + size],
+            references=work.references[i : i + size],
+            extensions=work.extensions[i : i + size],
         )
         for i in range(0, n, size)
     ]

@@ -121,6 +121,27 @@ def test_ticks_follow_the_clock_and_advance_like_a_plain_stepper():
     assert js.velocity[0] == pytest.approx(core[1].mean())
 
 
+def test_stopping_ends_a_catch_up_batch_after_the_current_tick():
+    """A shutdown does not wait for a whole catch-up batch (with the attainable set one tick
+    can take a large part of a second): the owner sets ``stopping`` from another thread and
+    the batch ends after the tick that is running."""
+    dev, sink, clock, _steady = _device()
+    dev.tick(clock.t)
+    inner = dev._step
+    calls = []
+
+    def step_then_stop(now_ns, slot):  # the owner's thread sets the flag during tick 2
+        calls.append(slot)
+        if len(calls) == 2:
+            dev.stopping = True
+        return inner(now_ns, slot)
+
+    dev._step = step_then_stop
+    clock.t += 10 * P
+    assert dev.tick(clock.t) == 2 and dev.total_ticks == 2
+    assert len(sink.on("position")) == 2
+
+
 def test_publish_every_thins_the_state_messages_not_the_inputs():
     dev, sink, clock, _steady = _device(publish_every=3)
     dev.tick(clock.t)

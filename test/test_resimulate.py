@@ -101,3 +101,14 @@ def test_demo_runs_end_to_end(tmp_path):
     res = resimulate(bag)
     assert res.compared == 4 * n and res.max_abs_diff == 0.0
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "demo_attainable.png").read_bytes()[:4] == b"\x89PNG"
+    # the node ran the uncertain cylinder: its model_config names the fuzzy parameters
+    import json
+
+    cfg = next(
+        m.ros_msg.data for m in read_ros2_messages(str(bag)) if m.channel.topic == "/model_config"
+    )
+    fuzzy = json.loads(cfg)["fuzzy_parameters"]
+    assert {"viscous_friction", "coulomb_friction", "bulk_modulus", "disturbance_spread"} <= set(
+        fuzzy
+    )

@@ -19,35 +19,42 @@ from fuzzy_hdc_ros.solver.factory import make_stepper
 K, N, DT = 11, 256, 1e-5
 
 
-def _rate(threads: int, n: int, steps: int = 400, repeats: int = 5) -> tuple[float, int]:
+def _rate(threads: int, n: int, steps: int = 400, repeats: int = 5) -> tuple[float, int, float]:
+    """(sample-steps per wall second, samples, sample-steps per CPU second of this thread):
+    the CPU figure is the kernel's own speed when it runs in this thread (threads = 1) and
+    is less sensitive to other processes on the machine."""
     params = read_params_file(share_file("config/hdc_uncertain.yaml")).params
     st = make_stepper("hdc", K, dt=DT, params=params, solution="extension", samples=n,
                       threads=threads)  # fmt: skip
     st.advance_held(20, [0.3, 0.0])
-    best = float("inf")
+    best, best_cpu = float("inf"), float("inf")
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         err = st.advance_held(steps, [0.3, 0.0])
         best = min(best, time.perf_counter() - t)
+        best_cpu = min(best_cpu, time.thread_time() - c)
         if err is not None:
             raise RuntimeError(f"benchmark run diverged: {err}")
     st.close()
-    return st.design.size * steps / best, st.design.size
+    work = st.design.size * steps
+    return work / best, st.design.size, work / max(best_cpu, 1e-9)
 
 
 def run() -> list[dict]:
     """Rows ``{"benchmark", "value", "unit", "ratio"}``."""
     cores = default_threads()
-    one, size = _rate(1, N)
-    many, _ = _rate(cores, N)
+    one, size, one_cpu = _rate(1, N)
+    many, _, _ = _rate(cores, N)
     rows = [
         {"benchmark": f"extension hdc_uncertain K={K} N={N} ({size} samples), 1 thread",
          "value": f"{one / 1e6:.2f}", "unit": "M sample-steps/s"},
+        {"benchmark": "extension, 1 thread, per CPU second of its thread",
+         "value": f"{one_cpu / 1e6:.2f}", "unit": "M sample-steps/CPU s"},
         {"benchmark": f"extension, {cores} threads", "value": f"{many / 1e6:.2f}",
          "unit": "M sample-steps/s", "ratio": round(many / one, 2)},
     ]  # fmt: skip
     for n in (0, 64, N):
-        rate, s = _rate(cores, n) if n != N else (many, size)
+        rate, s = _rate(cores, n)[:2] if n != N else (many, size)
         rows.append({
             "benchmark": f"extension real-time factor at dt={DT:g} s, N={n} ({s} samples), "
                          f"{cores} threads",

@@ -144,11 +144,9 @@ def run(args: argparse.Namespace) -> int:
         f"demo: the attainable set of {PARAMS_FILE} over the gH bands for the first "
         f"{ATTAINABLE_T_END:g} s of {args.profile}"
     )
-    rc = cli(
-        ["simulate", "--params-file", params_file, "--input", args.profile]
-        + ["--t-end", str(ATTAINABLE_T_END), "--samples", "0", "--overlay-extension"]
-        + ["--plot", str(attainable), "-q"]
-    )
+    run = ["simulate", "--params-file", params_file, "--input", args.profile]
+    run += ["--t-end", str(ATTAINABLE_T_END), "--samples", "0", "--overlay-extension"]
+    rc = cli([*run, "--plot", str(attainable), "-q"])
     if rc != 0:
         raise FuzzyHdcError("the offline attainable-set run failed")
     print(f"demo: results in {out}/ (demo.mcap, demo.png, demo_attainable.png)")

@@ -75,6 +75,8 @@ class Device:
         self._commands = {topics.VALVE_VOLTAGE: self.u_cmd, topics.DISTURBANCE_FORCE: self.f_cmd}
         self.paused = False
         self.fault: str | None = None
+        #: set by the owner when it shuts down: a batch of due ticks ends after the current one
+        self.stopping = False
         self.total_ticks = 0
         self._steady = steady
         self.own_clock = ModelClock(steady, v["real_time_factor"]) if publish_clock else None
@@ -196,7 +198,7 @@ class Device:
         n = p.plan(now_ns)
         first = p.slots - n  # schedule slot before the first tick of this batch
         for i in range(n):
-            if not self._step(now_ns, first + i + 1):
+            if self.stopping or not self._step(now_ns, first + i + 1):
                 return i
         return n
 

@@ -51,9 +51,15 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
         executor = make_executor(str(node.get_parameter("executor").value), ctx)
         executor.add_node(node)
         cfg = node.device.cfg
+        solution = str(cfg.values.get("solution", "gh"))
+        what = (
+            f"choice {cfg.rule.name}"
+            if solution == "gh"
+            else f"the attainable set ({node.device.stepper.design.size} samples)"
+        )
         node.get_logger().info(
             f"{cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz ticks of "
-            f"{cfg.substeps} x dt={cfg.dt:g} s, choice {cfg.rule.name}"
+            f"{cfg.substeps} x dt={cfg.dt:g} s, {what}"
         )
         try:
             while not stop.is_set() and ctx.ok():

@@ -94,6 +94,7 @@ class TickThread:
     def stop(self) -> None:
         """Stop and join the thread (idempotent)."""
         self._stop.set()
+        self._device.stopping = True  # a catch-up batch ends after its current tick
         self._clock.wake.set()
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(timeout=JOIN_S)

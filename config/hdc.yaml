@@ -7,7 +7,7 @@
 # Floats are written with a decimal point so that YAML and ROS read them as doubles.
 # Every physical parameter may instead be a fuzzy number, [a, b, c] or [a, b, c, d] (SI units;
 # config/hdc_uncertain.yaml declares the uncertain ones with their sources).
-fuzzy_hdc:
+/**:
   ros__parameters:
     model: hdc
     alpha_levels: 11            # K levels 0, 0.1, ..., 1

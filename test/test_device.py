@@ -149,6 +149,23 @@ def test_commands_are_held_clamped_rejected_and_time_out():
     assert dev.health().values["command_timed_out"] is True
 
 
+def test_the_default_timeout_holds_a_command_repeated_at_1_hz():
+    # ros2 topic pub without -r republishes once a second: no tick may fall back to U = 0
+    dev, sink, clock, _steady = _device()
+    assert dev.cfg.values["command_timeout"] == 1.5
+    dev.tick(clock.t)
+    for _ in range(3):
+        assert dev.command(topics.VALVE_VOLTAGE, 0.5, clock.t)
+        _run(dev, clock, 100)  # 1 s at 100 Hz
+    applied = [m.data for m in sink.on(topics.APPLIED_VALVE_VOLTAGE)]
+    assert applied == [0.5] * 300 and dev.u_cmd.timeouts == 0
+    # the commander stops: U holds until 1.5 s after the last command, then falls to 0
+    _run(dev, clock, 49)  # 1.49 s after it
+    assert sink.on(topics.APPLIED_VALVE_VOLTAGE)[-1].data == 0.5 and dev.u_cmd.timeouts == 0
+    _run(dev, clock, 2)  # 1.51 s
+    assert sink.on(topics.APPLIED_VALVE_VOLTAGE)[-1].data == 0.0 and dev.u_cmd.timeouts == 1
+
+
 def test_live_change_keeps_the_run_reset_change_waits():
     dev, sink, clock, _steady = _device()
     dev.tick(clock.t)

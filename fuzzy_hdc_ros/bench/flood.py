@@ -48,14 +48,19 @@ RATES = (10_000.0, 0.0)
 EXECUTORS = ("events", "single_threaded")
 #: seconds of normal ticking before the flood starts (RSS baseline, warm JIT)
 SETTLE_S = 3.0
+#: the most seconds a reliable flooder waits for its last messages to be acknowledged
+ACK_WAIT_S = 10.0
 
 
 # ---------------------------------------------------------------------- the flooder
 def publish(topic: str, rate: float, seconds: float, origin: float, qos: str) -> int:
     """Publish std_msgs/Float64 on ``topic`` for ``seconds`` at ``rate`` per second (0: as
     fast as possible), each carrying its send time (``time.time() - origin``); prints the
-    messages sent, the seconds taken and the last value sent."""
+    messages sent, the seconds taken and the last value sent. A reliable flooder then waits
+    (at most ACK_WAIT_S) until its matched readers have acknowledged everything, so that the
+    last message sent is delivered."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
     from std_msgs.msg import Float64
 
@@ -95,6 +100,8 @@ def publish(topic: str, rate: float, seconds: float, origin: float, qos: str) ->
             n += due
     finally:
         took = clock() - t0
+        if qos != "best_effort":  # a destroyed writer drops what its readers have not acked
+            pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
         print(f"{n} {took:.6f} {last!r}", flush=True)
         node.destroy_node()
         ctx.try_shutdown()

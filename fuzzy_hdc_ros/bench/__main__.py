@@ -17,6 +17,7 @@ SECTIONS = {
     "node": "node",
     "flood": "flood",
     "bags": "bags",
+    "start": "start",
     "sweep": "sweep",
 }
 #: what a plain ``make bench`` runs: every section

@@ -132,6 +132,9 @@ def _log_start(node: Any) -> None:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``hdc_node``."""
+    from fuzzy_hdc_ros.offline.warmup import prepare  # AMENT_PREFIX_PATH, first-start notice
+
+    prepare("hdc_node", bag=False, interrupt_code=0)
     return run(args)
 
 

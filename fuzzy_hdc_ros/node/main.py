@@ -2,7 +2,9 @@
 
 SIGINT and SIGTERM stop the executor, finalize the bag and exit 0; an invalid start
 configuration (a bad argument, params file, remap, parameter value, or a model that does
-not run) prints one line ``hdc_node: error: <reason>`` and exits 2.
+not run) prints one line ``hdc_node: error: <reason>`` and exits 2. The numba kernels are
+loaded (compiled, with a notice, when there is no JIT cache yet) once the arguments are
+accepted, so a bad argument fails at once.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import signal
 import sys
 import tempfile
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 #: sys.setswitchinterval of the node process (s)
@@ -67,8 +69,14 @@ def _init(args: list[str], ctx: Any) -> str | None:
     return err
 
 
-def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) -> int:
-    """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code."""
+def run(
+    args: Sequence[str] | None = None,
+    stop: threading.Event | None = None,
+    prepare: Callable[[], None] | None = None,
+) -> int:
+    """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code. ``prepare``
+    runs once the arguments are accepted, before the node is built (``main``: the kernels
+    are loaded or compiled with a notice)."""
     import rclpy
 
     stop = stop or threading.Event()
@@ -87,7 +95,9 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
         if err is not None:
             print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
-        # imported after the arguments are checked: a bad argument fails before numba loads
+        # after the arguments are checked: a bad argument fails before numba loads
+        if prepare is not None:
+            prepare()
         from fuzzy_hdc_ros.node.executors import make_executor
         from fuzzy_hdc_ros.node.node import HdcNode
 
@@ -133,9 +143,10 @@ def _log_start(node: Any) -> None:
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``hdc_node``."""
     from fuzzy_hdc_ros.offline.warmup import prepare  # AMENT_PREFIX_PATH, first-start notice
+    from fuzzy_hdc_ros.resources import default_ament_prefix
 
-    prepare("hdc_node", bag=False, interrupt_code=0)
-    return run(args)
+    default_ament_prefix()
+    return run(args, prepare=lambda: prepare(PROG, bag=False, interrupt_code=0))
 
 
 if __name__ == "__main__":

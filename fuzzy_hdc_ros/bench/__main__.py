@@ -15,6 +15,7 @@ SECTIONS = {
     "dry_friction": "dry_friction",
     "hdc": "hdc",
     "node": "node",
+    "flood": "flood",
     "bags": "bags",
     "start": "start",
     "sweep": "sweep",

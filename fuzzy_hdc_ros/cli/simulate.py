@@ -88,6 +88,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", help="write the table (.csv) or a bag (.mcap)")
     p.add_argument("--plot", help="write the alpha-band plot (.png)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    from fuzzy_hdc_ros.cli import simulate_control
+
+    simulate_control.add_arguments(p)
 
 
 def _pairs(items: list[str], what: str) -> dict[str, str]:
@@ -182,8 +185,14 @@ def run(args: argparse.Namespace) -> int:
     if args.input.endswith(".mcap"):
         return _resimulate(args)
     stepper, inputs = build(args)
-    every = max(1, round(args.sample_period / stepper.dt))
-    sol = simulate(stepper, args.t_end, inputs, every, progress=not args.quiet)
+    if args.controller:  # the closed loop (docs/CONTROL.md)
+        from fuzzy_hdc_ros.cli.simulate_control import run_closed_loop
+
+        loop, inputs = run_closed_loop(args, stepper, inputs)
+        sol = loop.solution
+    else:
+        every = max(1, round(args.sample_period / stepper.dt))
+        sol = simulate(stepper, args.t_end, inputs, every, progress=not args.quiet)
     if args.output and args.output.endswith(".mcap"):
         from fuzzy_hdc_ros.offline.output import write_bag
 

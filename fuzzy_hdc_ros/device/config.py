@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from fuzzy_hdc_ros.device import control_loop
 from fuzzy_hdc_ros.device.spec import ParamSpec
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import check_levels
@@ -121,4 +122,5 @@ def build(model: ModelSpec, specs: list[ParamSpec], values: Mapping[str, Any]) -
         except InvalidInputError as exc:
             raise InvalidInputError(f"initial state rejected: {exc}") from None
     x0 = initial_state(model, k, init)
+    control_loop.check_device(vals)
     return Config(model, vals, params, k, rule, cparams, n_sub, x0, param_values, init, floors)

@@ -28,9 +28,15 @@ from typing import Any
 import numpy as np
 
 from fuzzy_hdc_ros.device import config as configs
+from fuzzy_hdc_ros.device import control_loop
 from fuzzy_hdc_ros.device.commands import CommandInput
 from fuzzy_hdc_ros.device.health import Health, Window, assess
-from fuzzy_hdc_ros.device.outputs import TickMessages, input_channels, output_channels
+from fuzzy_hdc_ros.device.outputs import (
+    Channel,
+    TickMessages,
+    input_channels,
+    output_channels,
+)
 from fuzzy_hdc_ros.device.pacing import ModelClock, Pacer
 from fuzzy_hdc_ros.device.recording import Recorder, config_json
 from fuzzy_hdc_ros.device.settings import Change, Settings
@@ -73,6 +79,11 @@ class Device:
         self.u_cmd = CommandInput(v["max_valve_voltage"], v["command_timeout"])
         self.f_cmd = CommandInput(v["max_disturbance_force"], 0.0)
         self._commands = {topics.VALVE_VOLTAGE: self.u_cmd, topics.DISTURBANCE_FORCE: self.f_cmd}
+        #: the position controller run inside the tick (``controller: pid``), else None
+        self.loop = control_loop.device_loop(self.cfg)
+        if self.loop is not None:
+            self._commands[topics.POSITION_SETPOINT] = self.loop.setpoint  # type: ignore[assignment]
+            self.inputs += (Channel(topics.POSITION_SETPOINT, topics.FLOAT64),)
         self.paused = False
         self.fault: str | None = None
         self.total_ticks = 0
@@ -110,6 +121,9 @@ class Device:
         self.fault = None
         self.u_cmd.clear()
         self.f_cmd.clear()
+        if self.loop is not None:
+            self.loop.configure(control_loop.device_settings(cfg.values), cfg.period)
+            self.loop.reset()
         v = cfg.values
         self.pacer = Pacer(cfg.period * 1e9, int(v["max_catch_up_ticks"]), float(v["max_lag"]))
         self._window.ticks = self._window.late = 0  # the new pacer counts from 0
@@ -204,6 +218,8 @@ class Device:
         """One tick ending at schedule ``slot``; False on divergence."""
         st = self.stepper
         inputs = self._inputs
+        if self.loop is not None:  # U from the position the previous tick published
+            self.u_cmd.accept(self.loop.update(st.t, st.x[0]), now_ns)
         inputs[0] = self.u_cmd.current(now_ns)
         if self._n_in > 1:
             inputs[1] = self.f_cmd.current(now_ns)
@@ -265,6 +281,8 @@ class Device:
         self.u_cmd.limit, self.u_cmd.timeout = v["max_valve_voltage"], v["command_timeout"]
         self.f_cmd.limit = v["max_disturbance_force"]
         self.pacer.max_catch_up, self.pacer.max_lag = v["max_catch_up_ticks"], v["max_lag"]
+        if self.loop is not None:
+            self.loop.configure(control_loop.device_settings(v))
         rate = v["real_time_factor"]
         if self.own_clock is not None and rate != old.values["real_time_factor"]:
             self.own_clock.set_rate(rate)
@@ -313,6 +331,8 @@ class Device:
             values[f"branch_ii_missing_{s}"] = int(c[2])
             values[f"width_support_{s}"] = float(x[i, 0, 1] - x[i, 0, 0])
             values[f"width_core_{s}"] = float(x[i, -1, 1] - x[i, -1, 0])
+        if self.loop is not None:
+            values.update(self.loop.health_values())
         if recorder is not None:
             values.update(
                 recording=recorder.path,

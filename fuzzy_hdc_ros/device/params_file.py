@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from fuzzy_hdc_ros.device.control_spec import device_specs
 from fuzzy_hdc_ros.device.spec import ROS_OWNED, node_specs
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.models import registry
@@ -74,7 +75,20 @@ def read_params_file(
     entry = doc[node]
     if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
         raise InvalidInputError(f"{path}: node {node!r} has no ros__parameters mapping")
-    return split_parameters(entry["ros__parameters"], str(node), extra_keys, source=str(path))
+    values = flatten(entry["ros__parameters"])
+    return split_parameters(values, str(node), extra_keys, source=str(path))
+
+
+def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings as ROS reads them: ``pid: {kp: 2.0}`` is the parameter ``pid.kp``."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
 
 
 def split_parameters(
@@ -88,7 +102,7 @@ def split_parameters(
     spec: ModelSpec = registry.get(model_name)
     fields = {f.name for f in dataclasses.fields(spec.params_type)}
     initial_keys = {f"initial_{s}": s for s in spec.state_names}
-    other_keys = {s.name for s in node_specs(spec)} - set(initial_keys)
+    other_keys = {s.name for s in node_specs(spec) + device_specs()} - set(initial_keys)
     other_keys |= ROS_OWNED | set(extra_keys)
     params: dict[str, Any] = {}
     initial: dict[str, Any] = {}

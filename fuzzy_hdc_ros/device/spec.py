@@ -325,8 +325,11 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
 
 
 def all_specs(model: ModelSpec) -> list[ParamSpec]:
-    """Node parameters, then the model's (a model field shadows nothing: names differ)."""
-    node = node_specs(model)
+    """Node parameters, the position controller's (:mod:`.control_spec`), then the model's
+    (a model field shadows nothing: names differ)."""
+    from fuzzy_hdc_ros.device.control_spec import device_specs  # it imports this module
+
+    node = node_specs(model) + device_specs()
     names = {s.name for s in node}
     return node + [s for s in model_specs(model) if s.name not in names]
 

@@ -12,6 +12,8 @@ from collections.abc import Iterable
 #: inputs
 VALVE_VOLTAGE = "valve_voltage"
 DISTURBANCE_FORCE = "disturbance_force"
+#: the position controller's input (hdc_position_controller, and hdc_node with controller:=pid)
+POSITION_SETPOINT = "position_setpoint"
 #: outputs besides the bounds topics
 ALPHA_LEVELS = "alpha_levels"
 MODEL_CONFIG = "model_config"
@@ -20,6 +22,9 @@ APPLIED_DISTURBANCE_FORCE = "applied_disturbance_force"
 JOINT_STATES = "joint_states"
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
+#: the position controller's feedback (the device's bounds topic of state 0) and output
+POSITION = "position"
+CONTROL_ERROR = "position_error"
 #: services (private names of the node)
 RESET = "~/reset"
 PAUSE = "~/pause"

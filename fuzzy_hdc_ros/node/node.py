@@ -67,7 +67,11 @@ class HdcNode(Node):
             c.topic: self.create_publisher(MESSAGES[c.type], c.topic, LATCHED if c.latched else QOS)
             for c in dev.outputs
         }
-        handlers = {topics.VALVE_VOLTAGE: self._on_u, topics.DISTURBANCE_FORCE: self._on_f}
+        handlers = {
+            topics.VALVE_VOLTAGE: self._on_u,
+            topics.DISTURBANCE_FORCE: self._on_f,
+            topics.POSITION_SETPOINT: self._on_setpoint,  # with controller: pid
+        }
         subs = [
             (c, self.create_subscription(Float64, c.topic, handlers[c.topic], QOS, raw=True))
             for c in dev.inputs
@@ -109,6 +113,12 @@ class HdcNode(Node):
         if not self._accept(topics.DISTURBANCE_FORCE, data):
             self.get_logger().warn(
                 "rejected a non-finite disturbance_force command", throttle_duration_sec=1.0
+            )
+
+    def _on_setpoint(self, data: bytes) -> None:
+        if not self._accept(topics.POSITION_SETPOINT, data):
+            self.get_logger().warn(
+                "rejected a non-finite position_setpoint", throttle_duration_sec=1.0
             )
 
     # ------------------------------------------------------------------ services

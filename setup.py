@@ -26,6 +26,7 @@ setup(
         "console_scripts": [
             "fuzzy-hdc = fuzzy_hdc_ros.cli.main:main",
             "hdc_node = fuzzy_hdc_ros.node.main:main",
+            "hdc_position_controller = fuzzy_hdc_ros.node.controller_main:main",
         ],
     },
 )

@@ -99,3 +99,17 @@ class JointStateTemplate:
 def clock(sec: int, nanosec: int) -> bytes:
     """rosgraph_msgs/Clock."""
     return _CDR + struct.pack("<iI", sec, nanosec)
+
+
+def decode_bounds(data: bytes | memoryview) -> np.ndarray:
+    """The ``(K, 2)`` cuts of a received bounds message (layout of INTERFACE.md: dim[0]
+    ``alpha`` K stride 2K, dim[1] ``bound`` 2 stride 2); ValueError when it is not one."""
+    from fuzzy_hdc_ros.interface.cdr import decode_multiarray
+
+    m = decode_multiarray(data)
+    if len(m.dims) != 2 or m.data_offset != 0:
+        raise ValueError("not a bounds message: expected dims alpha and bound")
+    (la, k, sa), (lb, two, sb) = m.dims
+    if (la, lb, two, sa, sb) != ("alpha", "bound", 2, 2 * k, 2) or k < 1 or m.data.size != 2 * k:
+        raise ValueError(f"not a bounds message: dims {m.dims}, {m.data.size} values")
+    return m.data.reshape(k, 2)

@@ -105,3 +105,17 @@ def value_of(p: Parameter) -> Any:
     if p.type_ in (Parameter.Type.DOUBLE_ARRAY, Parameter.Type.INTEGER_ARRAY):
         return [float(a) for a in v]
     return v
+
+
+def declare_specs(node: Node, specs: list[ParamSpec]) -> dict[str, Any]:
+    """Declare ``specs`` (a table without ``model``, e.g. the position controller's);
+    returns the values after overrides. InvalidInputError (one line) as :func:`declare_all`."""
+    out: dict[str, Any] = {}
+    for s in specs:
+        try:
+            p = _declare(node, s, s.default)
+        except ParameterException as exc:
+            text = " ".join(str(exc).split())
+            raise InvalidInputError(f"parameter {s.name}: {text}") from None
+        out[s.name] = value_of(p)
+    return out

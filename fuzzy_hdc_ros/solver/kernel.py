@@ -139,7 +139,7 @@ def _step_component(rule, choose, fallback, x, g, i, t, cparams, counts):
     return b, _apply(x, g, i, b)
 
 
-@njit(_SIG, cache=True)
+@njit(_SIG, cache=True, nogil=True)
 def integrate(
     rhs,
     rule,

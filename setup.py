@@ -27,6 +27,7 @@ setup(
             "fuzzy-hdc = fuzzy_hdc_ros.cli.main:main",
             "hdc_node = fuzzy_hdc_ros.node.main:main",
             "hdc_position_controller = fuzzy_hdc_ros.node.controller_main:main",
+            "hdc_multi = fuzzy_hdc_ros.node.multi:main",
         ],
     },
 )

@@ -18,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
@@ -32,6 +33,9 @@ from fuzzy_hdc_ros.node.params import declare_specs, value_of
 NODE_NAME = "hdc_position_controller"
 #: how often the watchdog looks at the position's age (s, steady clock)
 WATCHDOG_S = 0.02
+#: the position queue: every position is one control period (its integral and filter
+#: steps), so a stall of the process up to this many periods loses none of them
+POSITION_QOS = QoSProfile(depth=100)
 
 
 class PositionControllerNode(Node):
@@ -50,7 +54,7 @@ class PositionControllerNode(Node):
         self._diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, QOS)
         self._publish = {t: fast_publish(p) for t, p in self._pubs.items()}
         self.create_subscription(
-            Float64MultiArray, topics.POSITION, self._on_position, QOS, raw=True
+            Float64MultiArray, topics.POSITION, self._on_position, POSITION_QOS, raw=True
         )
         self.create_subscription(
             Float64, topics.POSITION_SETPOINT, self._on_setpoint, QOS, raw=True

@@ -55,7 +55,8 @@ class HdcNode(Node):
     """The device on a ROS graph. Raises InvalidInputError for an invalid start
     configuration. Call :meth:`close` before ``destroy_node``."""
 
-    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+    def __init__(self, node_name: str = NODE_NAME, tick_thread: bool = True, **kwargs: Any) -> None:
+        """``tick_thread=False``: the caller runs the ticks (``hdc_multi``'s shared thread)."""
         super().__init__(node_name, **kwargs)
         model = registry.get(declare_model_choice(self, default_model(), tuple(registry.names())))
         values = declare_all(self, all_specs(model))
@@ -91,7 +92,11 @@ class HdcNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = float(dev.cfg.values["diagnostics_period"])
         self.create_timer(period, self._on_diagnostics, clock=steady)
-        self._ticks = TickThread(dev, self.pacing_clock, self.lock, self.get_logger().error)
+        self._ticks = (
+            TickThread(dev, self.pacing_clock, self.lock, self.get_logger().error)
+            if tick_thread
+            else None
+        )
 
     # ------------------------------------------------------------------ commands
     def _accept(self, topic: str, data: bytes) -> bool:
@@ -157,15 +162,15 @@ class HdcNode(Node):
             self.get_logger().error(rec.error + "; further messages are dropped")
             rec.reported = True
         now, name = dev.now(), dev.model.name
-        msg = diagnostics.array(
-            now, f"{self.get_name()}: fuzzy {name}", f"fuzzy_hdc_ros/{name}", health
-        )
+        fqn = self.get_fully_qualified_name()  # tells instances (namespaces) apart
+        msg = diagnostics.array(now, f"{fqn}: fuzzy {name}", f"fuzzy_hdc_ros/{name}{fqn}", health)
         self.out.send(now, (topics.DIAGNOSTICS,), [serialize_message(msg)])
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
         """Stop the tick thread and finalize the bag (idempotent); call before destroy_node."""
-        self._ticks.stop()
+        if self._ticks is not None:
+            self._ticks.stop()
         self.pacing_clock.close()
         err = self.out.close()
         if err:

@@ -1,0 +1,221 @@
+"""``hdc_multi --count N``: N cylinders in one process, each ``HdcNode`` in its own namespace.
+
+``hdc_multi --count 4 [--prefix /cyl] [--ticks per-node|shared] [--record-dir DIR]
+[--controller-node] [--ros-args -p name:=value --params-file F ...]`` starts the nodes
+``/cyl0/fuzzy_hdc`` .. ``/cyl3/fuzzy_hdc`` (every ``--ros-args`` parameter applies to all;
+a params file needs the key ``/**/fuzzy_hdc`` or ``/**`` to reach namespaced nodes) on one
+executor. Their diagnostics are named by the fully qualified node names. Ticks run in one
+thread per node (``per-node``, default: the kernel releases the GIL, so two cores run two
+kernels at once) or in one thread for all (``shared``). ``--record-dir`` records instance i
+to ``DIR/cyl<i>.mcap``; ``--controller-node`` adds an ``hdc_position_controller`` to each
+namespace. Do not remap ``__ns``: the namespaces are the instances. SIGINT/SIGTERM stop
+it (exit 0); an invalid configuration exits 2 with the reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+#: the ``--ticks`` choices
+TICKS = ("per-node", "shared")
+
+
+def namespaces(count: int, prefix: str = "/cyl") -> list[str]:
+    """``/cyl0`` .. ``/cyl<count-1>``."""
+    prefix = "/" + prefix.strip("/")
+    return [f"{prefix}{i}" for i in range(count)]
+
+
+class SharedTickThread:
+    """One thread running the due ticks of every node (each under its node's lock), then
+    sleeping until the earliest next tick (with sim time: until a ``/clock`` update)."""
+
+    def __init__(self, nodes: Sequence[Any]) -> None:
+        self._nodes = list(nodes)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="hdc_ticks", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        from fuzzy_hdc_ros.device.device import POLL_S
+
+        nodes = self._nodes
+        while not self._stop.is_set():
+            wait = POLL_S
+            for n in nodes:
+                dev = n.device
+                with n.lock:
+                    try:
+                        before = dev.fault
+                        dev.tick(dev.now())
+                        if dev.fault is not None and before is None:
+                            n.get_logger().error(dev.fault)
+                        wait = min(wait, dev.wait_s(dev.now()))
+                    except Exception as exc:  # the clock or the logger: never die silently
+                        n.get_logger().error(f"tick thread: {exc!r}")
+            clock = nodes[0].pacing_clock
+            if any(n.pacing_clock.sim_active for n in nodes):
+                clock.wake.wait(wait)
+                clock.wake.clear()
+            elif wait > 0:
+                time.sleep(wait)
+
+    def stop(self) -> None:
+        self._stop.set()
+        for n in self._nodes:
+            n.pacing_clock.wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5.0)
+
+
+class Instances:
+    """``count`` HdcNodes (and optionally controllers) in ``ctx``; :meth:`close` stops
+    them. Raises InvalidInputError (after closing what was built) for a bad configuration."""
+
+    def __init__(
+        self,
+        ctx: Any,
+        count: int,
+        prefix: str = "/cyl",
+        ticks: str = "per-node",
+        record_dir: str | None = None,
+        controller_node: bool = False,
+        overrides: Sequence[Any] = (),
+    ) -> None:
+        from rclpy.parameter import Parameter
+
+        from fuzzy_hdc_ros.errors import InvalidInputError
+        from fuzzy_hdc_ros.node.controller_node import PositionControllerNode
+        from fuzzy_hdc_ros.node.node import HdcNode
+
+        if not (isinstance(count, int) and count >= 1):
+            raise InvalidInputError(f"--count must be an integer >= 1, got {count!r}")
+        if ticks not in TICKS:
+            raise InvalidInputError(f"--ticks must be one of {', '.join(TICKS)}, got {ticks!r}")
+        self.nodes: list[Any] = []
+        self.controllers: list[Any] = []
+        self._shared: SharedTickThread | None = None
+        try:
+            for ns in namespaces(count, prefix):
+                over = list(overrides)
+                if record_dir:
+                    path = Path(record_dir) / f"{ns.strip('/').replace('/', '_')}.mcap"
+                    over.append(Parameter("record_path", value=str(path)))
+                self.nodes.append(
+                    HdcNode(
+                        context=ctx,
+                        namespace=ns,
+                        tick_thread=ticks == "per-node",
+                        parameter_overrides=over,
+                    )
+                )
+                if controller_node:
+                    self.controllers.append(PositionControllerNode(context=ctx, namespace=ns))
+        except Exception:
+            self.close()
+            raise
+        if ticks == "shared":
+            self._shared = SharedTickThread(self.nodes)
+
+    @property
+    def all_nodes(self) -> list[Any]:
+        return [*self.nodes, *self.controllers]
+
+    def close(self) -> None:
+        """Stop the ticks, finalize the bags, destroy the nodes (idempotent)."""
+        if self._shared is not None:
+            self._shared.stop()
+            self._shared = None
+        for n in self.nodes:
+            n.close()
+        for n in self.all_nodes:
+            n.destroy_node()
+        self.nodes, self.controllers = [], []
+
+
+def parse_args(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:
+    """Our options (before ``--ros-args``) and the ROS arguments."""
+    argv = list(argv)
+    cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    p = argparse.ArgumentParser(prog="hdc_multi", description=__doc__.split("\n\n")[0])
+    p.add_argument("--count", type=int, default=2, help="number of cylinders (2)")
+    p.add_argument("--prefix", default="/cyl", help="namespace prefix: /cyl0, /cyl1, ...")
+    p.add_argument("--ticks", choices=TICKS, default="per-node", help="tick threads")
+    p.add_argument("--record-dir", help="record instance i to DIR/cyl<i>.mcap")
+    p.add_argument(
+        "--controller-node",
+        action="store_true",
+        help="also start an hdc_position_controller in each namespace",
+    )
+    return p.parse_args(argv[1:cut]), argv[cut:]
+
+
+def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) -> int:
+    """Run until SIGINT/SIGTERM (or ``stop``); the exit code."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from fuzzy_hdc_ros.errors import FuzzyHdcError
+    from fuzzy_hdc_ros.node.executors import make_executor
+    from fuzzy_hdc_ros.node.main import SWITCH_INTERVAL
+
+    argv = list(sys.argv if args is None else args)
+    opts, ros_args = parse_args(argv)
+    stop = stop or threading.Event()
+    sys.setswitchinterval(SWITCH_INTERVAL)
+    old: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for s in (signal.SIGINT, signal.SIGTERM):
+            old[s] = signal.signal(s, lambda signum, frame: stop.set())
+    ctx = rclpy.Context()
+    rclpy.init(
+        args=argv[:1] + ros_args, context=ctx, signal_handler_options=SignalHandlerOptions.NO
+    )
+    inst = None
+    try:
+        try:
+            if opts.record_dir:
+                Path(opts.record_dir).mkdir(parents=True, exist_ok=True)
+            inst = Instances(
+                ctx, opts.count, opts.prefix, opts.ticks, opts.record_dir, opts.controller_node
+            )
+        except (FuzzyHdcError, ValueError, OSError) as exc:
+            print(f"hdc_multi: error: {exc}", file=sys.stderr)
+            return 2
+        first = inst.nodes[0]
+        executor = make_executor(str(first.get_parameter("executor").value), ctx)
+        for n in inst.all_nodes:
+            executor.add_node(n)
+        cfg = first.device.cfg
+        first.get_logger().info(
+            f"{opts.count} x {cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz, "
+            f"ticks {opts.ticks}, namespaces {', '.join(namespaces(opts.count, opts.prefix))}"
+        )
+        try:
+            while not stop.is_set() and ctx.ok():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            executor.shutdown(timeout_sec=1.0)
+    finally:
+        if inst is not None:
+            inst.close()
+        ctx.try_shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)
+    return 0
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script ``hdc_multi``."""
+    return run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

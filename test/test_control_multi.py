@@ -1,0 +1,89 @@
+"""Several cylinders in one process (``hdc_multi``'s Instances): two namespaced devices side
+by side without crosstalk, with a tick thread each and with one shared tick thread; their
+diagnostics tell them apart by fully qualified name."""
+
+from __future__ import annotations
+
+import random
+import time
+
+import node_helpers  # noqa: F401  (discovery range)
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Float64, Float64MultiArray
+
+LIGHT = {"model": "hdc", "rate_hz": 100.0, "alpha_levels": 3, "command_timeout": 0.0}
+
+
+@pytest.mark.parametrize("ticks", ["per-node", "shared"])
+def test_two_namespaced_devices_run_side_by_side_without_crosstalk(ticks):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from fuzzy_hdc_ros.node.multi import Instances, namespaces
+
+    assert namespaces(2, "m") == ["/m0", "/m1"]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    inst = Instances(
+        ctx, 2, "/m", ticks, overrides=[Parameter(k, value=v) for k, v in LIGHT.items()]
+    )
+    probe = rclpy.create_node("probe_multi", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    for n in [*inst.all_nodes, probe]:
+        ex.add_node(n)
+    got: dict[str, list] = {"/m0": [], "/m1": []}
+    applied: dict[str, list] = {"/m0": [], "/m1": []}
+    diags: list = []
+    for ns in got:
+        probe.create_subscription(
+            Float64MultiArray, f"{ns}/position", lambda m, ns=ns: got[ns].append(m.data), 100
+        )
+        probe.create_subscription(
+            Float64, f"{ns}/applied_valve_voltage", lambda m, ns=ns: applied[ns].append(m.data), 100
+        )
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
+    pubs = {ns: probe.create_publisher(Float64, f"{ns}/valve_voltage", 10) for ns in got}
+
+    def spin_until(cond, limit=30.0):
+        end = time.monotonic() + limit
+        while time.monotonic() < end and not cond():
+            ex.spin_once(timeout_sec=0.02)
+        return cond()
+
+    try:
+        assert spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()))
+        pubs["/m0"].publish(Float64(data=0.5))
+        pubs["/m1"].publish(Float64(data=-0.3))
+        assert spin_until(lambda: all(len(a) > 30 and a[-1] != 0.0 for a in applied.values())), {
+            k: len(v) for k, v in applied.items()
+        }
+        names = {}
+        assert spin_until(
+            lambda: len(names.update({s.name: s for m in diags for s in m.status}) or names) >= 2
+        )
+        devices = [n.device for n in inst.nodes]
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        inst.close()
+        probe.destroy_node()
+        ctx.try_shutdown()
+    # each device applied only its own command
+    assert set(applied["/m0"]) <= {0.0, 0.5} and set(applied["/m1"]) <= {0.0, -0.3}
+    core = {ns: np.array(v)[:, -2:].mean(axis=1) for ns, v in got.items()}  # core midpoints
+    assert np.all(np.diff(core["/m0"]) >= 0) and core["/m0"][-1] > 0.11  # extends
+    assert np.all(np.diff(core["/m1"]) <= 0) and core["/m1"][-1] < 0.09  # retracts
+    assert devices[0].u_cmd.received == 1 and devices[1].u_cmd.received == 1
+    assert {"/m0/fuzzy_hdc: fuzzy hdc", "/m1/fuzzy_hdc: fuzzy hdc"} <= set(names)
+    hw = {names[f"/m{i}/fuzzy_hdc: fuzzy hdc"].hardware_id for i in (0, 1)}
+    assert len(hw) == 2
+
+
+def test_multi_entry_point_rejects_a_bad_count_with_one_line(capfd):
+    from fuzzy_hdc_ros.node.multi import run
+
+    assert run(["hdc_multi", "--count", "0"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hdc_multi: error:")

@@ -11,7 +11,13 @@ import importlib
 import sys
 
 #: section -> module under fuzzy_hdc_ros.bench with ``run() -> list[dict]``
-SECTIONS = {"dry_friction": "dry_friction", "hdc": "hdc", "node": "node", "bags": "bags"}
+SECTIONS = {
+    "dry_friction": "dry_friction",
+    "hdc": "hdc",
+    "node": "node",
+    "bags": "bags",
+    "multi": "multi",
+}
 #: what a plain ``make bench`` runs: every section
 DEFAULT = list(SECTIONS)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from fuzzy_hdc_ros.device.spec import BIG, LIVE, RESET, RESTART, ParamSpec
+from fuzzy_hdc_ros.device.spec import LIVE, RESET, RESTART, ParamSpec
 
 #: feedback: the core midpoint, or the lower / upper bound of the cut at ``feedback_level``
 FEEDBACKS = ("core_mid", "lower", "upper")
@@ -119,11 +119,9 @@ def controller_specs() -> list[ParamSpec]:
             "float",
             "setpoints are clamped to [min_setpoint, max_setpoint] (m)",
             LIVE,
-            -BIG,
-            BIG,
-            "m",
+            unit="m",
         ),
-        ParamSpec("max_setpoint", 0.2, "float", "upper setpoint limit (m)", LIVE, -BIG, BIG, "m"),
+        ParamSpec("max_setpoint", 0.2, "float", "upper setpoint limit (m)", LIVE, unit="m"),
         ParamSpec(
             "diagnostics_period",
             1.0,
@@ -166,9 +164,8 @@ def device_specs() -> list[ParamSpec]:
             f"{DEVICE_PREFIX}delay_ticks",
             0,
             "int",
-            "ticks between the position a U is computed from and the tick it is applied in, "
-            "beyond the one-tick sampling (0; 1 models a controller node whose U misses the "
-            "next tick)",
+            "extra ticks before a U acts (0: U from the position at the start of a tick acts in "
+            "that tick; 1 models a controller node whose U misses the device's next tick)",
             RESET,
             0,
             1000,

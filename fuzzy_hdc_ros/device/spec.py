@@ -336,11 +336,16 @@ def all_specs(model: ModelSpec) -> list[ParamSpec]:
 
 def markdown_table(model: ModelSpec) -> str:
     """The parameter table of ``docs/NODE.md`` for ``model`` (a test keeps them in sync)."""
+    return specs_table(all_specs(model))
+
+
+def specs_table(specs: list[ParamSpec]) -> str:
+    """A markdown table of parameters (name, default, range, applies, description)."""
     rows = [
         "| parameter | default | range | applies | description |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for s in all_specs(model):
+    for s in specs:
         if s.lo is None and s.hi is None:
             rng = " / ".join(s.choices) if s.choices else ""
         else:

@@ -1,0 +1,227 @@
+"""Several 1 kHz cylinders on this machine: ``hdc_multi --count N`` seen from this process.
+
+``python -m fuzzy_hdc_ros.bench multi`` (or ``python -m fuzzy_hdc_ros.bench.multi
+[--counts 1,2,3,4] [--publish-every 1,10] [--processes 1,2] [--seconds 10]``). For each
+setting, N cylinders (model ``hdc``, K = 11, 1 kHz, dt = 1e-5 s: 100 substeps per tick)
+run in ``processes`` processes of ``hdc_multi`` (N split as evenly as possible, one tick
+thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
+cylinder's ``applied_valve_voltage``, which is published every tick whatever
+``publish_every``, and counts a tick as late when its message arrives more than one period
+behind the schedule fitted to the median offset (as the node benchmark does, per cylinder).
+Rows per setting: late ticks by arrival (all cylinders, and the worst one), late ticks the
+nodes counted (diagnostics), received rate per cylinder, CPU per tick (utime+stime of the
+``hdc_multi`` processes over the ticks received) and the CPU in cores, and the 1-minute
+load. A setting "sustains" N cylinders when late ticks by arrival are <= 1 % on every
+cylinder. docs/CONTROL.md has the runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from fuzzy_hdc_ros.bench.node import _cpu_s, _late
+
+RATE = 1000.0
+K = 11
+PREFIX = "/bench_cyl"
+#: a setting sustains its cylinders when every cylinder has at most this many late ticks (%)
+LATE_LIMIT = 1.0
+
+
+def _split(count: int, processes: int) -> list[int]:
+    """``count`` cylinders over ``processes`` processes, as evenly as possible."""
+    processes = max(1, min(processes, count))
+    base, extra = divmod(count, processes)
+    return [base + (i < extra) for i in range(processes)]
+
+
+def run_setting(
+    count: int, publish_every: int, processes: int, seconds: float, env: dict
+) -> dict[str, Any]:
+    """One setting: start the processes, measure ``seconds`` after a warm-up, stop them."""
+    import numpy as np
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64
+
+    from fuzzy_hdc_ros.interface import topics
+    from fuzzy_hdc_ros.node.executors import make_executor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node(f"bench_multi_{random.randrange(1 << 16)}", context=ctx)
+    arrivals: dict[str, list[int]] = {}
+    diags: list[Any] = []
+    mono = time.monotonic_ns
+    procs: list[subprocess.Popen] = []
+    names: list[str] = []
+    offset = 0
+    for i, n in enumerate(_split(count, processes)):
+        prefix = f"{PREFIX}{i}_"
+        names += [f"{prefix}{j}" for j in range(n)]
+        cmd = [
+            sys.executable, "-m", "fuzzy_hdc_ros.node.multi", "--count", str(n),
+            "--prefix", prefix, "--ros-args",
+            "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
+            "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
+        ]  # fmt: skip
+        procs.append(
+            subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        )
+        offset += n
+    for ns in names:
+        box: list[int] = []
+        arrivals[ns] = box
+        node.create_subscription(
+            Float64,
+            f"/{ns.strip('/')}/{topics.APPLIED_VALVE_VOLTAGE}",
+            lambda d, box=box: box.append(mono()),
+            1000,
+            raw=True,
+        )
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 100)
+    ex = make_executor("events", ctx)
+    ex.add_node(node)
+    load0 = os.getloadavg()[0]
+    out: dict[str, Any] = {"count": count, "publish_every": publish_every, "processes": processes}
+    try:
+        end = time.monotonic() + 90
+        while not all(arrivals.values()) and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        warm = time.monotonic() + 2.0
+        while time.monotonic() < warm:
+            ex.spin_once(timeout_sec=0.01)
+        for box in arrivals.values():
+            box.clear()
+        diags.clear()
+        cpu0, w0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
+        t_end = w0 + seconds
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.01)
+        cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
+        per = {ns: (len(a), _late(a, 1.0 / RATE)) for ns, a in arrivals.items()}
+        n_total = sum(n for n, _ in per.values())
+        late_total = sum(late for _, late in per.values())
+        worst = max(100.0 * late / max(n, 1) for n, late in per.values())
+        node_late = _node_late(diags)
+        out.update(
+            rate=float(np.median([n / (w1 - w0) for n, _ in per.values()])),
+            late_pct=100.0 * late_total / max(n_total, 1),
+            worst_late_pct=worst,
+            node_late_pct=100.0 * node_late / max(n_total, 1),
+            cpu_per_tick_us=(cpu1 - cpu0) / max(n_total, 1) * 1e6,
+            cores=(cpu1 - cpu0) / (w1 - w0),
+        )
+    finally:
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        codes = []
+        for p in procs:
+            try:
+                p.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.communicate()
+            codes.append(p.returncode)
+        out["exit_code"] = max(codes)
+        out["load"] = max(load0, os.getloadavg()[0])
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+    return out
+
+
+def _node_late(diags: list[Any]) -> float:
+    """Sum of ``late_ticks_window`` over every device's diagnostics (all windows)."""
+    total = 0.0
+    for m in diags:
+        for st in m.status:
+            if PREFIX not in st.name:
+                continue
+            for kv in st.values:
+                if kv.key == "late_ticks_window":
+                    total += float(kv.value)
+    return total
+
+
+def _env() -> dict[str, str]:
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(random.randint(1, 200)),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+    )
+    root = str(Path(__file__).resolve().parents[2])
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def run(
+    counts: tuple[int, ...] = (1, 2, 3, 4),
+    publish_every: tuple[int, ...] = (1, 10),
+    processes: tuple[int, ...] = (1, 2),
+    seconds: float = 10.0,
+) -> list[dict]:
+    """Rows ``{"benchmark", "value", "unit"}`` for every setting."""
+    env = _env()
+    run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
+    rows: list[dict] = []
+    for pe in publish_every:
+        for procs in processes:
+            for n in counts:
+                if procs > n:
+                    continue
+                r = run_setting(n, pe, procs, seconds, env)
+                tag = f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {procs} process(es)"
+                ok = r.get("worst_late_pct", math.inf) <= LATE_LIMIT
+                for label, key, digits, unit in (
+                    ("late ticks by arrival, all cylinders", "late_pct", 2, "%"),
+                    ("late ticks by arrival, worst cylinder", "worst_late_pct", 2, "%"),
+                    ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
+                    ("received rate per cylinder (median)", "rate", 1, "Hz"),
+                    ("CPU per tick", "cpu_per_tick_us", 1, "us"),
+                    ("CPU", "cores", 2, "cores"),
+                    ("exit code after SIGINT (largest)", "exit_code", 0, ""),
+                    ("machine load, 1 min", "load", 2, ""),
+                ):
+                    v = r.get(key, math.nan)
+                    rows.append(
+                        {
+                            "benchmark": f"{label} ({tag})",
+                            "value": v if key == "exit_code" else round(v, digits),
+                            "unit": unit,
+                        }
+                    )
+                rows.append(
+                    {"benchmark": f"sustained, <= {LATE_LIMIT:g} % late ({tag})",
+                     "value": "yes" if ok else "no", "unit": ""}
+                )  # fmt: skip
+    return rows
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    return tuple(int(v) for v in text.split(","))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--counts", type=_ints, default=(1, 2, 3, 4))
+    ap.add_argument("--publish-every", type=_ints, default=(1, 10))
+    ap.add_argument("--processes", type=_ints, default=(1, 2))
+    ap.add_argument("--seconds", type=float, default=10.0)
+    a = ap.parse_args(argv)
+    for row in run(a.counts, a.publish_every, a.processes, a.seconds):
+        print(f"| {row['benchmark']} | {row['value']} | {row['unit']} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,349 @@
+"""What the fuzzy cylinder tells a control engineer: the closed loop under every choice rule.
+
+``python -m fuzzy_hdc_ros.offline.studies.control [-o docs/figures] [--quick]`` (about a
+minute; ``--quick``: the band study only) regenerates the tables and figures of
+docs/CONTROL.md:
+
+1. tuning: the P step response for several gains, the gain at which the loop starts to
+   oscillate (bisection on the last 0.2 s of a step), and the candidates P, PI and PD on the
+   step and the sine (rule ``floor``, K = 3: the band is at its floor, this is the core);
+2. bands: for each case (the gH method with each choice rule; the extension method with
+   the uncertain config once it exists) and each setpoint profile, the position band (the
+   support, 0-cut, and the core) and the tracking error band ``e = r - y`` over the support
+   ``[r - upper_0, r - lower_0]``, tabled and plotted.
+
+Every run is :func:`fuzzy_hdc_ros.offline.closed_loop.run`: hdc_node's in-tick controller
+(``controller: pid``) at 1 kHz, the default gains unless a row says otherwise, parameters of
+``config/hdc.yaml``, dt = 1e-5 s semi-implicit, K = 11 for the bands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fuzzy_hdc_ros.device import control_loop as cl
+from fuzzy_hdc_ros.device.control_spec import KD, KI, KP, device_specs
+from fuzzy_hdc_ros.device.params_file import read_params_file
+from fuzzy_hdc_ros.offline import closed_loop
+from fuzzy_hdc_ros.solver import choice as choices
+from fuzzy_hdc_ros.solver import factory
+
+RATE = 1000.0
+DT = 1e-5
+SUBSTEPS = round(1 / (RATE * DT))
+#: the 2 % band of docs/CONTROL.md (of the 0.2 m stroke)
+BAND = 0.004
+#: setpoint profiles: (profile in m, run length s, start of the evaluated window s: the
+#: step's steady state, the sine's last period)
+PROFILES = {
+    "step": ("step:0.05,0.15,0.1", 1.0, 0.5),
+    "sine": ("sine:0.02,1,0.1", 3.0, 2.0),
+}
+T_STEP = 0.05
+
+
+@dataclass(frozen=True)
+class Case:
+    """One row group of the band study: an integration method (``gH``: the generalized
+    Hukuhara Euler step with a choice rule; ``extension``: the extension-principle solution)
+    with a params file."""
+
+    name: str
+    rule: str | None
+    solution: str = "gH"
+    params_file: str = "config/hdc.yaml"
+
+    def missing(self) -> str | None:
+        """Why this case cannot run on this checkout (None: it can)."""
+        if not Path(self.params_file).exists():
+            return f"{self.params_file} is not in this checkout"
+        if (
+            self.solution != "gH"
+            and "solution" not in inspect.signature(factory.make_stepper).parameters
+        ):
+            return f"--solution {self.solution} is not in this checkout"
+        return None
+
+
+FLOOR = Case("gH, floor", "floor")
+CASES = [Case(f"gH, {rule}", rule) for rule in choices.names()] + [
+    Case("extension, uncertain", None, "extension", "config/hdc_uncertain.yaml")
+]
+
+
+def loop_values(**over: float | str) -> dict:
+    """Device parameter values of the loop (``pid.`` names) with ``over`` (short names)."""
+    vals = {s.name: s.default for s in device_specs()}
+    vals["max_valve_voltage"] = 1.0
+    vals.update({f"pid.{k}": v for k, v in over.items()})
+    return vals
+
+
+def run(
+    case: Case,
+    setpoint: str,
+    t_end: float,
+    k: int = 11,
+    gains: tuple[float, float, float] = (KP, KI, KD),
+    delay_ticks: int = 0,
+) -> closed_loop.ClosedLoopRun:
+    """One closed-loop run of ``case`` tracking ``setpoint`` (every tick sampled)."""
+    pf = read_params_file(case.params_file)
+    kw = {"solution": case.solution} if case.solution != "gH" else {}
+    st = factory.make_stepper(
+        "hdc", k, case.rule or pf.other.get("choice"), DT, "semi-implicit", pf.params,
+        pf.initial, pf.floors(), pf.other.get("small_velocity"), **kw,
+    )  # fmt: skip
+    kp, ki, kd = gains
+    vals = loop_values(kp=kp, ki=ki, kd=kd, setpoint=setpoint)
+    vals["pid.delay_ticks"] = delay_ticks
+    loop = cl.ControlLoop(cl.device_settings(vals), SUBSTEPS * DT, 0.0, float(st.params.stroke))
+    return closed_loop.run(st, loop, SUBSTEPS, t_end)
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, r: np.ndarray, t_step: float) -> float:
+    """Time after ``t_step`` from which |y - r| <= BAND for good (NaN: never)."""
+    out = np.nonzero(np.abs(y - r) > BAND)[0]
+    if out.size == 0:
+        return 0.0
+    if out[-1] + 1 >= len(t):
+        return math.nan
+    return float(t[out[-1] + 1] - t_step)
+
+
+def metrics(res: closed_loop.ClosedLoopRun, window_start: float, t_step: float | None) -> dict:
+    """The numbers of one run: core settling and overshoot after a step at ``t_step``
+    (None: not a step), and over the evaluated window (t >= window_start) the core error,
+    the error band over the support and the position band's width."""
+    sol = res.solution
+    y = sol.state("position")
+    lo, up = y[:, 0, 0], y[:, 0, 1]
+    mid = sol.core_mid("position")
+    r = res.setpoint
+    w = sol.t >= window_start
+    w[0] = False  # row 0: the initial state, no setpoint yet
+    e_core = (r - mid)[w]
+    width = (up - lo)[w]
+    step = t_step is not None
+    return {
+        "settle_s": settling_time(sol.t[1:], mid[1:], r[1:], t_step) if step else math.nan,
+        "overshoot_mm": 1e3 * float(np.max(mid[1:] - r[-1])) if step else math.nan,
+        "core_err_rms_mm": 1e3 * float(np.sqrt(np.mean(e_core**2))),
+        "core_err_max_mm": 1e3 * float(np.max(np.abs(e_core))),
+        "err_band_lo_mm": 1e3 * float(np.min((r - up)[w])),
+        "err_band_hi_mm": 1e3 * float(np.max((r - lo)[w])),
+        "width_max_mm": 1e3 * float(np.max(width)),
+        "width_end_mm": 1e3 * float(width[-1]),
+        "v_width_end": float(sol.width("velocity")[-1]),
+        "failure": "" if sol.failure is None else str(sol.failure),
+    }
+
+
+# ---------------------------------------------------------------------- tuning
+def velocity_gains(path: str = "config/hdc.yaml") -> tuple[float, float]:
+    """No-load speed per unit U (m/s), extending and retracting (docs/CONTROL.md): the
+    orifice flows G sqrt(dp) |U| in and out, continuity A_A v, A_B v, and A_A pA = A_B pB."""
+    from fuzzy_hdc_ros.models.hdc import HdcParams
+
+    p = HdcParams(**read_params_file(path).params)
+    phi, p0, pt = p.area_ratio, p.supply_pressure, p.tank_pressure
+    pa_ext = (p0 + phi**2 * pt) / (1 + phi**3)
+    pa_ret = (phi**2 * p0 + pt) / (1 + phi**3)
+    g, a = p.valve_flow_gain, p.piston_area_a
+    return g * math.sqrt(p0 - pa_ext) / a, g * math.sqrt(pa_ret - pt) / a
+
+
+def first_order_step(t: np.ndarray, step: float, kp: float, kv: float, u_max: float = 1.0):
+    """Travel of the first-order loop y' = kv sat(kp e): at kv u_max until |e| = u_max / kp,
+    then e decays as exp(-kv kp t)."""
+    knee = min(abs(step), u_max / kp)
+    t_knee = (abs(step) - knee) / (kv * u_max)
+    e = np.where(t < t_knee, abs(step) - kv * u_max * t, knee * np.exp(-kv * kp * (t - t_knee)))
+    return math.copysign(1.0, step) * (abs(step) - e)
+
+
+def oscillates(kp: float, delay_ticks: int = 0) -> bool:
+    """Does a P loop at ``kp`` still oscillate 0.6 s after a 20 mm step (peak to peak of
+    the core over the last 0.2 s above 10 um)?"""
+    res = run(FLOOR, "step:0.0,0.12,0.1", 0.8, 2, (kp, 0.0, 0.0), delay_ticks)
+    tail = res.solution.core_mid("position")[-200:]
+    return bool(np.ptp(tail) > 1e-5)
+
+
+def critical_gain(lo: float = 40.0, hi: float = 400.0, delay_ticks: int = 0) -> float:
+    """The smallest P gain (to 2 %) at which the loop keeps oscillating (bisection)."""
+    if not oscillates(hi, delay_ticks):
+        return math.inf
+    while hi / lo > 1.02:
+        mid = math.sqrt(lo * hi)
+        if oscillates(mid, delay_ticks):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def tuning_table() -> list[dict]:
+    """P, PI and PD candidates (rule floor, K = 3) on the step and the sine."""
+    rows = []
+    for label, gains in (
+        ("P (default)", (KP, 0.0, 0.0)),
+        ("P, kp 20", (20.0, 0.0, 0.0)),
+        ("P, kp 80", (80.0, 0.0, 0.0)),
+        ("PI, ki 200", (KP, 200.0, 0.0)),
+        ("PI, ki 800", (KP, 800.0, 0.0)),
+        ("PD, kd 0.2", (KP, 0.0, 0.2)),
+    ):
+        row = {"controller": label, "gains": gains}
+        for name, (sp, t_end, w0) in PROFILES.items():
+            t_step = T_STEP if name == "step" else None
+            m = metrics(run(FLOOR, sp, t_end, 3, gains), w0, t_step)
+            row[name] = m
+        rows.append(row)
+    return rows
+
+
+# ---------------------------------------------------------------------- output
+def band_table(results: dict) -> str:
+    cols = ("case", "setpoint", "settle s", "overshoot mm", "core err rms mm",
+            "core err max mm", "error band mm", "position width max / end mm",
+            "velocity width end m/s")  # fmt: skip
+    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for (case, prof), m in results.items():
+        if isinstance(m, str):
+            rows.append(f"| {case} | {prof} | pending: {m} |" + " |" * (len(cols) - 3))
+            continue
+        rows.append(
+            f"| {case} | {prof} | {_f(m['settle_s'])} | {_f(m['overshoot_mm'])} | "
+            f"{_f(m['core_err_rms_mm'])} | {_f(m['core_err_max_mm'])} | "
+            f"[{_f(m['err_band_lo_mm'])}, {_f(m['err_band_hi_mm'])}] | "
+            f"{_f(m['width_max_mm'])} / {_f(m['width_end_mm'])} | {_f(m['v_width_end'])} |"
+        )
+    return "\n".join(rows)
+
+
+def tuning_markdown(rows: list[dict]) -> str:
+    out = ["| controller | kp, ki, kd | step: settle s | step: overshoot mm | "
+           "sine: core err rms mm | sine: core err max mm |",
+           "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        s, n = r["step"], r["sine"]
+        g = ", ".join(f"{v:g}" for v in r["gains"])
+        out.append(
+            f"| {r['controller']} | {g} | {_f(s['settle_s'])} | {_f(s['overshoot_mm'])} | "
+            f"{_f(n['core_err_rms_mm'])} | {_f(n['core_err_max_mm'])} |"
+        )
+    return "\n".join(out)
+
+
+def _f(v: float) -> str:
+    if isinstance(v, str):
+        return v
+    if math.isnan(v):
+        return "n/a"
+    return f"{v:.3g}"
+
+
+def plot_bands(runs: dict, profile: str, path: Path) -> Path:
+    """Position band and error band over time, one row per case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [c for (c, p) in runs if p == profile]
+    fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.1 * len(names)), sharex=True,
+                             squeeze=False)  # fmt: skip
+    for row, name in zip(axes, names, strict=True):
+        res = runs[(name, profile)]
+        sol = res.solution
+        t, y, r = sol.t[1:], sol.state("position")[1:], res.setpoint[1:]
+        ax, ae = row
+        ax.fill_between(t, 1e3 * y[:, 0, 0], 1e3 * y[:, 0, 1], color="#9ecae1", label="support")
+        ax.plot(t, 1e3 * sol.core_mid("position")[1:], color="#08519c", lw=1, label="core")
+        ax.plot(t, 1e3 * r, "k--", lw=0.8, label="setpoint")
+        ax.set_ylabel("y [mm]")
+        ax.set_title(name, fontsize=9, loc="left")
+        ae.fill_between(t, 1e3 * (r - y[:, 0, 1]), 1e3 * (r - y[:, 0, 0]), color="#fdae6b",
+                        label="support")  # fmt: skip
+        ae.plot(t, 1e3 * (r - sol.core_mid("position")[1:]), color="#a63603", lw=1, label="core")
+        ae.axhline(0, color="k", lw=0.5)
+        ae.set_ylabel("e = r - y [mm]")
+        ae.set_ylim(-25, 55)
+    axes[0, 0].legend(fontsize=7, loc="lower right")
+    axes[0, 1].legend(fontsize=7, loc="upper right")
+    for a in axes[-1]:
+        a.set_xlabel("t [s]")
+    fig.suptitle(f"closed loop, P kp = {KP:g}, 1 kHz, setpoint {PROFILES[profile][0]}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_step_responses(path: Path, gains: Sequence[float] = (20.0, 40.0, 80.0, 160.0)):
+    """Core position and U of the 50 mm step for several P gains (rule floor, K = 3)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ay, au) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    ay.axhspan(150 - 1e3 * BAND, 150 + 1e3 * BAND, color="0.9", zorder=0, label="2 % band")
+    t = np.linspace(T_STEP, 0.4, 400)
+    ay.plot(t, 100 + 1e3 * first_order_step(t - T_STEP, 0.05, KP, velocity_gains()[0]), "k:",
+            lw=1, label=f"first-order prediction, kp = {KP:g}")  # fmt: skip
+    for kp in gains:
+        res = run(FLOOR, PROFILES["step"][0], 0.4, 3, (kp, 0.0, 0.0))
+        t = res.solution.t[1:]
+        ay.plot(t, 1e3 * res.solution.core_mid("position")[1:], lw=1, label=f"kp = {kp:g}")
+        au.plot(t, res.u[1:], lw=1)
+    ay.set_ylabel("core position [mm]")
+    ay.legend(fontsize=8)
+    au.set_ylabel("U")
+    au.set_xlabel("t [s]")
+    fig.suptitle("P control, 50 mm setpoint step at 0.05 s (1 kHz, rule floor)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("-o", "--out", default="docs/figures", help="figure directory")
+    ap.add_argument("--quick", action="store_true", help="the band study only")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not a.quick:
+        print(f"stability limit of P control (kp at which a step keeps oscillating): "
+              f"{critical_gain():.3g} U/m; with one tick of extra delay: "
+              f"{critical_gain(delay_ticks=1):.3g} U/m")  # fmt: skip
+        print(tuning_markdown(tuning_table()))
+        print(f"wrote {plot_step_responses(out / 'control_step_response.png')}")
+    runs: dict = {}
+    results: dict = {}
+    for case in CASES:
+        why = case.missing()
+        for prof, (sp, t_end, w0) in PROFILES.items():
+            if why:
+                results[(case.name, prof)] = why
+                continue
+            res = runs[(case.name, prof)] = run(case, sp, t_end)
+            results[(case.name, prof)] = metrics(res, w0, T_STEP if prof == "step" else None)
+    print(band_table(results))
+    for prof in PROFILES:
+        print(f"wrote {plot_bands(runs, prof, out / f'control_bands_{prof}.png')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -140,6 +140,42 @@ def run_setting(
     return out
 
 
+def gil_release(seconds: float = 1.0) -> float:
+    """Speed of a pure Python loop while another thread runs the cylinder's kernel
+    (``advance_held``, K = 11, 100 substeps) back to back, over its speed alone (1: the
+    kernel holds no GIL; with a long switch interval a GIL-holding kernel starves it)."""
+    import threading
+
+    from fuzzy_hdc_ros.solver.factory import make_stepper
+
+    st = make_stepper("hdc", K, None, 1e-5, "semi-implicit")
+    st.advance_held(100, [0.0, 0.0])
+    stop = threading.Event()
+
+    def kernel() -> None:
+        while not stop.is_set():
+            st.advance_held(100, [0.0, 0.0])
+
+    def count() -> int:
+        n, end = 0, time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            n += 1
+        return n
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(0.5)
+    try:
+        alone = count()
+        th = threading.Thread(target=kernel, daemon=True)
+        th.start()
+        beside = count()
+        stop.set()
+        th.join()
+    finally:
+        sys.setswitchinterval(old)
+    return beside / alone
+
+
 def _node_late(diags: list[Any]) -> float:
     """Sum of ``late_ticks_window`` over every device's diagnostics (all windows)."""
     total = 0.0
@@ -173,7 +209,14 @@ def run(
     """Rows ``{"benchmark", "value", "unit"}`` for every setting."""
     env = _env()
     run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
-    rows: list[dict] = []
+    rows: list[dict] = [
+        {
+            "benchmark": "Python loop speed beside a kernel thread / alone (switch interval "
+            "0.5 s; 1: the kernel releases the GIL)",
+            "value": round(gil_release(), 2),
+            "unit": "",
+        }
+    ]
     for pe in publish_every:
         for procs in processes:
             for n in counts:

@@ -4,9 +4,10 @@
 minute; ``--quick``: the band study only) regenerates the tables and figures of
 docs/CONTROL.md:
 
-1. tuning: the P step response for several gains, the gain at which the loop starts to
-   oscillate (bisection on the last 0.2 s of a step), and the candidates P, PI and PD on the
-   step and the sine (rule ``floor``, K = 3: the band is at its floor, this is the core);
+1. tuning: the P step response for several gains, the residual oscillation after a step
+   against the P gain and an extra output delay (where the loop stops settling), and the
+   candidates P, PI and PD on the step and the sine (rule ``floor``, K = 3: the band is at
+   its floor, this is the core);
 2. bands: for each case (the gH method with each choice rule; the extension method with
    the uncertain config once it exists) and each setpoint profile, the position band (the
    support, 0-cut, and the core) and the tracking error band ``e = r - y`` over the support
@@ -93,6 +94,7 @@ def run(
     k: int = 11,
     gains: tuple[float, float, float] = (KP, KI, KD),
     delay_ticks: int = 0,
+    rate_hz: float = RATE,
 ) -> closed_loop.ClosedLoopRun:
     """One closed-loop run of ``case`` tracking ``setpoint`` (every tick sampled)."""
     pf = read_params_file(case.params_file)
@@ -104,8 +106,9 @@ def run(
     kp, ki, kd = gains
     vals = loop_values(kp=kp, ki=ki, kd=kd, setpoint=setpoint)
     vals["pid.delay_ticks"] = delay_ticks
-    loop = cl.ControlLoop(cl.device_settings(vals), SUBSTEPS * DT, 0.0, float(st.params.stroke))
-    return closed_loop.run(st, loop, SUBSTEPS, t_end)
+    substeps = closed_loop.substeps_per_tick(rate_hz, DT)
+    loop = cl.ControlLoop(cl.device_settings(vals), substeps * DT, 0.0, float(st.params.stroke))
+    return closed_loop.run(st, loop, substeps, t_end)
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, r: np.ndarray, t_step: float) -> float:
@@ -169,25 +172,41 @@ def first_order_step(t: np.ndarray, step: float, kp: float, kv: float, u_max: fl
     return math.copysign(1.0, step) * (abs(step) - e)
 
 
-def oscillates(kp: float, delay_ticks: int = 0) -> bool:
-    """Does a P loop at ``kp`` still oscillate 0.6 s after a 20 mm step (peak to peak of
-    the core over the last 0.2 s above 10 um)?"""
+#: the P gains and extra delays of the oscillation table
+OSC_GAINS = (120.0, 150.0, 175.0, 200.0, 250.0, 300.0)
+OSC_DELAYS = (0, 1, 2)
+
+
+def residual_oscillation(kp: float, delay_ticks: int = 0) -> float:
+    """Peak to peak (m) of the core position over the last 0.2 s of a 0.8 s run after a
+    20 mm step under P control at ``kp`` (K = 2): ~0 when the loop settles, the amplitude of
+    the limit cycle when it does not."""
     res = run(FLOOR, "step:0.0,0.12,0.1", 0.8, 2, (kp, 0.0, 0.0), delay_ticks)
-    tail = res.solution.core_mid("position")[-200:]
-    return bool(np.ptp(tail) > 1e-5)
+    return float(np.ptp(res.solution.core_mid("position")[-200:]))
 
 
-def critical_gain(lo: float = 40.0, hi: float = 400.0, delay_ticks: int = 0) -> float:
-    """The smallest P gain (to 2 %) at which the loop keeps oscillating (bisection)."""
-    if not oscillates(hi, delay_ticks):
-        return math.inf
-    while hi / lo > 1.02:
-        mid = math.sqrt(lo * hi)
-        if oscillates(mid, delay_ticks):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+def oscillation_markdown() -> str:
+    """Residual oscillation (um) for OSC_GAINS x OSC_DELAYS."""
+    rows = ["| extra delay | " + " | ".join(f"kp {k:g}" for k in OSC_GAINS) + " |",
+            "|---|" + "---|" * len(OSC_GAINS)]  # fmt: skip
+    for d in OSC_DELAYS:
+        cells = [f"{1e6 * residual_oscillation(k, d):.3g}" for k in OSC_GAINS]
+        rows.append(f"| {d} tick(s) | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def period_markdown(rates: Sequence[float] = (1000.0, 500.0, 200.0, 100.0)) -> str:
+    """Settling of the 50 mm step at other tick rates (control periods)."""
+    cells = []
+    for rate in rates:
+        res = run(FLOOR, PROFILES["step"][0], 0.5, 3, rate_hz=rate)
+        m = metrics(res, 0.4, T_STEP)
+        cells.append(f"{_f(m['settle_s'])}")
+    return "\n".join([
+        "| control period | " + " | ".join(f"{1e3 / r:g} ms" for r in rates) + " |",
+        "|---|" + "---|" * len(rates),
+        "| 50 mm step: settle s | " + " | ".join(cells) + " |",
+    ])  # fmt: skip
 
 
 def tuning_table() -> list[dict]:
@@ -324,10 +343,10 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if not a.quick:
-        print(f"stability limit of P control (kp at which a step keeps oscillating): "
-              f"{critical_gain():.3g} U/m; with one tick of extra delay: "
-              f"{critical_gain(delay_ticks=1):.3g} U/m")  # fmt: skip
+        print("residual oscillation after a 20 mm step, um peak to peak (last 0.2 s of 0.8 s):")
+        print(oscillation_markdown())
         print(tuning_markdown(tuning_table()))
+        print(period_markdown())
         print(f"wrote {plot_step_responses(out / 'control_step_response.png')}")
     runs: dict = {}
     results: dict = {}

@@ -16,6 +16,7 @@ SECTIONS = {
     "hdc": "hdc",
     "node": "node",
     "bags": "bags",
+    "sweep": "sweep",
     "multi": "multi",
 }
 #: what a plain ``make bench`` runs: every section

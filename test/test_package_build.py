@@ -46,6 +46,8 @@ def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     prefix = tmp_path / "ws" / "install" / "fuzzy_hdc_ros"
     for rel in (
         "lib/fuzzy_hdc_ros/hdc_node",
+        "lib/fuzzy_hdc_ros/hdc_position_controller",
+        "lib/fuzzy_hdc_ros/hdc_multi",
         "lib/fuzzy_hdc_ros/fuzzy-hdc",
         "share/fuzzy_hdc_ros/package.xml",
         "share/ament_index/resource_index/packages/fuzzy_hdc_ros",

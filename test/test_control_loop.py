@@ -261,3 +261,22 @@ def test_simulate_cli_closed_loop_writes_the_loop(tmp_path):
     assert abs(y[-1] - 0.15) < 1e-3 and data[-1, 0] == pytest.approx(0.3)
     assert main([*args[:-2], "-o", str(out), "--feedback", "middle"]) == 2
     assert main([a for a in args if a not in ("--setpoint", "step:0.05,0.15")]) == 2
+
+
+def test_device_controller_parameters_are_live_and_checked():
+    """pid.* changes reach the running loop at once; a bad profile or a zero output limit is
+    rejected with the reason and the loop keeps its settings; controller is restart-only."""
+    dev = Device(HDC, {"model": "hdc", "alpha_levels": 2, "controller": "pid"})
+    assert dev.loop is not None and dev.loop.setpoint.hi == pytest.approx(0.2)
+    assert dev.set_parameters({P + "kp": 10.0, P + "setpoint": "const:0.12"}).ok
+    assert dev.loop.controller.gains.kp == 10.0 and dev.loop.cfg.profile.text == "const:0.12"
+    bad = dev.set_parameters({P + "setpoint": "ramp:1"})
+    assert not bad.ok and "setpoint" in bad.reason
+    assert not dev.set_parameters({"max_valve_voltage": 0.0}).ok
+    assert not dev.set_parameters({"controller": "none"}).ok
+    assert dev.loop.controller.gains.kp == 10.0 and dev.loop.controller.gains.u_max == 1.0
+    assert dev.command(topics.POSITION_SETPOINT, 0.5, 0) and dev.loop.setpoint.value == 0.2
+    assert not dev.command(topics.POSITION_SETPOINT, math.nan, 0)
+    h = dev.health().values
+    assert h["setpoints_clamped"] == 1 and h["setpoints_rejected"] == 1 and h["kp"] == 10.0
+    assert Device(HDC, {"model": "hdc", "alpha_levels": 2}).loop is None

@@ -87,3 +87,65 @@ def test_multi_entry_point_rejects_a_bad_count_with_one_line(capfd):
     assert run(["hdc_multi", "--count", "0"]) == 2
     err = capfd.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("hdc_multi: error:")
+
+
+def test_a_controller_node_in_each_namespace_closes_its_own_loop():
+    """``--controller-node``: each namespace's hdc_position_controller reads its own device's
+    position and drives its own valve: two setpoints on opposite sides of mid-stroke settle
+    each cylinder into the 2 % band (4 mm) of its own setpoint."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from fuzzy_hdc_ros.node.multi import Instances
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    inst = Instances(
+        ctx, 2, "/k", "shared", controller_node=True,
+        overrides=[Parameter(k, value=v) for k, v in LIGHT.items()],
+    )  # fmt: skip
+    probe = rclpy.create_node("probe_multi_ctl", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    for n in [*inst.all_nodes, probe]:
+        ex.add_node(n)
+    target = {"/k0": 0.15, "/k1": 0.05}
+    core: dict[str, list] = {ns: [] for ns in target}
+    for ns in target:
+        probe.create_subscription(
+            Float64MultiArray,
+            f"{ns}/position",
+            lambda m, ns=ns: core[ns].append(0.5 * (m.data[-2] + m.data[-1])),
+            100,
+        )
+    pubs = {ns: probe.create_publisher(Float64, f"{ns}/position_setpoint", 10) for ns in target}
+
+    def spin_until(cond, limit=30.0):
+        end = time.monotonic() + limit
+        while time.monotonic() < end and not cond():
+            ex.spin_once(timeout_sec=0.02)
+        return cond()
+
+    def settled():
+        return all(len(v) > 5 and abs(v[-1] - target[ns]) < 4e-3 for ns, v in core.items())
+
+    try:
+        names = [n.get_fully_qualified_name() for n in inst.all_nodes]
+        assert spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()))
+        assert spin_until(lambda: all(c.controller.period for c in inst.controllers))
+        for ns, pub in pubs.items():
+            pub.publish(Float64(data=target[ns]))
+        assert spin_until(settled), {ns: v[-1:] for ns, v in core.items()}
+        received = [c.controller.loop.setpoint.received for c in inst.controllers]
+        outputs = [n.device.u_cmd.received for n in inst.nodes]
+    finally:
+        ex.shutdown(timeout_sec=1.0)
+        inst.close()
+        probe.destroy_node()
+        ctx.try_shutdown()
+    assert names == ["/k0/fuzzy_hdc", "/k1/fuzzy_hdc", "/k0/hdc_position_controller",
+                     "/k1/hdc_position_controller"]  # fmt: skip
+    assert received == [1, 1] and all(n > 5 for n in outputs)
+    # each moved away from mid-stroke (0.1 m) towards its own setpoint only
+    assert max(core["/k0"]) > 0.146 and min(core["/k0"]) >= 0.1 - 1e-6
+    assert min(core["/k1"]) < 0.054 and max(core["/k1"]) <= 0.1 + 1e-6

@@ -1,9 +1,15 @@
-"""docs/CONTROL.md's parameter table of hdc_position_controller matches its declarations."""
+"""docs/CONTROL.md: the parameter table of hdc_position_controller matches its declarations;
+its fuzzy-hdc commands are accepted by the CLI as written."""
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
+import pytest
+
+from fuzzy_hdc_ros.cli.main import build_parser
+from fuzzy_hdc_ros.cli.simulate_control import _values
 from fuzzy_hdc_ros.device.control_spec import controller_specs
 from fuzzy_hdc_ros.device.spec import specs_table
 
@@ -14,3 +20,32 @@ def test_controller_parameter_table_is_current():
     text = DOC.read_text()
     for row in specs_table(controller_specs()).splitlines():
         assert row in text, f"docs/CONTROL.md lacks or differs in: {row}"
+
+
+def _fuzzy_hdc_lines(text: str) -> list[list[str]]:
+    """The ``fuzzy-hdc`` command lines of a doc (continuations joined, comments cut)."""
+    out, joined = [], ""
+    for raw in text.splitlines():
+        line = raw.strip()
+        if joined:
+            line, joined = joined + " " + line, ""
+        elif not line.startswith("fuzzy-hdc "):
+            continue
+        if line.endswith("\\"):
+            joined = line[:-1]
+            continue
+        out.append(shlex.split(line, comments=True)[1:])
+    return out
+
+
+def test_documented_fuzzy_hdc_commands_parse(monkeypatch):
+    monkeypatch.chdir(DOC.parents[1])  # the doc's paths are relative to the repository
+    lines = _fuzzy_hdc_lines(DOC.read_text())
+    assert sum("--controller" in w for w in lines) >= 2
+    for words in lines:
+        try:
+            args = build_parser().parse_args(words)
+        except SystemExit as exc:
+            pytest.fail(f"docs/CONTROL.md: `fuzzy-hdc {shlex.join(words)}` refused ({exc.code})")
+        if "--controller" in words:  # the closed-loop options are read as the CLI reads them
+            assert _values(args)["pid.setpoint"] == args.setpoint

@@ -344,9 +344,9 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if not a.quick:
         print("residual oscillation after a 20 mm step, um peak to peak (last 0.2 s of 0.8 s):")
-        print(oscillation_markdown())
-        print(tuning_markdown(tuning_table()))
-        print(period_markdown())
+        print(oscillation_markdown(), end="\n\n")
+        print(tuning_markdown(tuning_table()), end="\n\n")
+        print(period_markdown(), end="\n\n")
         print(f"wrote {plot_step_responses(out / 'control_step_response.png')}")
     runs: dict = {}
     results: dict = {}

@@ -129,7 +129,7 @@ def test_controller_node_recording_equals_the_controller_run_offline(tmp_path):
     from fuzzy_hdc_ros.node.node import HdcNode
 
     bag = tmp_path / "graph.mcap"
-    rate = 50.0  # the controller's queue (depth 10) holds 0.2 s: no position lost under load
+    rate = 50.0  # the controller's position queue (POSITION_QOS) holds 2 s: none lost under load
     device = {"model": "hdc", "rate_hz": rate, "alpha_levels": 3, "record_path": str(bag)}
     ctl_params = {"kp": 30.0, "ki": 40.0, "setpoint": "sine:0.02,2,0.1", "stale_timeout": 30.0}
     ctx, ex = _context()

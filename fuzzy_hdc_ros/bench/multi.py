@@ -7,7 +7,11 @@ run in ``processes`` processes of ``hdc_multi`` (N split as evenly as possible, 
 thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
 cylinder's ``applied_valve_voltage``, which is published every tick whatever
 ``publish_every``, and counts a tick as late when its message arrives more than one period
-behind the schedule fitted to the median offset (as the node benchmark does, per cylinder).
+behind the schedule fitted to the median offset (as the node benchmark does, per cylinder:
+message i is due at t0 + i/1 kHz, so once ticks go missing, dropped by the device's
+catch-up limit, the later half of the run counts as late and the figure sits near 50 %; the
+received rate tells that case apart). Each publish_every starts with a baseline: one plain
+``hdc_node``, measured the same way.
 Rows per setting: late ticks by arrival (all cylinders, and the worst one), late ticks the
 nodes counted (diagnostics), received rate per cylinder, CPU per tick (utime+stime of the
 ``hdc_multi`` processes over the ticks received) and the CPU in cores, and the 1-minute
@@ -45,9 +49,16 @@ def _split(count: int, processes: int) -> list[int]:
 
 
 def run_setting(
-    count: int, publish_every: int, processes: int, seconds: float, env: dict
+    count: int,
+    publish_every: int,
+    processes: int,
+    seconds: float,
+    env: dict,
+    baseline: bool = False,
 ) -> dict[str, Any]:
-    """One setting: start the processes, measure ``seconds`` after a warm-up, stop them."""
+    """One setting: start the processes, measure ``seconds`` after a warm-up, stop them.
+    ``baseline``: one plain ``hdc_node`` (namespaced, same parameters) instead of
+    ``hdc_multi``, measured the same way."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -68,9 +79,13 @@ def run_setting(
     for i, n in enumerate(_split(count, processes)):
         prefix = f"{PREFIX}{i}_"
         names += [f"{prefix}{j}" for j in range(n)]
+        start = (
+            ["fuzzy_hdc_ros.node.main", "--ros-args", "-r", f"__ns:=/{prefix.strip('/')}0"]
+            if baseline
+            else ["fuzzy_hdc_ros.node.multi", "--count", str(n), "--prefix", prefix, "--ros-args"]
+        )
         cmd = [
-            sys.executable, "-m", "fuzzy_hdc_ros.node.multi", "--count", str(n),
-            "--prefix", prefix, "--ros-args",
+            sys.executable, "-m", *start,
             "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
             "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
         ]  # fmt: skip
@@ -218,35 +233,34 @@ def run(
         }
     ]
     for pe in publish_every:
-        for procs in processes:
-            for n in counts:
-                if procs > n:
-                    continue
-                r = run_setting(n, pe, procs, seconds, env)
-                tag = f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {procs} process(es)"
-                ok = r.get("worst_late_pct", math.inf) <= LATE_LIMIT
-                for label, key, digits, unit in (
-                    ("late ticks by arrival, all cylinders", "late_pct", 2, "%"),
-                    ("late ticks by arrival, worst cylinder", "worst_late_pct", 2, "%"),
-                    ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
-                    ("received rate per cylinder (median)", "rate", 1, "Hz"),
-                    ("CPU per tick", "cpu_per_tick_us", 1, "us"),
-                    ("CPU", "cores", 2, "cores"),
-                    ("exit code after SIGINT (largest)", "exit_code", 0, ""),
-                    ("machine load, 1 min", "load", 2, ""),
-                ):
-                    v = r.get(key, math.nan)
-                    rows.append(
-                        {
-                            "benchmark": f"{label} ({tag})",
-                            "value": v if key == "exit_code" else round(v, digits),
-                            "unit": unit,
-                        }
-                    )
+        settings = [(1, 1, True)] + [(n, p, False) for p in processes for n in counts if p <= n]
+        for n, procs, baseline in settings:
+            r = run_setting(n, pe, procs, seconds, env, baseline)
+            what = "hdc_node (baseline)" if baseline else f"{procs} hdc_multi process(es)"
+            tag = f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {what}"
+            ok = r.get("worst_late_pct", math.inf) <= LATE_LIMIT
+            for label, key, digits, unit in (
+                ("late ticks by arrival, all cylinders", "late_pct", 2, "%"),
+                ("late ticks by arrival, worst cylinder", "worst_late_pct", 2, "%"),
+                ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
+                ("received rate per cylinder (median)", "rate", 1, "Hz"),
+                ("CPU per tick", "cpu_per_tick_us", 1, "us"),
+                ("CPU", "cores", 2, "cores"),
+                ("exit code after SIGINT (largest)", "exit_code", 0, ""),
+                ("machine load, 1 min", "load", 2, ""),
+            ):
+                v = r.get(key, math.nan)
                 rows.append(
-                    {"benchmark": f"sustained, <= {LATE_LIMIT:g} % late ({tag})",
-                     "value": "yes" if ok else "no", "unit": ""}
-                )  # fmt: skip
+                    {
+                        "benchmark": f"{label} ({tag})",
+                        "value": v if key == "exit_code" else round(v, digits),
+                        "unit": unit,
+                    }
+                )
+            rows.append(
+                {"benchmark": f"sustained, <= {LATE_LIMIT:g} % late ({tag})",
+                 "value": "yes" if ok else "no", "unit": ""}
+            )  # fmt: skip
     return rows
 
 

@@ -16,6 +16,7 @@ SECTIONS = {
     "hdc": "hdc",
     "node": "node",
     "bags": "bags",
+    "start": "start",
     "sweep": "sweep",
     "multi": "multi",
 }

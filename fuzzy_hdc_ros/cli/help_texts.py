@@ -22,7 +22,8 @@ examples:
 
 more: fuzzy-hdc COMMAND --help, fuzzy-hdc help profiles (input profile syntax),
 fuzzy-hdc help completion (shell completion). The node itself is hdc_node
-(ros2 run fuzzy_hdc_ros hdc_node, or ros2 launch fuzzy_hdc_ros hdc.launch.py)."""
+(ros2 run fuzzy_hdc_ros hdc_node, or ros2 launch fuzzy_hdc_ros hdc.launch.py); its position
+controller hdc_position_controller, several cylinders in one process hdc_multi."""
 
 COMPLETION = """\
 Shell completion (argcomplete) for bash and zsh. Once per shell, or in ~/.bashrc:
@@ -52,12 +53,14 @@ COMMANDS: dict[str, Help] = {
         "Integrate the fuzzy model (dry_friction: the seed paper's equation (2); hdc: the "
         "cylinder) with the fuzzy Euler method and a choice function, from an input profile, "
         "and write the alpha-level bounds as CSV or an MCAP bag with the node's topics. "
-        "With --input FILE.mcap it re-simulates a node recording. " + PROFILES_NOTE + ".",
+        "With --input FILE.mcap it re-simulates a node recording. With --controller pid "
+        "and --setpoint PROFILE it closes a position loop as hdc_node does with "
+        "controller:=pid (docs/CONTROL.md). " + PROFILES_NOTE + ".",
         (
             "fuzzy-hdc simulate --choice friction -K 11 --input sin -o run.csv --plot run.png",
-            "fuzzy-hdc simulate --params-file config/hdc.yaml --input chirp:0.5,0.1,5,10 "
-            "-o hdc.mcap",
             "fuzzy-hdc simulate --input run.mcap -o re.csv   # re-simulate a node recording",
+            "fuzzy-hdc simulate --params-file config/hdc.yaml --rate-hz 1000 --controller pid:40 "
+            "--setpoint step:0.05,0.15,0.1 --t-end 1 -o step.csv   # closed loop",
         ),
     ),
     "figures": Help(

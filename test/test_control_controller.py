@@ -37,7 +37,7 @@ class Sink:
 
 
 def _controller(**values) -> tuple[ControllerDevice, Sink]:
-    c = ControllerDevice({"rate_hz": 1000.0, **values})
+    c = ControllerDevice({"position_rate_hz": 1000.0, **values})
     sink = Sink()
     c.start(sink)
     return c, sink
@@ -96,7 +96,7 @@ def test_pause_and_reset():
 
 
 def test_period_from_model_config_when_rate_is_zero():
-    c, sink = _controller(rate_hz=0.0, ki=1.0)
+    c, sink = _controller(position_rate_hz=0.0, ki=1.0)
     c.setpoint(0.12, 0)
     assert c.position(_bounds(0.1), MS) is None and c.waiting == 1 and not sink.got
     assert c.health(MS).level == 1

@@ -188,7 +188,7 @@ def test_controller_node_recording_equals_the_controller_run_offline(tmp_path):
         m for m, t in zip(rec["/g/position"], times["/g/position"], strict=True) if t > t_reset
     ]
     assert len(after) >= ctl.controller.positions
-    replay = ControllerDevice({**ctl_params, "rate_hz": rate})
+    replay = ControllerDevice({**ctl_params, "position_rate_hz": rate})
     got: list[float] = []
     replay.start(lambda t, names, msgs: got.append(wire.command_value(msgs[0])))
     for i, m in enumerate(after):

@@ -78,9 +78,9 @@ def run_setting(
     offset = 0
     for i, n in enumerate(_split(count, processes)):
         prefix = f"{PREFIX}{i}_"
-        names += [f"{prefix}{j}" for j in range(n)]
+        names += [f"{prefix}{j}" for j in range(1, n + 1)]  # as hdc_multi numbers them
         start = (
-            ["fuzzy_hdc_ros.node.main", "--ros-args", "-r", f"__ns:=/{prefix.strip('/')}0"]
+            ["fuzzy_hdc_ros.node.main", "--ros-args", "-r", f"__ns:=/{prefix.strip('/')}1"]
             if baseline
             else ["fuzzy_hdc_ros.node.multi", "--count", str(n), "--prefix", prefix, "--ros-args"]
         )

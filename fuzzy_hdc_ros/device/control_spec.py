@@ -103,11 +103,12 @@ def controller_specs() -> list[ParamSpec]:
             "s",
         ),
         ParamSpec(
-            "rate_hz",
+            "position_rate_hz",
             0.0,
             "float",
-            "position messages per second (the control period is 1/rate_hz); 0: from the "
-            "device's model_config (tick rate / publish_every)",
+            "position messages per second (the control period is 1/position_rate_hz); 0: from "
+            "the device's model_config (tick rate / publish_every). Not named rate_hz, so a "
+            "params file keyed /** or a global -p rate_hz:= sets the device's tick rate only",
             LIVE,
             0.0,
             1e5,

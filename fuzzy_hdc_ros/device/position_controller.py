@@ -10,7 +10,7 @@ publishes to ``emit(t_ns, topics, messages)`` (serialized ``std_msgs/Float64``):
 - :meth:`~ControllerDevice.watchdog`: called periodically; when no position arrived for
   ``stale_timeout`` s it emits U = 0 (the integral is held, nothing acts on old data);
 - :meth:`~ControllerDevice.model_config`: the device's latched description, which gives the
-  control period (tick period x publish_every) when ``rate_hz`` is 0;
+  control period (tick period x publish_every) when ``position_rate_hz`` is 0;
 - pause, reset, parameter changes (checked as a whole) and the health report.
 
 Times are integer nanoseconds of a steady clock; the loop's own time (for a setpoint
@@ -74,8 +74,8 @@ class ControllerDevice:
 
     @property
     def period(self) -> float | None:
-        """The control period: 1/rate_hz, or the device's (None until model_config)."""
-        rate = float(self.values["rate_hz"])
+        """The control period: 1/position_rate_hz, or the device's (None until model_config)."""
+        rate = float(self.values["position_rate_hz"])
         return 1.0 / rate if rate > 0 else self.device_period
 
     def _limits(self) -> tuple[float, float]:
@@ -98,7 +98,7 @@ class ControllerDevice:
         period = self.period
         if self.paused:
             return None
-        if period is None:  # no model_config yet and rate_hz = 0
+        if period is None:  # no model_config yet and position_rate_hz = 0
             self.waiting += 1
             return None
         u = self.loop.update(self.t, cuts)
@@ -194,7 +194,7 @@ class ControllerDevice:
         if self.paused:
             return Health(OK, "paused: U = 0", values)
         if self.period is None:
-            text = "control period unknown: set rate_hz or wait for model_config"
+            text = "control period unknown: set position_rate_hz or wait for model_config"
             return Health(WARN, text, values)
         if last is None:
             return Health(WARN, "no position received: U = 0", values)

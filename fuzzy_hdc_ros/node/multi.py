@@ -2,7 +2,7 @@
 
 ``hdc_multi --count 4 [--prefix /cyl] [--ticks per-node|shared] [--record-dir DIR]
 [--controller-node] [--ros-args -p name:=value --params-file F ...]`` starts the nodes
-``/cyl0/fuzzy_hdc`` .. ``/cyl3/fuzzy_hdc`` (every ``--ros-args`` parameter applies to all;
+``/cyl1/fuzzy_hdc`` .. ``/cyl4/fuzzy_hdc`` (every ``--ros-args`` parameter applies to all;
 a params file needs the key ``/**/fuzzy_hdc`` or ``/**`` to reach namespaced nodes) on one
 executor. Their diagnostics are named by the fully qualified node names. Ticks run in one
 thread per node (``per-node``, default: the kernel releases the GIL, so two cores run two
@@ -28,9 +28,9 @@ TICKS = ("per-node", "shared")
 
 
 def namespaces(count: int, prefix: str = "/cyl") -> list[str]:
-    """``/cyl0`` .. ``/cyl<count-1>``."""
+    """``/cyl1`` .. ``/cyl<count>`` (numbered from 1, as ``launch/multi_hdc.launch.py``)."""
     prefix = "/" + prefix.strip("/")
-    return [f"{prefix}{i}" for i in range(count)]
+    return [f"{prefix}{i}" for i in range(1, count + 1)]
 
 
 class SharedTickThread:
@@ -146,7 +146,7 @@ def parse_args(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:
     cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     p = argparse.ArgumentParser(prog="hdc_multi", description=__doc__.split("\n\n")[0])
     p.add_argument("--count", type=int, default=2, help="number of cylinders (2)")
-    p.add_argument("--prefix", default="/cyl", help="namespace prefix: /cyl0, /cyl1, ...")
+    p.add_argument("--prefix", default="/cyl", help="namespace prefix: /cyl1, /cyl2, ...")
     p.add_argument("--ticks", choices=TICKS, default="per-node", help="tick threads")
     p.add_argument("--record-dir", help="record instance i to DIR/cyl<i>.mcap")
     p.add_argument(

@@ -19,6 +19,7 @@ SECTIONS = {
     "bags": "bags",
     "start": "start",
     "sweep": "sweep",
+    "multi": "multi",
 }
 #: what a plain ``make bench`` runs: every section
 DEFAULT = list(SECTIONS)

@@ -353,19 +353,27 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
 
 
 def all_specs(model: ModelSpec) -> list[ParamSpec]:
-    """Node parameters, then the model's (a model field shadows nothing: names differ)."""
-    node = node_specs(model)
+    """Node parameters, the position controller's (:mod:`.control_spec`), then the model's
+    (a model field shadows nothing: names differ)."""
+    from fuzzy_hdc_ros.device.control_spec import device_specs  # it imports this module
+
+    node = node_specs(model) + device_specs()
     names = {s.name for s in node}
     return node + [s for s in model_specs(model) if s.name not in names]
 
 
 def markdown_table(model: ModelSpec) -> str:
     """The parameter table of ``docs/NODE.md`` for ``model`` (a test keeps them in sync)."""
+    return specs_table(all_specs(model))
+
+
+def specs_table(specs: list[ParamSpec]) -> str:
+    """A markdown table of parameters (name, default, range, applies, description)."""
     rows = [
         "| parameter | default | range | applies | description |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for s in all_specs(model):
+    for s in specs:
         if s.lo is None and s.hi is None:
             rng = " / ".join(s.choices) if s.choices else ""
         else:

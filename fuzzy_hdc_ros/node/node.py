@@ -52,7 +52,10 @@ class HdcNode(LifecycleNodeMixin, Node):
     #: a lifecycle node in the active state
     _active = False
 
-    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+    def __init__(self, node_name: str = NODE_NAME, tick_thread: bool = True, **kwargs: Any) -> None:
+        """``tick_thread=False``: the caller runs the ticks (``hdc_multi``'s shared thread:
+        ``intake.poll`` then ``device.tick`` under ``lock``)."""
+        self._tick_thread = tick_thread
         # every override is declared first so that its name can be checked; the names this
         # node knows are then declared again with their descriptors (the override applies)
         kwargs.update(
@@ -96,6 +99,15 @@ class HdcNode(LifecycleNodeMixin, Node):
     def out(self) -> Any:
         return self.runtime.out if self.runtime is not None else None
 
+    @property
+    def pacing_clock(self) -> Any:
+        return self.runtime.pacing_clock if self.runtime is not None else None
+
+    @property
+    def intake(self) -> Any:
+        """The command intake the tick thread polls (None while unconfigured)."""
+        return self.runtime.intake if self.runtime is not None else None
+
     def _values(self) -> dict[str, Any]:
         return {n: value_of(self.get_parameter(n)) for n in self._device_names}
 
@@ -112,6 +124,7 @@ class HdcNode(LifecycleNodeMixin, Node):
             hardware_id=hardware_id or f"fuzzy_hdc_ros/{name}{fqn}",
             paused=paused,
             hide=self._hide,
+            tick_thread=self._tick_thread,
         )
 
     def _hide(self, subscriptions: list[Subscription]) -> None:

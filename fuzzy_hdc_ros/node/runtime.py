@@ -40,7 +40,8 @@ MESSAGES = {
 class Runtime:
     """Everything of the device on ``node``. Raises InvalidInputError for an invalid
     configuration (nothing is left behind). ``paused``: start with the ticks paused.
-    ``name`` and ``hardware_id`` label the diagnostics. Call :meth:`close` to release."""
+    ``name`` and ``hardware_id`` label the diagnostics. ``tick_thread=False``: no tick thread
+(the owner polls :attr:`intake` and ticks the device). Call :meth:`close` to release."""
 
     def __init__(
         self,
@@ -52,8 +53,10 @@ class Runtime:
         hardware_id: str,
         paused: bool = False,
         hide: Callable[[list[Any]], None] = lambda subscriptions: None,
+        tick_thread: bool = True,
     ) -> None:
         self.node, self.lock, self._hide = node, lock, hide
+        self._tick_thread = tick_thread
         #: why ``~/pause`` false cannot resume now ('' when it can): an inactive lifecycle node
         self.resume_refusal: Callable[[], str] = lambda: ""
         self._name, self._hardware_id = name, hardware_id
@@ -117,7 +120,8 @@ class Runtime:
         period = float(dev.cfg.values["diagnostics_period"])
         timer = node.create_timer(period, self._on_diagnostics, clock=steady)
         self._keep(node.destroy_timer, timer)
-        self._ticks = TickThread(dev, self.pacing_clock, self.lock, log.error, intake)
+        if self._tick_thread:  # else the owner runs the ticks (hdc_multi's shared thread)
+            self._ticks = TickThread(dev, self.pacing_clock, self.lock, log.error, intake)
 
     def _record(self, topic: str, data: bytes, t_ns: int) -> None:
         if self.out is not None:

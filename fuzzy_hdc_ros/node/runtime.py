@@ -39,9 +39,9 @@ MESSAGES = {
 
 class Runtime:
     """Everything of the device on ``node``. Raises InvalidInputError for an invalid
-    configuration (nothing is left behind). ``paused``: start with the ticks paused.
-    ``name`` and ``hardware_id`` label the diagnostics. ``tick_thread=False``: no tick thread
-(the owner polls :attr:`intake` and ticks the device). Call :meth:`close` to release."""
+        configuration (nothing is left behind). ``paused``: start with the ticks paused.
+        ``name`` and ``hardware_id`` label the diagnostics. ``tick_thread=False``: no tick thread
+    (the owner polls :attr:`intake` and ticks the device). Call :meth:`close` to release."""
 
     def __init__(
         self,

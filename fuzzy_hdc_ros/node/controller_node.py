@@ -26,9 +26,10 @@ from fuzzy_hdc_ros.device.control_spec import controller_specs
 from fuzzy_hdc_ros.device.position_controller import ControllerDevice
 from fuzzy_hdc_ros.interface import topics, wire
 from fuzzy_hdc_ros.node import diagnostics
-from fuzzy_hdc_ros.node.node import LATCHED, QOS
 from fuzzy_hdc_ros.node.output import fast_publish
 from fuzzy_hdc_ros.node.params import declare_specs, value_of
+from fuzzy_hdc_ros.node.qos import LATCHED
+from fuzzy_hdc_ros.node.qos import OUTPUT as QOS
 
 NODE_NAME = "hdc_position_controller"
 #: how often the watchdog looks at the position's age (s, steady clock)

@@ -14,6 +14,7 @@ import sys
 SECTIONS = {
     "dry_friction": "dry_friction",
     "hdc": "hdc",
+    "extension": "extension",
     "node": "node",
     "flood": "flood",
     "bags": "bags",

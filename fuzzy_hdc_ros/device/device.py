@@ -89,6 +89,8 @@ class Device:
             self.inputs += (Channel(topics.POSITION_SETPOINT, topics.FLOAT64),)
         self.paused = False
         self.fault: str | None = None
+        #: set by the owner when it shuts down: a batch of due ticks ends after the current one
+        self.stopping = False
         self.total_ticks = 0
         self._steady = steady
         self.own_clock = ModelClock(steady, v["real_time_factor"]) if publish_clock else None
@@ -219,7 +221,7 @@ class Device:
         n = p.plan(now_ns)
         first = p.slots - n  # schedule slot before the first tick of this batch
         for i in range(n):
-            if not self._step(now_ns, first + i + 1):
+            if self.stopping or not self._step(now_ns, first + i + 1):
                 return i
         return n
 

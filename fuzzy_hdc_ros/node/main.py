@@ -134,9 +134,14 @@ def _log_start(node: Any) -> None:
         log.info("lifecycle node: unconfigured (configure, then activate, to run)")
         return
     cfg = node.device.cfg
+    what = (
+        f"choice {cfg.rule.name}"
+        if str(cfg.values.get("solution", "gh")) == "gh"
+        else f"the attainable set ({node.device.stepper.design.size} samples)"
+    )
     log.info(
         f"{cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz ticks of "
-        f"{cfg.substeps} x dt={cfg.dt:g} s, choice {cfg.rule.name}"
+        f"{cfg.substeps} x dt={cfg.dt:g} s, {what}"
     )
 
 

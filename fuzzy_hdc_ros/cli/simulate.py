@@ -391,7 +391,7 @@ def run(args: argparse.Namespace) -> int:
         if args.overlay_extension and not isinstance(stepper, ExtensionStepper):
             args.solution = "extension"
             ext, _ = build(args)
-            over = simulate(ext, args.t_end, inputs, every, progress=not args.quiet)
+            over = simulate(ext, args.t_end, inputs, size.every, progress=not args.quiet)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
         plot_solution(sol, args.plot, f"{title}, dt={stepper.dt:g} s", inputs, over, labels)
     if not args.quiet:

@@ -113,3 +113,41 @@ def test_node_applies_the_params_file_under_a_remap(remap, service, tmp_path):
                 v.type, v.string_value
             )
         assert got == expected, (path.name, remap)
+        assert "has no entry" not in err, err
+
+
+def test_params_file_arguments_and_entries_that_apply_to_no_node(tmp_path):
+    from fuzzy_hdc_ros.device.params_file import params_files, unmatched
+
+    argv = ["hdc_node", "--params-file", "not-ros.yaml", "--ros-args", "-p", "a:=1",
+            "--params-file", "x.yaml", "-r", "__ns:=/c", "--", "--ros-args",
+            "--params-file", "y.yaml"]  # fmt: skip
+    assert params_files(argv) == ["x.yaml", "y.yaml"]
+    named = tmp_path / "named.yaml"
+    named.write_text("fuzzy_hdc:\n  ros__parameters:\n    alpha_levels: 5\n")
+    assert unmatched(named, "/fuzzy_hdc") is None
+    assert unmatched(named, "/cyl/fuzzy_hdc") == ["fuzzy_hdc"]  # a relative key is under /
+    assert unmatched(REPO / "config" / "hdc.yaml", "/cyl/fuzzy_hdc") is None  # keyed /**
+    assert unmatched(tmp_path / "missing.yaml", "/x") is None
+
+
+def test_node_warns_about_a_params_file_it_ignores(tmp_path):
+    pytest.importorskip("rclpy")
+    from bag_helpers import ros_env
+
+    named = tmp_path / "named.yaml"
+    named.write_text("fuzzy_hdc:\n  ros__parameters:\n    alpha_levels: 5\n")
+    domain = random.randint(1, 200)
+    cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args", "-p",
+           "model:=dry_friction", "--params-file", str(named), "-r", "__ns:=/cyl"]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        (levels,) = _get_parameters(domain, "/cyl/fuzzy_hdc/get_parameters", ["alpha_levels"])
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert levels.integer_value == 11  # the file did not apply
+    assert f"params file {named} has no entry for /cyl/fuzzy_hdc" in err, err

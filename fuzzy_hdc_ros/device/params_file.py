@@ -76,6 +76,34 @@ def matches(key: str, node: str) -> bool:
     return _pattern(str(key)).fullmatch(fqn) is not None
 
 
+def params_files(argv: list[str]) -> list[str]:
+    """The ``--params-file PATH`` arguments inside the ``--ros-args`` sections of ``argv``."""
+    out, ros, i = [], False, 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        elif ros and a == "--params-file" and i + 1 < len(argv):
+            out.append(argv[i + 1])
+            i += 1
+        i += 1
+    return out
+
+
+def unmatched(path: str | Path, node: str) -> list[str] | None:
+    """The entry keys of params file ``path`` when none of them applies to ``node`` (rcl
+    then ignores the file for it); None when one does or the file is not a mapping."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        return None  # rcl reported it already, or will
+    if not isinstance(doc, dict) or any(matches(k, node) for k in doc):
+        return None
+    return [str(k) for k in doc]
+
+
 def read_params_file(
     path: str | Path | None = None,
     node: str | None = None,

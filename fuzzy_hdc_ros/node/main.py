@@ -110,6 +110,7 @@ def run(
             print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
         sys.stderr.write(held[0])  # the warnings of a start that works
+        _warn_unmatched_params_files(node, list(sys.argv if args is None else args))
         executor = make_executor(str(node.get_parameter("executor").value), ctx)
         executor.add_node(node)
         _log_start(node)
@@ -126,6 +127,20 @@ def run(
         for s, h in old.items():
             signal.signal(s, h)
     return 0
+
+
+def _warn_unmatched_params_files(node: Any, argv: list[str]) -> None:
+    """A params file none of whose entries applies to this node is ignored by rcl: say so."""
+    from fuzzy_hdc_ros.device.params_file import params_files, unmatched
+
+    fqn = node.get_fully_qualified_name()
+    for path in params_files(argv):
+        keys = unmatched(path, fqn)
+        if keys is not None:
+            node.get_logger().warn(
+                f"params file {path} has no entry for {fqn} (its keys: {', '.join(keys)}); "
+                "it is ignored: key it '/**:' to apply to every node"
+            )
 
 
 def _log_start(node: Any) -> None:

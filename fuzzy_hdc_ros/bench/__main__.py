@@ -16,9 +16,11 @@ SECTIONS = {
     "hdc": "hdc",
     "extension": "extension",
     "node": "node",
+    "flood": "flood",
     "bags": "bags",
     "start": "start",
     "sweep": "sweep",
+    "multi": "multi",
 }
 #: what a plain ``make bench`` runs: every section
 DEFAULT = list(SECTIONS)

@@ -9,8 +9,10 @@ of :mod:`fuzzy_hdc_ros.interface.topics`):
 - :meth:`Device.tick` runs the ticks due at a given time (:mod:`.pacing`): each advances
   the model by one tick period with the inputs held, then emits its messages; a divergence
   holds the model at its last finite state with a fault until :meth:`Device.reset`;
-- :meth:`Device.set_parameters` checks a change against the whole parameter set and applies
-  the live ones at once; :meth:`Device.reset` applies the rest;
+- :meth:`Device.set_parameters` checks a change against the whole parameter set, tries it
+  for one tick on a copy of the state (:func:`.limits.trial`) and applies the live ones at
+  once; :meth:`Device.reset` applies the rest (after the same trial from the initial
+  state; a reset that cannot run is refused with the reason and changes nothing);
 - :meth:`Device.health` gives the diagnostics values, level and message (:mod:`.health`).
 
 Times are integer nanoseconds of the pacing clock: ``clock()`` (the node's: wall or sim
@@ -28,13 +30,20 @@ from typing import Any
 import numpy as np
 
 from fuzzy_hdc_ros.device import config as configs
+from fuzzy_hdc_ros.device import control_loop
 from fuzzy_hdc_ros.device.commands import CommandInput
 from fuzzy_hdc_ros.device.health import Health, Window, assess
-from fuzzy_hdc_ros.device.outputs import TickMessages, input_channels, output_channels
+from fuzzy_hdc_ros.device.limits import trial
+from fuzzy_hdc_ros.device.outputs import (
+    Channel,
+    TickMessages,
+    input_channels,
+    output_channels,
+)
 from fuzzy_hdc_ros.device.pacing import ModelClock, Pacer
 from fuzzy_hdc_ros.device.recording import Recorder, config_json
 from fuzzy_hdc_ros.device.settings import Change, Settings
-from fuzzy_hdc_ros.errors import DivergenceError
+from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.interface import topics, wire
 from fuzzy_hdc_ros.models.base import ModelSpec
 
@@ -73,6 +82,11 @@ class Device:
         self.u_cmd = CommandInput(v["max_valve_voltage"], v["command_timeout"])
         self.f_cmd = CommandInput(v["max_disturbance_force"], 0.0)
         self._commands = {topics.VALVE_VOLTAGE: self.u_cmd, topics.DISTURBANCE_FORCE: self.f_cmd}
+        #: the position controller run inside the tick (``controller: pid``), else None
+        self.loop = control_loop.device_loop(self.cfg)
+        if self.loop is not None:
+            self._commands[topics.POSITION_SETPOINT] = self.loop.setpoint  # type: ignore[assignment]
+            self.inputs += (Channel(topics.POSITION_SETPOINT, topics.FLOAT64),)
         self.paused = False
         self.fault: str | None = None
         #: set by the owner when it shuts down: a batch of due ticks ends after the current one
@@ -86,6 +100,7 @@ class Device:
         self._window = Window(steady())
         self._n_in = len(model.inputs)
         self._messages = TickMessages(self.cfg, str(v["joint_name"]), publish_clock)
+        trial(self.cfg, None, np.zeros(self._n_in), "the start configuration does not run")
         self._new_run()
 
     @property
@@ -112,6 +127,9 @@ class Device:
         self.fault = None
         self.u_cmd.clear()
         self.f_cmd.clear()
+        if self.loop is not None:
+            self.loop.configure(control_loop.device_settings(cfg.values), cfg.period)
+            self.loop.reset()
         v = cfg.values
         self.pacer = Pacer(cfg.period * 1e9, int(v["max_catch_up_ticks"]), float(v["max_lag"]))
         self._window.ticks = self._window.late = 0  # the new pacer counts from 0
@@ -138,7 +156,12 @@ class Device:
         The pause state is kept."""
         try:
             pending = self.settings.pending()
-            self.settings.cfg = self.settings.for_reset()
+            cfg = self.settings.for_reset()
+            trial(cfg, None, np.zeros(self._n_in), "the initial state does not run")
+        except Exception as exc:  # a reset that cannot run changes nothing
+            return False, f"reset refused: {exc}"
+        try:
+            self.settings.cfg = cfg
             self._new_run()
             self._announce("reset", levels=True)
         except Exception as exc:  # a reset never takes the device down
@@ -206,6 +229,8 @@ class Device:
         """One tick ending at schedule ``slot``; False on divergence."""
         st = self.stepper
         inputs = self._inputs
+        if self.loop is not None:  # U from the position the previous tick published
+            self.u_cmd.accept(self.loop.update(st.t, st.x[0]), now_ns)
         inputs[0] = self.u_cmd.current(now_ns)
         if self._n_in > 1:
             inputs[1] = self.f_cmd.current(now_ns)
@@ -251,11 +276,22 @@ class Device:
         counts), the others at the next reset."""
         if not changes:
             return Change(True)
-        change, cfg = self.settings.change(changes)
+        change, proposal = self.settings.propose(changes)
+        if proposal is None:
+            return change
+        what = ", ".join(f"{k} = {v!r}" for k, v in changes.items())
+        try:
+            if proposal.now is not None:
+                trial(proposal.now, self.stepper, self._inputs, f"{what} rejected")
+            if proposal.at_reset is not None:
+                zeros = np.zeros(self._n_in)
+                trial(proposal.at_reset, None, zeros, f"{what} rejected for the next reset")
+        except InvalidInputError as exc:
+            return Change(False, str(exc))
+        cfg = self.settings.commit(proposal)
         if cfg is not None:
             self._apply_live(cfg)
-        if change.ok:
-            self._announce("parameters")
+        self._announce("parameters")
         return change
 
     def _apply_live(self, cfg: configs.Config) -> None:
@@ -267,6 +303,8 @@ class Device:
         self.u_cmd.limit, self.u_cmd.timeout = v["max_valve_voltage"], v["command_timeout"]
         self.f_cmd.limit = v["max_disturbance_force"]
         self.pacer.max_catch_up, self.pacer.max_lag = v["max_catch_up_ticks"], v["max_lag"]
+        if self.loop is not None:
+            self.loop.configure(control_loop.device_settings(v))
         rate = v["real_time_factor"]
         if self.own_clock is not None and rate != old.values["real_time_factor"]:
             self.own_clock.set_rate(rate)
@@ -315,6 +353,8 @@ class Device:
             values[f"branch_ii_missing_{s}"] = int(c[2])
             values[f"width_support_{s}"] = float(x[i, 0, 1] - x[i, 0, 0])
             values[f"width_core_{s}"] = float(x[i, -1, 1] - x[i, -1, 0])
+        if self.loop is not None:
+            values.update(self.loop.health_values())
         if recorder is not None:
             values.update(
                 recording=recorder.path,

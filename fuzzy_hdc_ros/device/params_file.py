@@ -20,6 +20,7 @@ from typing import Any
 
 import yaml
 
+from fuzzy_hdc_ros.device.control_spec import device_specs
 from fuzzy_hdc_ros.device.spec import ROS_OWNED, node_specs
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.models import registry
@@ -75,6 +76,34 @@ def matches(key: str, node: str) -> bool:
     return _pattern(str(key)).fullmatch(fqn) is not None
 
 
+def params_files(argv: list[str]) -> list[str]:
+    """The ``--params-file PATH`` arguments inside the ``--ros-args`` sections of ``argv``."""
+    out, ros, i = [], False, 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        elif ros and a == "--params-file" and i + 1 < len(argv):
+            out.append(argv[i + 1])
+            i += 1
+        i += 1
+    return out
+
+
+def unmatched(path: str | Path, node: str) -> list[str] | None:
+    """The entry keys of params file ``path`` when none of them applies to ``node`` (rcl
+    then ignores the file for it); None when one does or the file is not a mapping."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        return None  # rcl reported it already, or will
+    if not isinstance(doc, dict) or any(matches(k, node) for k in doc):
+        return None
+    return [str(k) for k in doc]
+
+
 def read_params_file(
     path: str | Path | None = None,
     node: str | None = None,
@@ -105,9 +134,21 @@ def read_params_file(
         entry = doc[key]
         if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
             raise InvalidInputError(f"{path}: node {key!r} has no ros__parameters mapping")
-        values.update(entry["ros__parameters"])
+        values.update(flatten(entry["ros__parameters"]))
     name = str(keys[0]) if node is None else node
     return split_parameters(values, name, extra_keys, source=str(path))
+
+
+def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings as ROS reads them: ``pid: {kp: 2.0}`` is the parameter ``pid.kp``."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
 
 
 def split_parameters(
@@ -121,7 +162,7 @@ def split_parameters(
     spec: ModelSpec = registry.get(model_name)
     fields = {f.name for f in dataclasses.fields(spec.params_type)}
     initial_keys = {f"initial_{s}": s for s in spec.state_names}
-    other_keys = {s.name for s in node_specs(spec)} - set(initial_keys)
+    other_keys = {s.name for s in node_specs(spec) + device_specs()} - set(initial_keys)
     other_keys |= ROS_OWNED | set(extra_keys)
     params: dict[str, Any] = {}
     initial: dict[str, Any] = {}

@@ -11,6 +11,7 @@ is checked against it. ``apply`` is one of
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import importlib
 import math
 import sys
@@ -28,6 +29,17 @@ LIVE, RESET, RESTART = "live", "reset", "restart"
 BIG = sys.float_info.max
 #: node parameters that rclpy declares and handles itself (not in this table)
 ROS_OWNED = frozenset({"use_sim_time"})
+#: the most alpha levels K (the node's and the command line's bound)
+MAX_ALPHA_LEVELS = 101
+#: default command timeout (s): half a period longer than the 1 Hz at which ``ros2 topic
+#: pub`` republishes by default, so that a command repeated at 1 Hz or faster never lapses
+COMMAND_TIMEOUT = 1.5
+
+
+def closest_hint(name: str, known: Any) -> str:
+    """`` (did you mean 'x'?)`` for the known name closest to ``name`` (difflib), or ''."""
+    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
 
 
 @dataclass(frozen=True)
@@ -140,7 +152,7 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             "number K of alpha levels (0 = support .. 1 = core)",
             RESET,
             2,
-            101,
+            MAX_ALPHA_LEVELS,
         ),
         ParamSpec(
             "choice",
@@ -240,7 +252,7 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
         ),
         ParamSpec(
             "command_timeout",
-            0.5,
+            COMMAND_TIMEOUT,
             "float",
             "s without a valve_voltage command before U falls back to 0 (0: never)",
             LIVE,
@@ -307,6 +319,22 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             "joint_name", "piston", "str", "name of the prismatic joint in joint_states", RESTART
         ),
         ParamSpec(
+            "lifecycle",
+            False,
+            "bool",
+            "run as a managed lifecycle node: configure builds the model, activate starts "
+            "the ticks, deactivate pauses them, cleanup releases everything",
+            RESTART,
+        ),
+        ParamSpec(
+            "hardware_id",
+            "",
+            "str",
+            "hardware_id of the diagnostics status (empty: fuzzy_hdc_ros/<model> followed "
+            "by the fully qualified node name)",
+            RESTART,
+        ),
+        ParamSpec(
             "executor",
             "events",
             "str",
@@ -360,19 +388,27 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
 
 
 def all_specs(model: ModelSpec) -> list[ParamSpec]:
-    """Node parameters, then the model's (a model field shadows nothing: names differ)."""
-    node = node_specs(model)
+    """Node parameters, the position controller's (:mod:`.control_spec`), then the model's
+    (a model field shadows nothing: names differ)."""
+    from fuzzy_hdc_ros.device.control_spec import device_specs  # it imports this module
+
+    node = node_specs(model) + device_specs()
     names = {s.name for s in node}
     return node + [s for s in model_specs(model) if s.name not in names]
 
 
 def markdown_table(model: ModelSpec) -> str:
     """The parameter table of ``docs/NODE.md`` for ``model`` (a test keeps them in sync)."""
+    return specs_table(all_specs(model))
+
+
+def specs_table(specs: list[ParamSpec]) -> str:
+    """A markdown table of parameters (name, default, range, applies, description)."""
     rows = [
         "| parameter | default | range | applies | description |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for s in all_specs(model):
+    for s in specs:
         if s.lo is None and s.hi is None:
             rng = " / ".join(s.choices) if s.choices else ""
         else:

@@ -94,11 +94,9 @@ class HdcParams(FuzzyParams):
     )
     area_ratio: Value = param(1.90, "1", "phi = A_A / A_B (22 mm rod)", 1.0, fuzzy=True)
     stroke: float = param(0.2, "m", "stroke H; end stops at 0 and H", 0.0, lo_open=True)
-    mass: Value = param(
-        20.0, "kg", "moving mass m (piston, rod, load)", 0.0, lo_open=True, fuzzy=True
-    )
+    mass: Value = param(20.0, "kg", "moving mass m (piston, rod, load)", 1e-3, 1e6, fuzzy=True)
     bulk_modulus: Value = param(
-        1.0e9, "Pa", "effective bulk modulus E (oil with hoses)", 0.0, lo_open=True, fuzzy=True
+        1.0e9, "Pa", "effective bulk modulus E (oil with hoses)", 1e6, 1e12, fuzzy=True
     )
     pipe_volume: Value = param(
         5e-5, "m^3", "dead volume per side V_pipe", 0.0, lo_open=True, fuzzy=True

@@ -1,29 +1,83 @@
 """Entry point of ``hdc_node``: ``hdc_node [--ros-args -p name:=value --params-file F -r ...]``.
 
 SIGINT and SIGTERM stop the executor, finalize the bag and exit 0; an invalid start
-configuration logs the reason and exits 2.
+configuration (a bad argument, params file, remap, parameter value, or a model that does
+not run) prints one line ``hdc_node: error: <reason>`` and exits 2. The numba kernels are
+loaded (compiled, with a notice, when there is no JIT cache yet) once the arguments are
+accepted, so a bad argument fails at once.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
 import sys
+import tempfile
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 #: sys.setswitchinterval of the node process (s)
 SWITCH_INTERVAL = 5e-4
+PROG = "hdc_node"
 
 
-def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) -> int:
-    """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code."""
+@contextlib.contextmanager
+def _stderr_held() -> Iterator[list[str]]:
+    """Hold what is written to stderr (file descriptor 2, also by C libraries) inside the
+    block; the list gets the text. rcl and rclpy log their own line before some errors:
+    a start-up error is then our one line only."""
+    got: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield got
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            got.append(tmp.read().decode(errors="replace"))
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception as one line: rcl's ', at /path/file.c:NN' trail and newlines dropped."""
+    text = " ".join(str(exc).split())
+    for marker in (", at /", " at /"):
+        if marker in text:
+            text = text[: text.index(marker)]
+    text = text.removeprefix("failed to initialize rcl: ")
+    return text or type(exc).__name__
+
+
+def _init(args: list[str], ctx: Any) -> str | None:
+    """rclpy.init on ``ctx``; the error as one line, or None (rcl's own stderr lines are
+    passed on when it succeeds)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from fuzzy_hdc_ros.errors import FuzzyHdcError
-    from fuzzy_hdc_ros.node.executors import make_executor
-    from fuzzy_hdc_ros.node.node import HdcNode
+    with _stderr_held() as held:
+        try:
+            rclpy.init(args=args, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+            err = None
+        except Exception as exc:  # RCLError: a bad argument, params file or remap
+            err = one_line(exc)
+    if err is None:
+        sys.stderr.write(held[0])
+    return err
+
+
+def run(
+    args: Sequence[str] | None = None,
+    stop: threading.Event | None = None,
+    prepare: Callable[[], None] | None = None,
+) -> int:
+    """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code. ``prepare``
+    runs once the arguments are accepted, before the node is built (``main``: the kernels
+    are loaded or compiled with a notice)."""
+    import rclpy
 
     stop = stop or threading.Event()
     # the tick thread, the executor and the recorder share the GIL: a thread that wants it
@@ -35,32 +89,31 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
         for s in (signal.SIGINT, signal.SIGTERM):
             old[s] = signal.signal(s, lambda signum, frame: stop.set())
     ctx = rclpy.Context()
-    rclpy.init(
-        args=list(sys.argv if args is None else args),
-        context=ctx,
-        signal_handler_options=SignalHandlerOptions.NO,
-    )
     node = None
-    code = 0
     try:
-        try:
-            node = HdcNode(context=ctx)
-        except (FuzzyHdcError, ValueError) as exc:
-            print(f"hdc_node: error: {exc}", file=sys.stderr)
+        err = _init(list(sys.argv if args is None else args), ctx)
+        if err is not None:
+            print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
+        # after the arguments are checked: a bad argument fails before numba loads
+        if prepare is not None:
+            prepare()
+        from fuzzy_hdc_ros.node.executors import make_executor
+        from fuzzy_hdc_ros.node.node import HdcNode
+
+        with _stderr_held() as held:  # rclpy logs its own line before some errors
+            try:
+                node, err = HdcNode(context=ctx), None
+            except Exception as exc:  # a parameter, QoS override or model that cannot start
+                err = one_line(exc)
+        if err is not None:
+            print(f"{PROG}: error: {err}", file=sys.stderr)
+            return 2
+        sys.stderr.write(held[0])  # the warnings of a start that works
+        _warn_unmatched_params_files(node, list(sys.argv if args is None else args))
         executor = make_executor(str(node.get_parameter("executor").value), ctx)
         executor.add_node(node)
-        cfg = node.device.cfg
-        solution = str(cfg.values.get("solution", "gh"))
-        what = (
-            f"choice {cfg.rule.name}"
-            if solution == "gh"
-            else f"the attainable set ({node.device.stepper.design.size} samples)"
-        )
-        node.get_logger().info(
-            f"{cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz ticks of "
-            f"{cfg.substeps} x dt={cfg.dt:g} s, {what}"
-        )
+        _log_start(node)
         try:
             while not stop.is_set() and ctx.ok():
                 executor.spin_once(timeout_sec=0.1)
@@ -73,15 +126,47 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
         ctx.try_shutdown()
         for s, h in old.items():
             signal.signal(s, h)
-    return code
+    return 0
+
+
+def _warn_unmatched_params_files(node: Any, argv: list[str]) -> None:
+    """A params file none of whose entries applies to this node is ignored by rcl: say so."""
+    from fuzzy_hdc_ros.device.params_file import params_files, unmatched
+
+    fqn = node.get_fully_qualified_name()
+    for path in params_files(argv):
+        keys = unmatched(path, fqn)
+        if keys is not None:
+            node.get_logger().warn(
+                f"params file {path} has no entry for {fqn} (its keys: {', '.join(keys)}); "
+                "it is ignored: key it '/**:' to apply to every node"
+            )
+
+
+def _log_start(node: Any) -> None:
+    log = node.get_logger()
+    if node.device is None:
+        log.info("lifecycle node: unconfigured (configure, then activate, to run)")
+        return
+    cfg = node.device.cfg
+    what = (
+        f"choice {cfg.rule.name}"
+        if str(cfg.values.get("solution", "gh")) == "gh"
+        else f"the attainable set ({node.device.stepper.design.size} samples)"
+    )
+    log.info(
+        f"{cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz ticks of "
+        f"{cfg.substeps} x dt={cfg.dt:g} s, {what}"
+    )
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``hdc_node``."""
     from fuzzy_hdc_ros.offline.warmup import prepare  # AMENT_PREFIX_PATH, first-start notice
+    from fuzzy_hdc_ros.resources import default_ament_prefix
 
-    prepare("hdc_node", bag=False, interrupt_code=0)
-    return run(args)
+    default_ament_prefix()
+    return run(args, prepare=lambda: prepare(PROG, bag=False, interrupt_code=0))
 
 
 if __name__ == "__main__":

@@ -193,6 +193,10 @@ def test_controller_node_recording_equals_the_controller_run_offline(tmp_path):
     replay.start(lambda t, names, msgs: got.append(wire.command_value(msgs[0])))
     for i, m in enumerate(after):
         replay.position(wire.bounds_prefix(3) + np.asarray(m.data).tobytes(), i)
-    assert ctl.controller.positions - 5 <= len(received) <= ctl.controller.positions
-    assert received == got[: len(received)]
+    # the device takes the latest command before each tick (keep-last-1 subscriptions, see
+    # docs/NODE.md), so a U superseded before a tick is not received: the recorded commands
+    # are the replayed controller's outputs in order, with some left out
+    assert 10 <= len(received) <= ctl.controller.positions
+    it = iter(got)
+    assert all(any(u == g for g in it) for u in received), (received, got)
     assert np.ptp(received) > 0.1

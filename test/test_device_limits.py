@@ -69,8 +69,8 @@ def test_initial_values_beyond_physical_magnitudes_are_rejected():
 @pytest.mark.parametrize(
     ("changes", "word"),
     [
-        ({"mass": 1e-300}, "mass must be >= 0.001 kg"),  # the model's range
-        ({"bulk_modulus": 1e30}, "bulk_modulus must be <= 1e+12"),
+        ({"mass": 1e-300}, "mass must be in [0.001, 1e+06] kg"),  # the model's range
+        ({"bulk_modulus": 1e30}, "bulk_modulus must be in [1e+06, 1e+12] Pa"),
         # each within its range, but the run leaves physical sense within one tick (the trial)
         ({"valve_flow_gain": 1e10}, "rejected: within one tick (U = 0.3)"),  # the held command
         ({"mass": 1e-3, "bulk_modulus": 1e12}, "rejected: within one tick"),  # too stiff for dt

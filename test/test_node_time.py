@@ -48,7 +48,10 @@ def test_publish_clock_runs_faster_than_real_time_and_stamps_follow_it():
         # the model keeps pace with the clock it publishes (no ticks dropped here)
         assert g.node.device.pacer.dropped == 0
         model_s = (ticks1 - ticks0) * PERIOD_NS * 1e-9
-        assert model_s == pytest.approx((c1 - c0) * 1e-9, abs=0.2)
+        # /clock messages still in flight to the probe make the device's tick count run
+        # ahead of the last clock received (by 0.22 s on a starved machine)
+        clock_s = (c1 - c0) * 1e-9
+        assert clock_s - 0.2 <= model_s <= clock_s + 0.5
         # every stamp is a /clock instant: the one published just before it in that tick
         assert g.spin_until(lambda: len(joints) >= 50)
         published = set(stamps)

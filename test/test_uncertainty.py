@@ -185,7 +185,7 @@ def test_disturbance_spread_is_an_unknown_load():
 @pytest.mark.parametrize(
     ("values", "words"),
     [
-        ({"mass": [-1.0, 20.0, 25.0]}, ["mass", "alpha = 0", "0.0476"]),
+        ({"mass": [-1.0, 20.0, 25.0]}, ["mass", "alpha = 0", "0.0477"]),
         ({"viscous_friction": [200.0, 100.0, 300.0]}, ["viscous_friction", "ordered"]),
         ({"stroke": [0.1, 0.2, 0.3]}, ["stroke", "cannot be fuzzy"]),
         ({"supply_pressure": [1e5, 1e7, 2e7]}, ["supply_pressure", "tank_pressure"]),

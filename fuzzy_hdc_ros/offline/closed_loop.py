@@ -13,6 +13,11 @@ What ``hdc_node`` does with ``controller: pid`` (:class:`~fuzzy_hdc_ros.device.d
 So U_j = C(y(t_j)) acts on [t_j, t_j + P]: a sampled loop with a zero-order hold and no
 computation delay (the controller runs between ticks). ``hdc_position_controller`` on a ROS
 graph adds a tick whenever its U misses the device's next tick (``delay_ticks = 1``).
+
+With the extension method (an :class:`~fuzzy_hdc_ros.solver.extension.ExtensionStepper`) the
+loop sees the envelope's cuts, as ``hdc_node`` publishes them, and its one U drives every
+crisp sample: the samples are the cylinders the fuzzy model admits under the valve command
+of that one controller, not each cylinder under a controller of its own.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import numpy as np
 from fuzzy_hdc_ros.device.commands import CommandInput
 from fuzzy_hdc_ros.device.control_loop import ControlLoop
 from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.solver.extension import ExtensionStepper
 from fuzzy_hdc_ros.solver.integrate import Solution, Stepper
 
 
@@ -58,7 +64,7 @@ class AppliedInput:
 
 
 def run(
-    stepper: Stepper,
+    stepper: Stepper | ExtensionStepper,
     loop: ControlLoop,
     substeps: int,
     t_end: float,

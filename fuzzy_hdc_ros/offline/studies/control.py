@@ -21,10 +21,11 @@ Every run is :func:`fuzzy_hdc_ros.offline.closed_loop.run`: hdc_node's in-tick c
 from __future__ import annotations
 
 import argparse
-import inspect
 import math
+import sys
+import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,7 @@ from fuzzy_hdc_ros.device import control_loop as cl
 from fuzzy_hdc_ros.device.control_spec import KD, KI, KP, device_specs
 from fuzzy_hdc_ros.device.params_file import read_params_file
 from fuzzy_hdc_ros.offline import closed_loop
+from fuzzy_hdc_ros.offline.studies.uncertainty import gap
 from fuzzy_hdc_ros.solver import choice as choices
 from fuzzy_hdc_ros.solver import factory
 
@@ -53,30 +55,52 @@ T_STEP = 0.05
 @dataclass(frozen=True)
 class Case:
     """One row group of the band study: an integration method (``gH``: the generalized
-    Hukuhara Euler step with a choice rule; ``extension``: the extension-principle solution)
-    with a params file."""
+    Hukuhara Euler step with a choice rule; ``extension``: the extension-principle solution,
+    the envelope of ``samples`` Sobol points plus the cut box vertices per level) with a
+    params file and its setpoint profiles."""
 
     name: str
     rule: str | None
     solution: str = "gH"
     params_file: str = "config/hdc.yaml"
+    samples: int = 0
+    profiles: dict = field(default_factory=lambda: PROFILES)
 
     def missing(self) -> str | None:
         """Why this case cannot run on this checkout (None: it can)."""
         if not Path(self.params_file).exists():
             return f"{self.params_file} is not in this checkout"
-        if (
-            self.solution != "gH"
-            and "solution" not in inspect.signature(factory.make_stepper).parameters
-        ):
+        if self.solution.lower() not in getattr(factory, "SOLUTIONS", ("gh",)):
             return f"--solution {self.solution} is not in this checkout"
         return None
 
+    def stepper_options(self) -> dict:
+        """The factory's keywords for the method (none for gH)."""
+        if self.solution.lower() == "gh":
+            return {}
+        return {"solution": self.solution.lower(), "samples": self.samples}
+
 
 FLOOR = Case("gH, floor", "floor")
-CASES = [Case(f"gH, {rule}", rule) for rule in choices.names()] + [
-    Case("extension, uncertain", None, "extension", "config/hdc_uncertain.yaml")
-]
+UNCERTAIN = "config/hdc_uncertain.yaml"
+#: the extension method's Sobol points per level on top of the 2^7 cut box vertices (N = 0:
+#: the vertices alone, 1408 crisp runs at K = 11; docs/UNCERTAINTY.md: within 1 % of N = 256)
+EXT_SAMPLES = 0
+#: the profiles of the uncertain cases, shorter than PROFILES (the extension method runs 1408
+#: crisp cylinders): the step's steady state 0.4 to 0.6 s, the sine's second period
+PROFILES_UNCERTAIN = {
+    "step": ("step:0.05,0.15,0.1", 0.6, 0.4),
+    "sine": ("sine:0.02,1,0.1", 2.0, 1.0),
+}
+EXTENSION = Case(
+    "extension, uncertain", None, "extension", UNCERTAIN, EXT_SAMPLES, PROFILES_UNCERTAIN
+)
+CASES = (
+    [Case(f"gH, {rule}", rule) for rule in choices.names()]
+    + [Case(f"gH, {rule}, uncertain", rule, "gH", UNCERTAIN, 0, PROFILES_UNCERTAIN)
+       for rule in choices.names()]
+    + [EXTENSION]
+)  # fmt: skip
 
 
 def loop_values(**over: float | str) -> dict:
@@ -98,17 +122,20 @@ def run(
 ) -> closed_loop.ClosedLoopRun:
     """One closed-loop run of ``case`` tracking ``setpoint`` (every tick sampled)."""
     pf = read_params_file(case.params_file)
-    kw = {"solution": case.solution} if case.solution != "gH" else {}
     st = factory.make_stepper(
         "hdc", k, case.rule or pf.other.get("choice"), DT, "semi-implicit", pf.params,
-        pf.initial, pf.floors(), pf.other.get("small_velocity"), **kw,
+        pf.initial, pf.floors(), pf.other.get("small_velocity"), **case.stepper_options(),
     )  # fmt: skip
     kp, ki, kd = gains
     vals = loop_values(kp=kp, ki=ki, kd=kd, setpoint=setpoint)
     vals["pid.delay_ticks"] = delay_ticks
     substeps = closed_loop.substeps_per_tick(rate_hz, DT)
     loop = cl.ControlLoop(cl.device_settings(vals), substeps * DT, 0.0, float(st.params.stroke))
-    return closed_loop.run(st, loop, substeps, t_end)
+    try:
+        return closed_loop.run(st, loop, substeps, t_end)
+    finally:
+        if hasattr(st, "close"):  # the extension stepper's threads
+            st.close()
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, r: np.ndarray, t_step: float) -> float:
@@ -124,7 +151,8 @@ def settling_time(t: np.ndarray, y: np.ndarray, r: np.ndarray, t_step: float) ->
 def metrics(res: closed_loop.ClosedLoopRun, window_start: float, t_step: float | None) -> dict:
     """The numbers of one run: core settling and overshoot after a step at ``t_step``
     (None: not a step), and over the evaluated window (t >= window_start) the core error,
-    the error band over the support and the position band's width."""
+    the error band over the support and over the core, the position band's support and core
+    widths."""
     sol = res.solution
     y = sol.state("position")
     lo, up = y[:, 0, 0], y[:, 0, 1]
@@ -134,6 +162,8 @@ def metrics(res: closed_loop.ClosedLoopRun, window_start: float, t_step: float |
     w[0] = False  # row 0: the initial state, no setpoint yet
     e_core = (r - mid)[w]
     width = (up - lo)[w]
+    c_lo, c_up = y[:, -1, 0], y[:, -1, 1]
+    c_width = (c_up - c_lo)[w]
     step = t_step is not None
     return {
         "settle_s": settling_time(sol.t[1:], mid[1:], r[1:], t_step) if step else math.nan,
@@ -142,8 +172,12 @@ def metrics(res: closed_loop.ClosedLoopRun, window_start: float, t_step: float |
         "core_err_max_mm": 1e3 * float(np.max(np.abs(e_core))),
         "err_band_lo_mm": 1e3 * float(np.min((r - up)[w])),
         "err_band_hi_mm": 1e3 * float(np.max((r - lo)[w])),
+        "core_band_lo_mm": 1e3 * float(np.min((r - c_up)[w])),
+        "core_band_hi_mm": 1e3 * float(np.max((r - c_lo)[w])),
         "width_max_mm": 1e3 * float(np.max(width)),
         "width_end_mm": 1e3 * float(width[-1]),
+        "core_width_max_mm": 1e3 * float(np.max(c_width)),
+        "core_width_end_mm": 1e3 * float(c_width[-1]),
         "v_width_end": float(sol.width("velocity")[-1]),
         "failure": "" if sol.failure is None else str(sol.failure),
     }
@@ -231,8 +265,11 @@ def tuning_table() -> list[dict]:
 
 # ---------------------------------------------------------------------- output
 def band_table(results: dict) -> str:
+    """One row per (case, profile): the core's numbers, the error band over the support and
+    over the core (over the evaluated window), the position band's widths."""
     cols = ("case", "setpoint", "settle s", "overshoot mm", "core err rms mm",
-            "core err max mm", "error band mm", "position width max / end mm",
+            "core err max mm", "error band: support mm", "error band: core mm",
+            "position width max / end: support mm", "core mm",
             "velocity width end m/s")  # fmt: skip
     rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for (case, prof), m in results.items():
@@ -243,8 +280,36 @@ def band_table(results: dict) -> str:
             f"| {case} | {prof} | {_f(m['settle_s'])} | {_f(m['overshoot_mm'])} | "
             f"{_f(m['core_err_rms_mm'])} | {_f(m['core_err_max_mm'])} | "
             f"[{_f(m['err_band_lo_mm'])}, {_f(m['err_band_hi_mm'])}] | "
-            f"{_f(m['width_max_mm'])} / {_f(m['width_end_mm'])} | {_f(m['v_width_end'])} |"
+            f"[{_f(m['core_band_lo_mm'])}, {_f(m['core_band_hi_mm'])}] | "
+            f"{_f(m['width_max_mm'])} / {_f(m['width_end_mm'])} | "
+            f"{_f(m['core_width_max_mm'])} / {_f(m['core_width_end_mm'])} | "
+            f"{_f(m['v_width_end'])} |"
         )
+    return "\n".join(rows)
+
+
+def enclosure(gh: closed_loop.ClosedLoopRun, ext: closed_loop.ClosedLoopRun) -> dict | None:
+    """Whether the gH position band contains the extension band, tick by tick (the study
+    uncertainty's :func:`~fuzzy_hdc_ros.offline.studies.uncertainty.gap` of the position
+    state: the share of ticks with containment and the median width ratio gH / extension
+    at the levels 0, 0.5 and 1). None when one run ended early (a divergence). The error
+    band ``r - y`` is contained exactly when the position band is."""
+    if gh.solution.x.shape != ext.solution.x.shape:
+        return None
+    return gap(gh.solution, ext.solution)["position"]
+
+
+def enclosure_table(gaps: dict) -> str:
+    cols = ("case", "setpoint", "contains ext: support", "level 0.5", "core",
+            "width ratio gH / ext: support", "level 0.5", "core")  # fmt: skip
+    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for (case, prof), g in gaps.items():
+        if g is None:
+            rows.append(f"| {case} | {prof} | n/a: a run ended early |" + " |" * (len(cols) - 3))
+            continue
+        cells = [f"{100 * g[f'contain@{r}']:.3g} %" for r in ("0", "0.5", "1")]
+        cells += [_f(g[f"ratio@{r}"]) for r in ("0", "0.5", "1")]
+        rows.append(f"| {case} | {prof} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 
@@ -270,16 +335,20 @@ def _f(v: float) -> str:
     return f"{v:.3g}"
 
 
-def plot_bands(runs: dict, profile: str, path: Path) -> Path:
-    """Position band and error band over time, one row per case."""
+def plot_bands(
+    runs: dict, names: Sequence[str], profile: str, path: Path, overlay: str | None = None
+) -> Path:
+    """Position band and error band over time, one row per case in ``names`` (those that
+    ran); ``overlay``: a case whose support is drawn as lines on every other row."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = [c for (c, p) in runs if p == profile]
+    names = [n for n in names if (n, profile) in runs]
     fig, axes = plt.subplots(len(names), 2, figsize=(11, 2.1 * len(names)), sharex=True,
                              squeeze=False)  # fmt: skip
+    over = runs.get((overlay, profile)) if overlay else None
     for row, name in zip(axes, names, strict=True):
         res = runs[(name, profile)]
         sol = res.solution
@@ -293,6 +362,13 @@ def plot_bands(runs: dict, profile: str, path: Path) -> Path:
         ae.fill_between(t, 1e3 * (r - y[:, 0, 1]), 1e3 * (r - y[:, 0, 0]), color="#fdae6b",
                         label="support")  # fmt: skip
         ae.plot(t, 1e3 * (r - sol.core_mid("position")[1:]), color="#a63603", lw=1, label="core")
+        if over is not None and name != overlay and len(over.solution.t) == len(sol.t):
+            yo = over.solution.state("position")[1:]
+            for j, (a_, b_) in enumerate(((ax, 1.0), (ae, -1.0))):
+                off = 0.0 if j == 0 else r
+                lab = f"{overlay}: support" if j == 0 else None
+                a_.plot(t, 1e3 * (off + b_ * yo[:, 0, 0]), "m", lw=0.6, label=lab)
+                a_.plot(t, 1e3 * (off + b_ * yo[:, 0, 1]), "m", lw=0.6)
         ae.axhline(0, color="k", lw=0.5)
         ae.set_ylabel("e = r - y [mm]")
         ae.set_ylim(-25, 55)
@@ -352,15 +428,32 @@ def main(argv: list[str] | None = None) -> int:
     results: dict = {}
     for case in CASES:
         why = case.missing()
-        for prof, (sp, t_end, w0) in PROFILES.items():
+        for prof, (sp, t_end, w0) in case.profiles.items():
             if why:
                 results[(case.name, prof)] = why
                 continue
+            t0 = time.perf_counter()
             res = runs[(case.name, prof)] = run(case, sp, t_end)
             results[(case.name, prof)] = metrics(res, w0, T_STEP if prof == "step" else None)
-    print(band_table(results))
+            print(f"{case.name}, {prof}: {time.perf_counter() - t0:.1f} s wall", file=sys.stderr)
+    crisp = [c.name for c in CASES if c.params_file != UNCERTAIN]
+    uncertain = [c.name for c in CASES if c.params_file == UNCERTAIN]
+    print(band_table({k: v for k, v in results.items() if k[0] in crisp}), end="\n\n")
+    print(band_table({k: v for k, v in results.items() if k[0] in uncertain}), end="\n\n")
+    gaps = {
+        (c.name, prof): enclosure(runs[(c.name, prof)], runs[(EXTENSION.name, prof)])
+        for c in CASES
+        if c.params_file == UNCERTAIN and c is not EXTENSION
+        for prof in c.profiles
+        if (c.name, prof) in runs and (EXTENSION.name, prof) in runs
+    }
+    if gaps:
+        print(enclosure_table(gaps))
     for prof in PROFILES:
-        print(f"wrote {plot_bands(runs, prof, out / f'control_bands_{prof}.png')}")
+        print(f"wrote {plot_bands(runs, crisp, prof, out / f'control_bands_{prof}.png')}")
+        path = out / f"control_bands_uncertain_{prof}.png"
+        if any((n, prof) in runs for n in uncertain):
+            print(f"wrote {plot_bands(runs, uncertain, prof, path, EXTENSION.name)}")
     return 0
 
 

@@ -1,21 +1,24 @@
 """What the fuzzy cylinder tells a control engineer: the closed loop under every choice rule.
 
-``python -m fuzzy_hdc_ros.offline.studies.control [-o docs/figures] [--quick]`` (about a
-minute; ``--quick``: the band study only) regenerates the tables and figures of
-docs/CONTROL.md:
+``python -m fuzzy_hdc_ros.offline.studies.control [-o docs/figures] [--quick]`` (a few
+minutes, most of it the extension method; ``--quick``: the band study only) regenerates the
+tables and figures of docs/CONTROL.md:
 
 1. tuning: the P step response for several gains, the residual oscillation after a step
    against the P gain and an extra output delay (where the loop stops settling), and the
    candidates P, PI and PD on the step and the sine (rule ``floor``, K = 3: the band is at
    its floor, this is the core);
-2. bands: for each case (the gH method with each choice rule; the extension method with
-   the uncertain config once it exists) and each setpoint profile, the position band (the
-   support, 0-cut, and the core) and the tracking error band ``e = r - y`` over the support
-   ``[r - upper_0, r - lower_0]``, tabled and plotted.
+2. bands: for each case (the gH method with each choice rule, with ``config/hdc.yaml`` and
+   with ``config/hdc_uncertain.yaml``; the extension method with the uncertain config, the
+   cut box vertices alone, N = 0) and each setpoint profile, the position band (the support,
+   0-cut, and the core) and the tracking error band ``e = r - y`` over the support
+   ``[r - upper_0, r - lower_0]`` and over the core, tabled and plotted; for the uncertain
+   gH cases, how often their band contains the extension band (:func:`enclosure`). The
+   uncertain cases run shorter profiles (PROFILES_UNCERTAIN).
 
 Every run is :func:`fuzzy_hdc_ros.offline.closed_loop.run`: hdc_node's in-tick controller
-(``controller: pid``) at 1 kHz, the default gains unless a row says otherwise, parameters of
-``config/hdc.yaml``, dt = 1e-5 s semi-implicit, K = 11 for the bands.
+(``controller: pid``) at 1 kHz, the default gains unless a row says otherwise, dt = 1e-5 s
+semi-implicit, K = 11 for the bands.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from fuzzy_hdc_ros.device.spec import LIVE, RESET, RESTART, ParamSpec
+from fuzzy_hdc_ros.device.spec import DIAGNOSTICS_PERIOD, LIVE, RESET, RESTART, ParamSpec
 
 #: feedback: the core midpoint, or the lower / upper bound of the cut at ``feedback_level``
 FEEDBACKS = ("core_mid", "lower", "upper")
@@ -123,16 +123,7 @@ def controller_specs() -> list[ParamSpec]:
             unit="m",
         ),
         ParamSpec("max_setpoint", 0.2, "float", "upper setpoint limit (m)", LIVE, unit="m"),
-        ParamSpec(
-            "diagnostics_period",
-            1.0,
-            "float",
-            "seconds between /diagnostics messages",
-            RESTART,
-            0.1,
-            60.0,
-            "s",
-        ),
+        DIAGNOSTICS_PERIOD,
         ParamSpec(
             "executor",
             "events",

@@ -88,6 +88,13 @@ class ParamSpec:
         return v
 
 
+#: shared by hdc_node and hdc_position_controller
+DIAGNOSTICS_PERIOD = ParamSpec(
+    "diagnostics_period", 1.0, "float", "seconds between /diagnostics messages", RESTART,
+    0.1, 60.0, "s",
+)  # fmt: skip
+
+
 def model_module(name: str) -> Any:
     return importlib.import_module(registry.MODULES[name])
 
@@ -305,16 +312,7 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             0.01,
             100.0,
         ),
-        ParamSpec(
-            "diagnostics_period",
-            1.0,
-            "float",
-            "seconds between /diagnostics messages",
-            RESTART,
-            0.1,
-            60.0,
-            "s",
-        ),
+        DIAGNOSTICS_PERIOD,
         ParamSpec(
             "joint_name", "piston", "str", "name of the prismatic joint in joint_states", RESTART
         ),

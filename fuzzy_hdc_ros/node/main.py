@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
 import sys
 import tempfile
 import threading
@@ -77,17 +76,21 @@ def run(
     """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code. ``prepare``
     runs once the arguments are accepted, before the node is built (``main``: the kernels
     are loaded or compiled with a notice)."""
-    import rclpy
+    from fuzzy_hdc_ros.node.executors import signals_set
 
     stop = stop or threading.Event()
     # the tick thread, the executor and the recorder share the GIL: a thread that wants it
     # gets it after at most this long (default 5 ms, five ticks at 1 kHz)
     sys.setswitchinterval(SWITCH_INTERVAL)
-    in_main = threading.current_thread() is threading.main_thread()
-    old: dict[int, Any] = {}
-    if in_main:
-        for s in (signal.SIGINT, signal.SIGTERM):
-            old[s] = signal.signal(s, lambda signum, frame: stop.set())
+    with signals_set(stop):
+        return _run(args, stop, prepare)
+
+
+def _run(
+    args: Sequence[str] | None, stop: threading.Event, prepare: Callable[[], None] | None
+) -> int:
+    import rclpy
+
     ctx = rclpy.Context()
     node = None
     try:
@@ -98,7 +101,7 @@ def run(
         # after the arguments are checked: a bad argument fails before numba loads
         if prepare is not None:
             prepare()
-        from fuzzy_hdc_ros.node.executors import make_executor
+        from fuzzy_hdc_ros.node.executors import make_executor, spin_until_stopped
         from fuzzy_hdc_ros.node.node import HdcNode
 
         with _stderr_held() as held:  # rclpy logs its own line before some errors
@@ -114,18 +117,12 @@ def run(
         executor = make_executor(str(node.get_parameter("executor").value), ctx)
         executor.add_node(node)
         _log_start(node)
-        try:
-            while not stop.is_set() and ctx.ok():
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            executor.shutdown(timeout_sec=1.0)
+        spin_until_stopped(executor, stop, ctx)
     finally:
         if node is not None:
             node.close()
             node.destroy_node()
         ctx.try_shutdown()
-        for s, h in old.items():
-            signal.signal(s, h)
     return 0
 
 

@@ -15,7 +15,6 @@ it (exit 0); an invalid configuration exits 2 with the reason.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
@@ -166,53 +165,44 @@ def run(args: Sequence[str] | None = None, stop: threading.Event | None = None) 
     from rclpy.signals import SignalHandlerOptions
 
     from fuzzy_hdc_ros.errors import FuzzyHdcError
-    from fuzzy_hdc_ros.node.executors import make_executor
+    from fuzzy_hdc_ros.node.executors import make_executor, signals_set, spin_until_stopped
     from fuzzy_hdc_ros.node.main import SWITCH_INTERVAL
 
     argv = list(sys.argv if args is None else args)
     opts, ros_args = parse_args(argv)
     stop = stop or threading.Event()
     sys.setswitchinterval(SWITCH_INTERVAL)
-    old: dict[int, Any] = {}
-    if threading.current_thread() is threading.main_thread():
-        for s in (signal.SIGINT, signal.SIGTERM):
-            old[s] = signal.signal(s, lambda signum, frame: stop.set())
-    ctx = rclpy.Context()
-    rclpy.init(
-        args=argv[:1] + ros_args, context=ctx, signal_handler_options=SignalHandlerOptions.NO
-    )
-    inst = None
-    try:
-        try:
-            if opts.record_dir:
-                Path(opts.record_dir).mkdir(parents=True, exist_ok=True)
-            inst = Instances(
-                ctx, opts.count, opts.prefix, opts.ticks, opts.record_dir, opts.controller_node
-            )
-        except (FuzzyHdcError, ValueError, OSError) as exc:
-            print(f"hdc_multi: error: {exc}", file=sys.stderr)
-            return 2
-        first = inst.nodes[0]
-        executor = make_executor(str(first.get_parameter("executor").value), ctx)
-        for n in inst.all_nodes:
-            executor.add_node(n)
-        cfg = first.device.cfg
-        first.get_logger().info(
-            f"{opts.count} x {cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz, "
-            f"ticks {opts.ticks}, namespaces {', '.join(namespaces(opts.count, opts.prefix))}"
+    with signals_set(stop):
+        ctx = rclpy.Context()
+        rclpy.init(
+            args=argv[:1] + ros_args, context=ctx, signal_handler_options=SignalHandlerOptions.NO
         )
+        inst = None
         try:
-            while not stop.is_set() and ctx.ok():
-                executor.spin_once(timeout_sec=0.1)
+            try:
+                if opts.record_dir:
+                    Path(opts.record_dir).mkdir(parents=True, exist_ok=True)
+                inst = Instances(
+                    ctx, opts.count, opts.prefix, opts.ticks, opts.record_dir, opts.controller_node
+                )
+            except (FuzzyHdcError, ValueError, OSError) as exc:
+                print(f"hdc_multi: error: {exc}", file=sys.stderr)
+                return 2
+            first = inst.nodes[0]
+            executor = make_executor(str(first.get_parameter("executor").value), ctx)
+            for n in inst.all_nodes:
+                executor.add_node(n)
+            cfg = first.device.cfg
+            first.get_logger().info(
+                f"{opts.count} x {cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz, "
+                f"ticks {opts.ticks}, namespaces {', '.join(namespaces(opts.count, opts.prefix))}"
+            )
+            spin_until_stopped(executor, stop, ctx)
         finally:
-            executor.shutdown(timeout_sec=1.0)
-    finally:
-        if inst is not None:
-            inst.close()
-        ctx.try_shutdown()
-        for s, h in old.items():
-            signal.signal(s, h)
-    return 0
+            if inst is not None:
+                inst.close()
+            ctx.try_shutdown()
+        return 0
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -1,6 +1,7 @@
 """Sweeps on a local Dask cluster (2 worker processes on loopback): the same table, bit for
-bit, as in this process; a worker killed mid-sweep loses nothing; a rerun computes nothing;
-failing scenarios are rows like the others."""
+bit, as in this process, with scenarios batched or one per task; a worker killed mid-batch
+loses nothing; a scenario that keeps killing workers or raising is lost alone; a rerun
+computes nothing; failing scenarios are rows like the others."""
 
 import os
 import signal
@@ -9,10 +10,12 @@ import time
 from pathlib import Path
 
 import cloudpickle
+import dask
 import pytest
 import study_specs as studies
 
 from fuzzy_hdc_ros.offline.sweep import spec
+from fuzzy_hdc_ros.offline.sweep.batches import batch_sizes
 from fuzzy_hdc_ros.offline.sweep.run import dask_client, run_sweep
 from fuzzy_hdc_ros.offline.sweep.scenario import run_task
 from fuzzy_hdc_ros.offline.sweep.table import same_table
@@ -30,7 +33,9 @@ SWEEP = {
     "reference": {"dt": 1e-4},
 }
 KILL = "kill-once:"
+KILL_ALWAYS = "kill-always"
 FLAKY = "raise-into:"
+FLAKY_ONCE = "raise-once:"
 SLEEP = "sleep:"
 
 
@@ -43,6 +48,13 @@ def kill_once(scenario, bands, version):
         if not marker.exists():
             marker.write_text(str(os.getpid()))
             os.kill(os.getpid(), signal.SIGKILL)
+    if label == KILL_ALWAYS:
+        os.kill(os.getpid(), signal.SIGKILL)
+    if label.startswith(FLAKY_ONCE):
+        marker = Path(label[len(FLAKY_ONCE) :])
+        if not marker.exists():
+            marker.write_text("")
+            raise RuntimeError("disk on fire, once")
     if label.startswith(FLAKY):  # an error that is not the scenario's: Dask retries it
         attempts = Path(label[len(FLAKY) :])
         (attempts / str(len(list(attempts.iterdir())))).write_text("")
@@ -79,6 +91,17 @@ def test_the_cluster_gives_the_sequential_table_bit_for_bit_and_reruns_compute_n
     assert same_table(again.table, sequential.table)
 
 
+@pytest.mark.parametrize("max_batch", [1, 4])
+def test_one_scenario_per_task_or_small_batches_give_the_same_table(
+    client, sequential, tmp_path, max_batch
+):
+    """The default (batches of up to 15 of the 60 runs here) is the test above; here every
+    scenario is a task of its own, and batches of at most 4 (many tasks of several)."""
+    res = run_sweep(spec.parse(SWEEP), tmp_path, client=client, progress=False, max_batch=max_batch)
+    assert len(res.computed) == 60 and not res.lost and res.store.writes == 60
+    assert same_table(res.table, sequential.table)
+
+
 def test_a_study_spec_with_extension_runs_gives_the_sequential_table_on_the_cluster(
     client, tmp_path
 ):
@@ -108,6 +131,8 @@ def test_a_worker_killed_mid_sweep_loses_nothing_and_its_scenario_is_retried(
     doc = {**SWEEP, "cases": [{}]}
     sw = spec.parse(doc)
     victim = 7  # a scenario in the middle: others finished before it, others come after
+    first = batch_sizes(len(sw.runs()), 2)[0]
+    assert first > victim + 1  # the victim's batch: scenarios before it and after it
     pids = set(client.run(os.getpid).values())
     sw.scenarios[victim]["label"] = f"{KILL}{marker}"
     res = run_sweep(sw, tmp_path / "r", client=client, progress=False, task=kill_once)
@@ -151,6 +176,63 @@ def test_a_task_error_is_retried_then_reported_lost_and_the_rest_complete(client
     sw.scenarios[0].pop("label")
     again = run_sweep(sw, tmp_path / "r", client=client, progress=False)
     assert len(again.computed) == 1 and again.counts() == {"ok": 2}  # the lost one, only
+
+
+def test_a_task_error_inside_a_batch_runs_that_scenario_alone_and_spares_the_others(
+    client, tmp_path
+):
+    """Scenario 0 always raises, scenario 1 raises once; both are in the first batch (of 3).
+    Scenario 0 is tried 1 + retries times in all (in the batch, then alone) and lost;
+    scenario 1 completes on its second try; the others are computed once, in their batches."""
+    attempts = tmp_path / "attempts"
+    attempts.mkdir()
+    sw = spec.parse(
+        {
+            "base": {"K": 3, "dt": 1e-3, "t_end": 0.2},
+            "axes": {"params.mu": [0.1 * i for i in range(1, 11)]},
+        }
+    )
+    assert batch_sizes(10, 2)[0] == 3
+    sw.scenarios[0]["label"] = f"{FLAKY}{attempts}"
+    sw.scenarios[1]["label"] = f"{FLAKY_ONCE}{tmp_path / 'once'}"
+    res = run_sweep(sw, tmp_path / "r", client=client, progress=False, task=kill_once, retries=2)
+    assert len(list(attempts.iterdir())) == 3
+    rows = res.table.to_pylist()
+    assert rows[0]["status"] == "lost" and "RuntimeError: disk on fire" in rows[0]["error"]
+    assert [r["status"] for r in rows[1:]] == ["ok"] * 9
+    assert (tmp_path / "once").exists() and res.store.writes == 9 == len(res.computed)
+    seq = run_sweep(sw, tmp_path / "seq", sequential=True, progress=False)
+    assert same_table(res.table.slice(1), seq.table.slice(1))
+
+
+def test_a_scenario_that_kills_every_worker_it_runs_on_is_lost_alone(tmp_path):
+    """With allowed-failures 0 a batch whose worker dies once is given up by Dask
+    (KilledWorker); its scenarios run again one per task: the killer is lost, its
+    batch-mates are computed, and the worker is restarted by its nanny each time. (Dask
+    counts a worker's death against every task it was processing, so the worker here takes
+    one task at a time: worker-saturation 1.)"""
+    sw = spec.parse(
+        {
+            "base": {"K": 3, "dt": 1e-3, "t_end": 0.2},
+            "axes": {"params.mu": [0.1 * i for i in range(1, 9)]},
+        }
+    )
+    assert batch_sizes(8, 1)[0] == 4
+    sw.scenarios[1]["label"] = KILL_ALWAYS  # the second of the first batch
+    with (
+        dask.config.set(
+            {
+                "distributed.scheduler.allowed-failures": 0,
+                "distributed.scheduler.worker-saturation": 1.0,
+            }
+        ),
+        dask_client(workers=1, models=["dry_friction"]) as own,
+    ):
+        res = run_sweep(sw, tmp_path, client=own, progress=False, task=kill_once)
+    rows = res.table.to_pylist()
+    assert rows[1]["status"] == "lost" and "KilledWorker" in rows[1]["error"]
+    assert [r["status"] for i, r in enumerate(rows) if i != 1] == ["ok"] * 7
+    assert res.store.writes == 7 and set(res.lost) == {res.table["key"][1].as_py()}
 
 
 def test_a_stalled_sweep_gives_up_after_the_stall_timeout(client, tmp_path):

@@ -187,6 +187,7 @@ def test_cli_option_errors_are_one_line(tmp_path, capsys):
         ["--workers", "0"],
         ["--scheduler", "localhost"],
         ["--workers", "2", "--sequential"],
+        ["--max-batch", "0"],
     ):
         with pytest.raises(SystemExit) as ex:
             rc = main(["sweep", str(path), "-o", str(tmp_path / "r"), *argv])

@@ -57,6 +57,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", metavar="DIR", help="the result store (default RESULTS_DIR/store)")
     p.add_argument("--retries", type=int, default=2, help="Dask retries of a task that raised (2)")
     p.add_argument(
+        "--max-batch",
+        type=int,
+        default=50,
+        metavar="N",
+        help="Dask: at most N scenarios per task (50; 1: a task per scenario)",
+    )
+    p.add_argument(
         "--stall-timeout",
         type=float,
         default=3600.0,
@@ -83,6 +90,8 @@ def _check(args: argparse.Namespace) -> None:
         raise InvalidInputError(
             f"--scheduler must look like tcp://HOST:PORT, got {args.scheduler!r}"
         )
+    if args.max_batch < 1:
+        raise InvalidInputError(f"--max-batch must be >= 1, got {args.max_batch}")
     if args.retries < 0:
         raise InvalidInputError(f"--retries must be >= 0, got {args.retries}")
     if not (math.isfinite(args.stall_timeout) and args.stall_timeout > 0):
@@ -119,6 +128,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         retries=args.retries,
         stall_timeout=args.stall_timeout,
+        max_batch=args.max_batch,
         numba_cache_dir=args.numba_cache_dir,
     )
     if args.markdown:

@@ -1,18 +1,20 @@
 """Run a sweep: compute what the store lacks (in-process or on Dask), then write the table.
 
-On Dask every scenario is one task (``client.map``: a ``submit`` per scenario, with
-``retries``; results taken with ``as_completed``). The client writes each result to the
-store the moment it arrives, so the workers need no shared file system and a run killed at
-any point keeps every result that reached the client. A worker that dies mid-task has its
-tasks rescheduled by the scheduler (a task that kills ``distributed.scheduler.allowed-failures``
-workers is given up and reported as lost); a scenario that fails by itself (diverges, bad
-parameter) is stored with its error like any other result.
+On Dask the scenarios run in batches, one task each (:mod:`.batches`; ``client.map``: a
+``submit`` per batch, with ``retries``; results taken with ``as_completed``). The client
+writes each scenario's result to the store as soon as its batch returns, so the workers need
+no shared file system and a run killed at any point keeps every result that reached the
+client. A worker that dies mid-task has its tasks rescheduled by the scheduler (a batch that
+kills ``distributed.scheduler.allowed-failures`` workers is run again one scenario per task,
+and a single-scenario task that does is given up and reported as lost); a scenario that
+fails by itself (diverges, bad parameter) is stored with its error like any other result.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import os
 import threading
@@ -26,8 +28,10 @@ import pyarrow as pa
 
 import fuzzy_hdc_ros
 from fuzzy_hdc_ros.errors import FuzzyHdcError
+from fuzzy_hdc_ros.offline.sweep import batches
 from fuzzy_hdc_ros.offline.sweep import table as tables
 from fuzzy_hdc_ros.offline.sweep.bands import FORMATS, bands_path, check_writable, write_bands
+from fuzzy_hdc_ros.offline.sweep.batches import Task, one_line
 from fuzzy_hdc_ros.offline.sweep.keys import normalize
 from fuzzy_hdc_ros.offline.sweep.scenario import VersionMismatch, run, run_task
 from fuzzy_hdc_ros.offline.sweep.spec import Sweep
@@ -38,8 +42,15 @@ CONNECT_TIMEOUT = 60.0
 #: seconds without any scenario finishing before the rest are given up (reported as lost)
 DEFAULT_STALL_TIMEOUT = 3600.0
 DEFAULT_RETRIES = 2
-
-Task = Callable[[Mapping[str, Any], bool, str], Mapping[str, Any]]
+#: Dask settings of the local cluster (its scheduler, nannies and workers, also restarted
+#: ones): no statistical profiler on the workers, slower event-loop ticks and system
+#: monitor. They feed the dashboard (off here) and its diagnostics, and take CPU from the
+#: scenarios
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
 
 
 class SweepError(FuzzyHdcError):
@@ -112,6 +123,7 @@ def dask_client(
 ) -> Iterator[Any]:
     """A ``distributed.Client``: on the cluster at ``scheduler`` (tcp://HOST:PORT), or on a
     new LocalCluster on loopback with ``workers`` processes of one thread each."""
+    import dask
     from distributed import Client, LocalCluster
 
     with contextlib.ExitStack() as stack:
@@ -122,17 +134,18 @@ def dask_client(
             else:
                 n = workers or default_workers()
                 env = {"NUMBA_CACHE_DIR": numba_cache_dir} if numba_cache_dir else {}
-                cluster = stack.enter_context(
-                    LocalCluster(
-                        n_workers=n,
-                        threads_per_worker=1,
-                        processes=True,
-                        host="127.0.0.1",
-                        dashboard_address=None,
-                        silence_logs=logging.CRITICAL,
-                        env=env,
+                with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies keep a copy
+                    cluster = stack.enter_context(
+                        LocalCluster(
+                            n_workers=n,
+                            threads_per_worker=1,
+                            processes=True,
+                            host="127.0.0.1",
+                            dashboard_address=None,
+                            silence_logs=logging.CRITICAL,
+                            env=env,
+                        )
                     )
-                )
                 client = stack.enter_context(Client(cluster, timeout=CONNECT_TIMEOUT))
                 client.wait_for_workers(n, timeout=CONNECT_TIMEOUT)
             client.register_plugin(
@@ -140,9 +153,9 @@ def dask_client(
             )
         except (OSError, TimeoutError, RuntimeError) as exc:  # RuntimeError: no worker started
             where = scheduler or "a local cluster"
-            raise SweepError(f"cannot start the sweep on {where}: {_one_line(exc)}") from None
+            raise SweepError(f"cannot start the sweep on {where}: {one_line(exc)}") from None
         except VersionMismatch as exc:
-            raise SweepError(_one_line(exc)) from None
+            raise SweepError(one_line(exc)) from None
         yield client
 
 
@@ -151,23 +164,39 @@ def _run_sequential(todo, task, version, on_result) -> None:
         on_result(key, task(scenario, bands, version), None)
 
 
-def _run_dask(todo, task, version, on_result, client, retries, stall_timeout) -> None:
-    """One task per scenario; results handed to ``on_result`` as they complete."""
+def _run_dask(todo, task, version, on_result, client, retries, stall_timeout, max_batch) -> None:
+    """The scenarios in batches (:mod:`.batches`), one task each; every scenario's result
+    handed to ``on_result`` as soon as its batch returns.
+
+    A scenario whose task raised inside a larger batch, and every scenario of a larger batch
+    that failed as a whole (its worker kept dying), runs again as a task of its own; a
+    single-scenario task that fails is lost.
+    """
     from distributed import as_completed
 
-    keys = list(todo)
-    submitted = client.map(
-        task,
-        [todo[k][0] for k in keys],
-        [todo[k][1] for k in keys],
-        [version] * len(keys),
-        key=[f"fuzzy-hdc-{k}" for k in keys],
-        pure=False,
-        retries=retries,
-    )  # client.submit for each scenario, in one message
-    futures = dict(zip(submitted, keys, strict=True))
+    slots = max(1, sum(client.nthreads().values()))
+    batch = functools.partial(batches.run_batch, task)
+    futures: dict[Any, list[str]] = {}
     lock = threading.Lock()
-    pending = set(futures)
+    pending: set[Any] = set()
+
+    def submit(groups: list[list[str]], tries: int) -> list[Any]:
+        submitted = client.map(
+            batch,
+            [[todo[k] for k in group] for group in groups],
+            [version] * len(groups),
+            key=[_task_key(group) for group in groups],
+            pure=False,
+            retries=tries,
+        )  # client.submit for each batch, in one message
+        futures.update(zip(submitted, groups, strict=True))
+        with lock:
+            pending.update(submitted)
+        return submitted
+
+    keys = list(todo)
+    sizes = batches.batch_sizes(len(keys), slots, max_batch)
+    first = submit(batches.split(keys, sizes), retries)
     last = [time.monotonic()]
     stop = threading.Event()
     stalled = threading.Event()
@@ -185,22 +214,38 @@ def _run_dask(todo, task, version, on_result, client, retries, stall_timeout) ->
     watcher.start()
     try:
         # results are gathered by the client's event loop as tasks finish (with_results)
-        for fut, result in as_completed(list(futures), with_results=True, raise_errors=False):
-            key = futures.pop(fut)
+        done = as_completed(first, with_results=True, raise_errors=False)
+        for fut, result in done:
+            group = futures.pop(fut)
             with lock:
                 pending.discard(fut)
             last[0] = time.monotonic()
+            again: list[str] = []
             if fut.status == "finished":
-                on_result(key, result, None)
+                for key, (value, why) in zip(group, result, strict=True):
+                    if why is not None and retries > 0 and not stalled.is_set():
+                        again.append(key)  # its first try was in the batch
+                    else:
+                        on_result(key, value, why)
+                tries = retries - 1
+            elif len(group) > 1 and fut.status == "error" and not stalled.is_set():
+                again, tries = group, retries  # e.g. KilledWorker: one of them may be why
             else:  # KilledWorker, cancelled, a worker's own error: nothing to store
-                why = _one_line(fut.exception() if fut.status == "error" else result)
+                why = one_line(fut.exception() if fut.status == "error" else result)
                 if stalled.is_set():
                     why = f"no scenario finished for {stall_timeout:g} s; given up ({why})"
-                on_result(key, None, why)
+                for key in group:
+                    on_result(key, None, why)
             fut.release()
+            if again:
+                done.update(submit([[k] for k in again], tries))
     finally:
         stop.set()
         watcher.join(timeout=5.0)
+
+
+def _task_key(group: list[str]) -> str:
+    return f"fuzzy-hdc-{group[0]}" if len(group) == 1 else f"fuzzy-hdc-{group[0]}-{len(group)}"
 
 
 def run_sweep(
@@ -217,6 +262,7 @@ def run_sweep(
     progress: bool = True,
     retries: int = DEFAULT_RETRIES,
     stall_timeout: float = DEFAULT_STALL_TIMEOUT,
+    max_batch: int = batches.MAX_BATCH,
     numba_cache_dir: str | None = None,
     task: Task = run_task,
     on_result: Callable[[str, Mapping[str, Any] | None], None] | None = None,
@@ -231,6 +277,8 @@ def run_sweep(
     through (:func:`.scenario.run_task`); ``on_result(key, result)`` is called after each
     stored result.
     """
+    if not (isinstance(max_batch, int) and max_batch >= 1):
+        raise SweepError(f"max_batch must be an integer >= 1, got {max_batch!r}")
     if bands is not None and bands not in FORMATS:
         raise SweepError(f"bands must be one of {', '.join(FORMATS)}, got {bands!r}")
     if bands is not None:
@@ -282,7 +330,7 @@ def run_sweep(
         if todo and sequential:
             _run_sequential(todo, task, version, handle)
         elif todo:
-            _run_dask(todo, task, version, handle, client, retries, stall_timeout)
+            _run_dask(todo, task, version, handle, client, retries, stall_timeout, max_batch)
 
     band_files = None
     if bands is not None:
@@ -304,8 +352,3 @@ def run_sweep(
     if csv:
         out.paths["csv"] = tables.write_csv(out.table, results / "results.csv")
     return out
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if isinstance(exc, FuzzyHdcError) else f"{type(exc).__name__}: {text}"

@@ -64,6 +64,16 @@ def kill_once(scenario, bands, version):
     return run_task(scenario, bands, version)
 
 
+def worker_settings(dask_worker):
+    """What LOCAL_CLUSTER_CONFIG sets, as a worker sees it."""
+    return (
+        dask.config.get("distributed.worker.profile.enabled"),
+        dask.config.get("distributed.admin.tick.interval"),
+        "profile" in dask_worker.periodic_callbacks,
+        dask_worker.periodic_callbacks["tick"].callback_time,
+    )
+
+
 @pytest.fixture(scope="module")
 def client():
     with dask_client(workers=2, models=["dry_friction"]) as c:
@@ -100,6 +110,12 @@ def test_one_scenario_per_task_or_small_batches_give_the_same_table(
     res = run_sweep(spec.parse(SWEEP), tmp_path, client=client, progress=False, max_batch=max_batch)
     assert len(res.computed) == 60 and not res.lost and res.store.writes == 60
     assert same_table(res.table, sequential.table)
+
+
+def test_the_local_clusters_workers_run_without_the_statistical_profiler(client):
+    """LOCAL_CLUSTER_CONFIG reaches the worker processes (through their nannies)."""
+
+    assert list(client.run(worker_settings).values()) == [(False, "1s", False, 1000.0)] * 2
 
 
 def test_a_study_spec_with_extension_runs_gives_the_sequential_table_on_the_cluster(
@@ -219,6 +235,7 @@ def test_a_scenario_that_kills_every_worker_it_runs_on_is_lost_alone(tmp_path):
     )
     assert batch_sizes(8, 1)[0] == 4
     sw.scenarios[1]["label"] = KILL_ALWAYS  # the second of the first batch
+    pids = []
     with (
         dask.config.set(
             {
@@ -228,7 +245,13 @@ def test_a_scenario_that_kills_every_worker_it_runs_on_is_lost_alone(tmp_path):
         ),
         dask_client(workers=1, models=["dry_friction"]) as own,
     ):
+        pids.append(own.run(os.getpid))
         res = run_sweep(sw, tmp_path, client=own, progress=False, task=kill_once)
+        own.wait_for_workers(1, timeout=60)
+        pids.append(own.run(os.getpid))
+        # the worker restarted by its nanny has the sweep's settings too
+        assert list(own.run(worker_settings).values()) == [(False, "1s", False, 1000.0)]
+    assert pids[0] != pids[1]
     rows = res.table.to_pylist()
     assert rows[1]["status"] == "lost" and "KilledWorker" in rows[1]["error"]
     assert [r["status"] for i, r in enumerate(rows) if i != 1] == ["ok"] * 7

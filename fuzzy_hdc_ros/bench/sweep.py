@@ -6,13 +6,19 @@ starts everywhere (in this process by one warm-up scenario, on the workers by th
 worker plugin), and the cluster's start-up is a row of its own.
 
 The machine is shared, and what else runs on it changes within seconds. So the 200
-scenarios run in 4 blocks of 50, and each block runs three ways one after the other: in
+scenarios run in 4 blocks of 50, and each block runs four ways one after the other: in
 this process (``run_sweep(..., sequential=True)``), on the cluster (``run_sweep(...,
-client=...)``), and in a pool of 2 plain processes (``ProcessPoolExecutor.map`` of the
+client=...)``, scenarios batched), on the cluster with one scenario per task
+(``max_batch=1``), and in a pool of 2 plain processes (``ProcessPoolExecutor.map`` of the
 scenario function, results returned, no store): the machine's own ceiling for two processes
 at that moment. Ratios are of the summed times. The overhead per scenario: the cluster's
 wall time for 200 near-empty scenarios (t_end = 0: the stepper is built, nothing is
-integrated, the result is stored), divided by 200, beside the same in this process.
+integrated, the result is stored), divided by 200, batched and one per task, beside the
+same in this process. Then the CPU time the idle cluster's processes (this one, with the
+scheduler, and the workers) take per second of doing nothing, over 3 s. Last, the same
+two measures (one scenario per task) on a second local cluster with Dask's default
+settings instead of the sweep's (``LOCAL_CLUSTER_CONFIG``): the cluster as it was before
+either change.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from fuzzy_hdc_ros.offline.sweep.table import same_table
 
 WORKERS = 2
 BLOCKS = 4
+IDLE_S = 3.0
 #: 5 rules x 5 eps x 8 delta = 200 runs of the paper's experiment to T = 15 s at
 #: dt = 1e-4 s: 150 000 steps each at K = 11
 SWEEP = {
@@ -64,6 +71,25 @@ def _sweep(sweep, root: Path, name: str, **kw) -> tuple[float, object]:
     return elapsed, res
 
 
+def _cpu_seconds(processes) -> float:
+    total = 0.0
+    for p in processes:
+        t = p.cpu_times()
+        total += t.user + t.system
+    return total
+
+
+def _idle_cpu(client) -> float:
+    """CPU seconds per second that this process and the cluster's workers take idle."""
+    import psutil
+
+    procs = [psutil.Process(), *(psutil.Process(pid) for pid in client.run(os.getpid).values())]
+    time.sleep(0.5)
+    c, t = _cpu_seconds(procs), time.perf_counter()
+    time.sleep(IDLE_S)
+    return (_cpu_seconds(procs) - c) / (time.perf_counter() - t)
+
+
 def run() -> list[dict]:
     load0 = os.getloadavg()[0]
     work = spec.parse(SWEEP, "bench")
@@ -79,7 +105,7 @@ def run() -> list[dict]:
         for i in range(0, n, size)
     ]
     _warm()
-    t_seq = t_dask = t_pool = 0.0
+    t_seq = t_dask = t_single = t_pool = 0.0
     same = True
     with (
         tempfile.TemporaryDirectory(prefix="fuzzy_hdc_sweep_bench_") as tmp,
@@ -96,11 +122,19 @@ def run() -> list[dict]:
                 dt, par = _sweep(block, root, f"dask{i}", client=client)
                 t_dask += dt
                 same = same and same_table(seq.table, par.table)
+                dt, one = _sweep(block, root, f"single{i}", client=client, max_batch=1)
+                t_single += dt
+                same = same and same_table(seq.table, one.table)
                 t = time.perf_counter()
                 list(pool.map(run_one, block.scenarios))
                 t_pool += time.perf_counter() - t
             t_seq_empty, _ = _sweep(empty, root, "seq_empty", sequential=True)
             t_dask_empty, _ = _sweep(empty, root, "dask_empty", client=client)
+            t_single_empty, _ = _sweep(empty, root, "single_empty", client=client, max_batch=1)
+            idle = _idle_cpu(client)
+        with dask_client(workers=WORKERS, models=["dry_friction"], local_config={}) as client:
+            t_plain_empty, _ = _sweep(empty, root, "plain_empty", client=client, max_batch=1)
+            idle_plain = _idle_cpu(client)
     load1 = os.getloadavg()[0]
     rate_seq, rate_dask = n / t_seq, n / t_dask
     return [
@@ -116,13 +150,19 @@ def run() -> list[dict]:
             "ratio": f"{rate_dask / rate_seq:.2f} x sequential (target 1.7)",
         },
         {
+            "benchmark": f"same, local cluster, {WORKERS} workers, one scenario per task",
+            "value": round(n / t_single, 2),
+            "unit": "scenarios/s",
+            "ratio": f"{t_seq / t_single:.2f} x sequential",
+        },
+        {
             "benchmark": f"same scenarios in {WORKERS} plain processes (no Dask, no store)",
             "value": round(n / t_pool, 2),
             "unit": "scenarios/s",
             "ratio": f"{t_seq / t_pool:.2f} x sequential: the machine's ceiling meanwhile",
         },
         {
-            "benchmark": "tables of the two runs equal (wall time aside)",
+            "benchmark": "tables of the cluster runs equal the sequential one (wall time aside)",
             "value": "yes" if same else "NO",
         },
         {
@@ -135,6 +175,26 @@ def run() -> list[dict]:
             "value": round(1e3 * t_dask_empty / n_empty, 2),
             "unit": "ms",
             "ratio": f"in-process: {1e3 * t_seq_empty / n_empty:.2f} ms (target < 10 ms)",
+        },
+        {
+            "benchmark": "same, one scenario per task",
+            "value": round(1e3 * t_single_empty / n_empty, 2),
+            "unit": "ms",
+        },
+        {
+            "benchmark": f"idle cluster's CPU time (this process and {WORKERS} workers)",
+            "value": round(1e3 * idle, 1),
+            "unit": "ms/s",
+        },
+        {
+            "benchmark": "Dask's default settings: near-empty scenario, one per task",
+            "value": round(1e3 * t_plain_empty / n_empty, 2),
+            "unit": "ms",
+        },
+        {
+            "benchmark": "Dask's default settings: idle cluster's CPU time",
+            "value": round(1e3 * idle_plain, 1),
+            "unit": "ms/s",
         },
         {
             "benchmark": f"machine load (1-min load average, {os.cpu_count()} cores), start / end",

@@ -120,9 +120,12 @@ def dask_client(
     workers: int | None = None,
     numba_cache_dir: str | None = None,
     models: list[str] | None = None,
+    local_config: Mapping[str, Any] | None = None,
 ) -> Iterator[Any]:
     """A ``distributed.Client``: on the cluster at ``scheduler`` (tcp://HOST:PORT), or on a
-    new LocalCluster on loopback with ``workers`` processes of one thread each."""
+    new LocalCluster on loopback with ``workers`` processes of one thread each and the Dask
+    settings ``local_config`` (default :data:`LOCAL_CLUSTER_CONFIG`; set in this process
+    too, until the cluster is closed)."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -134,18 +137,21 @@ def dask_client(
             else:
                 n = workers or default_workers()
                 env = {"NUMBA_CACHE_DIR": numba_cache_dir} if numba_cache_dir else {}
-                with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies keep a copy
-                    cluster = stack.enter_context(
-                        LocalCluster(
-                            n_workers=n,
-                            threads_per_worker=1,
-                            processes=True,
-                            host="127.0.0.1",
-                            dashboard_address=None,
-                            silence_logs=logging.CRITICAL,
-                            env=env,
-                        )
+                config = LOCAL_CLUSTER_CONFIG if local_config is None else local_config
+                # for as long as the cluster runs: a nanny restarts its worker with the
+                # settings of this process at that moment
+                stack.enter_context(dask.config.set(config))
+                cluster = stack.enter_context(
+                    LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        dashboard_address=None,
+                        silence_logs=logging.CRITICAL,
+                        env=env,
                     )
+                )
                 client = stack.enter_context(Client(cluster, timeout=CONNECT_TIMEOUT))
                 client.wait_for_workers(n, timeout=CONNECT_TIMEOUT)
             client.register_plugin(

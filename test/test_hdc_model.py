@@ -329,6 +329,9 @@ def test_bad_parameters_rejected(values):
 def test_unknown_parameter_and_bad_initial_state():
     with pytest.raises(InvalidInputError, match="unknown hdc parameter"):
         MODEL.make_params({"stroke_length": 0.3})
+    with pytest.raises(InvalidInputError) as info:  # a misspelling names the field meant
+        MODEL.make_params({"viscos_friction": 175.0, "zzz": 1.0})
+    assert "'viscos_friction' (did you mean 'viscous_friction'?), 'zzz';" in str(info.value)
     p = HdcParams()
     check_initial(p, default_initial(p))
     for bad in ({"position": -0.001}, {"position": (0.1, 0.15, 0.2, 0.21)},

@@ -22,7 +22,7 @@ import yaml
 
 from fuzzy_hdc_ros.device.control_spec import device_specs
 from fuzzy_hdc_ros.device.spec import ROS_OWNED, node_specs
-from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.errors import InvalidInputError, unknown_names
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.models.base import ModelSpec
 
@@ -178,8 +178,9 @@ def split_parameters(
         else:
             unknown.append(key)
     if unknown:
+        every = fields | set(initial_keys) | other_keys
         raise InvalidInputError(
-            f"{source}: unknown {model_name} parameter(s) {', '.join(sorted(unknown))}; known: "
-            + ", ".join(sorted(fields | set(initial_keys) | other_keys))
+            f"{source}: unknown {model_name} parameter(s) {unknown_names(unknown, every)}; "
+            "known: " + ", ".join(sorted(every))
         )
     return ParamsFile(node, model_name, params, initial, other)

@@ -29,7 +29,7 @@ from fuzzy_hdc_ros.device.control_spec import controller_specs
 from fuzzy_hdc_ros.device.health import OK, WARN, Health
 from fuzzy_hdc_ros.device.settings import Change
 from fuzzy_hdc_ros.device.spec import RESTART
-from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.errors import InvalidInputError, unknown_names
 from fuzzy_hdc_ros.interface import topics, wire
 
 Emit = Callable[[int, Sequence[str], list[bytes]], None]
@@ -47,7 +47,7 @@ def build(values: Mapping[str, Any]) -> tuple[dict[str, Any], LoopSettings]:
     known = {s.name for s in specs}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise InvalidInputError(f"unknown parameter(s) {unknown}")
+        raise InvalidInputError(f"unknown parameter(s) {unknown_names(unknown, known)}")
     vals = {s.name: s.check(values.get(s.name, s.default)) for s in specs}
     if vals["min_setpoint"] > vals["max_setpoint"]:
         raise InvalidInputError(

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from fuzzy_hdc_ros.device import config as configs
-from fuzzy_hdc_ros.device.spec import LIVE, RESET, all_specs, closest_hint
-from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.device.spec import LIVE, RESET, all_specs
+from fuzzy_hdc_ros.errors import InvalidInputError, closest_hint
 from fuzzy_hdc_ros.models.base import ModelSpec
 
 

@@ -11,7 +11,6 @@ is checked against it. ``apply`` is one of
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import importlib
 import math
 import sys
@@ -34,12 +33,6 @@ MAX_ALPHA_LEVELS = 101
 #: default command timeout (s): half a period longer than the 1 Hz at which ``ros2 topic
 #: pub`` republishes by default, so that a command repeated at 1 Hz or faster never lapses
 COMMAND_TIMEOUT = 1.5
-
-
-def closest_hint(name: str, known: Any) -> str:
-    """`` (did you mean 'x'?)`` for the known name closest to ``name`` (difflib), or ''."""
-    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return f" (did you mean {match[0]!r}?)" if match else ""
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.errors import InvalidInputError, unknown_names
 from fuzzy_hdc_ros.models.params import Samples, param
 from fuzzy_hdc_ros.models.signatures import no_input_dynamics
 
@@ -107,7 +107,7 @@ class ModelSpec:
         unknown = sorted(set(values) - known)
         if unknown:
             raise InvalidInputError(
-                f"unknown {self.name} parameter(s): {', '.join(unknown)}; known: "
+                f"unknown {self.name} parameter(s): {unknown_names(unknown, known)}; known: "
                 + ", ".join(sorted(known))
             )
         try:

@@ -22,8 +22,8 @@ from rclpy.subscription import Subscription
 
 from fuzzy_hdc_ros.device import config as configs
 from fuzzy_hdc_ros.device.outputs import input_channels, output_channels
-from fuzzy_hdc_ros.device.spec import ROS_OWNED, all_specs, closest_hint
-from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.device.spec import ROS_OWNED, all_specs
+from fuzzy_hdc_ros.errors import InvalidInputError, closest_hint
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.node import qos
 from fuzzy_hdc_ros.node.params import declare_all, declare_model_choice, value_of

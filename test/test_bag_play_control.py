@@ -217,6 +217,18 @@ def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path)
     assert clock == sorted(clock) and clock[-1] > T0 + 10 * MS
 
 
+def _quiet(executor, got: list, quiet: float = 0.5, limit: float = 20.0) -> bool:
+    """Spin until no message has arrived for ``quiet`` seconds (at most ``limit`` s): a
+    loaded machine delivers what was in flight late."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        n = len(got)
+        spin_until(executor, lambda n=n: len(got) > n, limit=quiet)
+        if len(got) == n:
+            return True
+    return False
+
+
 def test_pause_stops_publishing_until_resume(tmp_path: Path):
     from std_msgs.msg import Float64
 
@@ -233,7 +245,7 @@ def test_pause_stops_publishing_until_resume(tmp_path: Path):
             call("resume")
             assert spin_until(executor, lambda: len(got) >= 10)
             call("pause")
-            spin_until(executor, lambda: False, limit=0.3)  # what was in flight arrives
+            assert _quiet(executor, got)  # what was in flight has arrived
             held = len(got)
             spin_until(executor, lambda: False, limit=1.0)
             assert len(got) == held < n  # paused for 1 s: nothing more

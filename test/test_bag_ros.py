@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -114,6 +115,23 @@ def test_record_then_play_round_trip(graph, tmp_path: Path):
     assert list(got_alpha[0].data) == [0.0, 0.5, 1.0]
 
 
+def _line_starting(stream, prefix: str, limit: float) -> str | None:
+    """The first line of ``stream`` (a pipe) starting with ``prefix``, read for at most
+    ``limit`` seconds (None at the end of the stream or the limit)."""
+    done: list[str] = []
+
+    def read() -> None:
+        for line in stream:
+            if line.startswith(prefix):
+                done.append(line)
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(limit)
+    return done[0] if done else None
+
+
 def test_record_sigterm_finalizes(graph, tmp_path: Path):
     _ctx, _node, _executor, domain = graph
     bag = tmp_path / "term.mcap"
@@ -123,7 +141,8 @@ def test_record_sigterm_finalizes(graph, tmp_path: Path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.0)
+    first = _line_starting(rec.stderr, "Recording to", limit=60.0)  # its handlers are set
+    assert first is not None, "record did not start"
     rec.send_signal(signal.SIGTERM)
     _, err = rec.communicate(timeout=30)
     assert rec.returncode == 0, err

@@ -1,18 +1,28 @@
 """The first start without a JIT cache says that it compiles and how long it took; a start
-with the cache says nothing and compiles nothing. ``fuzzy-hdc warmup`` fills the cache."""
+with the cache says nothing and compiles nothing. ``fuzzy-hdc warmup`` fills the cache: after
+it, neither ``hdc_node`` (each model, gH and extension, both methods, several rules) nor
+``fuzzy-hdc simulate`` compiles anything (numba's compile event, seen by
+``test/jit_probe.py``), and the node imports no scipy.linalg, matplotlib or dask."""
 
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
+import jit_probe
 import pytest
+from bag_helpers import probe_graph, ros_env, spin_until
 
 from fuzzy_hdc_ros.offline import warmup
 from fuzzy_hdc_ros.solver import numba_internals
+
+PROBE = str(Path(jit_probe.__file__).resolve())
+CLI = "import sys; from fuzzy_hdc_ros.cli.main import main; sys.exit(main())"
 
 
 def _notice(monkeypatch, state, seconds: float) -> list[str]:
@@ -64,25 +74,119 @@ def test_kernel_cached_reads_numbas_cache(tmp_path):
     assert warm.stdout.startswith("(True, "), warm.stdout + warm.stderr
 
 
+def test_the_probe_sees_a_compile_and_not_a_cache_load(tmp_path):
+    """The control of the checks below: the probe reports a function numba compiles, and
+    not the same function loaded from the cache by the next process."""
+    src = tmp_path / "jitted.py"
+    src.write_text("from numba import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n")
+    code = "import sys, jitted; sys.exit(0 if jitted.twice(2) == 4 else 1)"
+    (tmp_path / "run.py").write_text(code)
+    env = _env(tmp_path / "cache") | {"PYTHONPATH": str(tmp_path)}
+    cmd = [sys.executable, PROBE, "run"]
+    runs = [
+        subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+        for _ in range(2)
+    ]
+    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr + runs[1].stderr
+    assert jit_probe.report(runs[0].stderr)["compiled"] == ["jitted.twice"]
+    assert jit_probe.report(runs[1].stderr)["compiled"] == []
+
+
+@pytest.fixture(scope="module")
+def warm_cache(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    """A fresh NUMBA_CACHE_DIR filled by ``fuzzy-hdc warmup``, and that run."""
+    cache = tmp_path_factory.mktemp("jit")
+    run = subprocess.run([sys.executable, "-c", CLI, "warmup"], env=_env(cache),
+                         capture_output=True, text=True, timeout=1100)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    return cache, run
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(1200)
-def test_warmup_compiles_once_and_says_so(tmp_path):
-    cli = "import sys; from fuzzy_hdc_ros.cli.main import main; sys.exit(main())"
-    first = subprocess.run([sys.executable, "-c", cli, "warmup"], env=_env(tmp_path),
-                           capture_output=True, text=True, timeout=1100)  # fmt: skip
-    assert first.returncode == 0, first.stderr
+def test_warmup_compiles_once_and_says_so(warm_cache, tmp_path):
+    cache, first = warm_cache
     said = first.stderr.splitlines()
     assert any("compiling the numba kernels" in ln for ln in said), first.stderr
     assert any("numba kernels ready after" in ln for ln in said), first.stderr
-    env = _env(tmp_path) | {"NUMBA_DEBUG_CACHE": "1"}
-    out = tmp_path / "run.csv"
-    again = subprocess.run(
-        [sys.executable, "-c", cli, "simulate", "--t-end", "0.01", "-K", "3", "-o", str(out), "-q"],
-        env=env, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert again.returncode == 0, again.stderr
-    assert "compiling" not in again.stderr and "ready after" not in again.stderr
-    assert "[cache] data saved" not in again.stdout + again.stderr
+    env = _env(cache) | {"NUMBA_DEBUG_CACHE": "1"}
+    for extra in ([], ["--solution", "extension", "--samples", "4", "--model", "hdc"]):
+        out = tmp_path / "run.csv"
+        again = subprocess.run(
+            [sys.executable, PROBE, "fuzzy_hdc_ros.cli.main", "simulate", "--t-end", "0.01",
+             "-K", "3", "-o", str(out), "-q", *extra],
+            env=env, capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+        assert again.returncode == 0, again.stderr
+        assert "compiling" not in again.stderr and "ready after" not in again.stderr
+        assert "[cache] data saved" not in again.stdout + again.stderr
+        assert jit_probe.report(again.stderr)["compiled"] == [], extra
+
+
+#: node configurations a start can take: both models, gH and the extension method, both
+#: integrators, built-in rules with and without the kernel's probes
+NODE_STARTS = [
+    {},
+    {"model": "dry_friction", "method": "semi-implicit", "choice": "linear_width"},
+    {"model": "hdc", "method": "semi-implicit", "choice": "friction"},
+    {"model": "hdc", "solution": "extension", "extension_samples": "4"},
+    {"model": "dry_friction", "solution": "extension", "extension_samples": "4"},
+]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1200)
+@pytest.mark.parametrize("params", NODE_STARTS, ids=lambda p: ",".join(p.values()) or "defaults")
+def test_node_start_after_warmup_compiles_nothing(warm_cache, params):
+    """``hdc_node`` run to its first state and stopped: no function compiled (everything
+    came from the cache ``fuzzy-hdc warmup`` filled), and, for the gH method, neither
+    scipy.linalg nor a plotting or sweep package imported."""
+    from std_msgs.msg import Float64MultiArray
+
+    cache, _ = warm_cache
+    domain = random.randint(1, 200)
+    env = ros_env(domain) | {"NUMBA_CACHE_DIR": str(cache)}
+    env = {k: v for k, v in env.items() if not k.startswith("NUMBA_") or k == "NUMBA_CACHE_DIR"}
+    sets = [a for k, v in params.items() for a in ("-p", f"{k}:={v}")]
+    cmd = [sys.executable, PROBE, "fuzzy_hdc_ros.node.main", "--ros-args", "-r", "__ns:=/fs",
+           *sets]  # fmt: skip
+    with probe_graph(domain) as (probe, executor):
+        got: list = []
+        probe.create_subscription(Float64MultiArray, "/fs/position", got.append, 10)
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True)  # fmt: skip
+        try:
+            started = spin_until(executor, lambda: bool(got) or proc.poll() is not None, 300)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=120)
+    assert started and got, err
+    assert proc.returncode == 0, err
+    probed = jit_probe.report(err)
+    assert probed["compiled"] == [], err
+    if params.get("solution") != "extension":  # its Sobol design needs scipy.stats
+        assert probed["modules"] == [], probed["modules"]
+
+
+def test_load_target_hides_scipy_linalg_only_while_numba_imports():
+    """numba's arraymath imported without scipy.linalg; scipy.linalg imports afterwards,
+    and a jitted np.dot (BLAS through scipy) still works."""
+    if not numba_internals.ENABLED:
+        pytest.skip("numba version not checked by numba_internals: nothing is hidden")
+    code = (
+        "import sys\n"
+        "from fuzzy_hdc_ros.solver import numba_internals as ni\n"
+        "did = ni.load_target()\n"
+        "before = 'scipy.linalg' in sys.modules\n"
+        "import numpy as np, numba, scipy.linalg\n"
+        "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "print(did, before, dot(np.ones(3), np.arange(3.0)), ni.load_target())\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=300)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["True", "False", "3.0", "False"], run.stdout + run.stderr
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -2,7 +2,10 @@
 ``fuzzy-hdc simulate``, with an empty JIT cache (a fresh ``NUMBA_CACHE_DIR``), after
 ``fuzzy-hdc warmup`` filled that cache (what a start after ``pip install .`` or ``colcon
 build`` loads: the kernels those builds compile into the installed ``__pycache__``), and
-the warm-up itself.
+the warm-up itself. The warm node start is run :data:`WARM_RUNS` times (medians: one start
+varies a lot on a shared machine); the node process's CPU time to its first state is less
+sensitive to other load than the wall clock, and the load average is printed with them.
+Target: <= 2 s from process start to the first state after the warm-up.
 
 ``python -m fuzzy_hdc_ros.bench start``.
 """
@@ -12,6 +15,7 @@ from __future__ import annotations
 import os
 import random
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -21,6 +25,8 @@ from typing import Any
 
 #: bound of one start (s): a cold start on a loaded 2-core machine took up to 80 s
 LIMIT = 300.0
+#: warm node starts per run (medians are reported)
+WARM_RUNS = 5
 SIMULATE = ["simulate", "-K", "11", "--dt", "1e-5", "--t-end", "0.01", "-q"]
 
 
@@ -91,18 +97,28 @@ def run() -> list[dict]:
     def row(name: str, value: float) -> None:
         rows.append({"benchmark": name, "value": round(value, 2), "unit": "s"})
 
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_jit_") as tmp:
         node_cold = node_first_state(_env(str(Path(tmp) / "node")))
         sim_cold = _cli(SIMULATE, _env(str(Path(tmp) / "sim")))
         warm_env = _env(str(Path(tmp) / "warm"))
         warmup = _cli(["warmup"], warm_env)
-        node_warm = node_first_state(warm_env)
+        node_warm = [node_first_state(warm_env) for _ in range(WARM_RUNS)]
         sim_warm = _cli(SIMULATE, warm_env)
+    wall = [w for w, _ in node_warm]
+    cpu = [c for _, c in node_warm]
+    n = len(node_warm)
     row("hdc_node start to first state, empty JIT cache", node_cold[0])
-    row("hdc_node start to first state, after fuzzy-hdc warmup (= after install)", node_warm[0])
+    row(f"hdc_node start to first state, after fuzzy-hdc warmup (= after install), median of {n}"
+        " (target 2 s)", statistics.median(wall))  # fmt: skip
+    row("  the same, fastest of them", min(wall))
     row("  the same, CPU time of the node process: empty cache", node_cold[1])
-    row("  the same, CPU time of the node process: after warmup", node_warm[1])
+    row(f"  the same, CPU time of the node process: after warmup, median of {n}",
+        statistics.median(cpu))  # fmt: skip
     row("fuzzy-hdc simulate (dry_friction, K=11, 1000 steps), empty JIT cache", sim_cold)
     row("fuzzy-hdc simulate, after fuzzy-hdc warmup", sim_warm)
     row("fuzzy-hdc warmup, empty JIT cache", warmup)
+    for when, load in (("start", load0), ("end", os.getloadavg()[0])):
+        rows.append({"benchmark": f"load average (1 min) at the {when} of the section",
+                     "value": round(load, 2), "unit": ""})  # fmt: skip
     return rows

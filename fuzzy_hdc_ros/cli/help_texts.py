@@ -154,9 +154,10 @@ COMMANDS: dict[str, Help] = {
     "warmup": Help(
         "compile the numba kernels into the JIT cache (once after pip install)",
         "Compile every numba kernel that hdc_node and fuzzy-hdc use into numba's on-disk "
-        "cache (next to the installed sources, or NUMBA_CACHE_DIR), so that the next start "
-        "takes about a second instead of compiling first. colcon build and pip install . "
-        "do this already when numba is importable while the package is built.",
+        "cache (next to the installed sources, or NUMBA_CACHE_DIR), and the package's Python "
+        "bytecode into its __pycache__ (also under PYTHONDONTWRITEBYTECODE), so that the next "
+        "start loads them instead of compiling first. colcon build and pip install . do this "
+        "already when numba is importable while the package is built.",
         ("fuzzy-hdc warmup", "NUMBA_CACHE_DIR=/tmp/jit fuzzy-hdc warmup"),
     ),
     "help": Help(

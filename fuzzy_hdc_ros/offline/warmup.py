@@ -7,10 +7,13 @@ the sources, or ``NUMBA_CACHE_DIR``); ``fuzzy-hdc warmup`` and the package build
 (``setup.py``'s ``build_py``, which colcon and ``pip install .`` run) call it, so a start after
 them loads everything from the cache. :func:`prepare` is what the entry points call first:
 it sets ``AMENT_PREFIX_PATH`` when unset and, when there is no cache yet, logs that it is
-compiling and how long that took.
+compiling and how long that took. With a valid cache it only imports the solver (the
+compiled functions load as their modules import; a model's load when it is first used), so
+a start pays for the model it runs and nothing else.
 
 ``python -m fuzzy_hdc_ros.offline.warmup`` is :func:`load` for the build (no ROS needed;
-the bag part is skipped when mcap or PyYAML are not importable).
+the bag part is skipped when mcap or PyYAML are not importable); it and ``fuzzy-hdc
+warmup`` also byte-compile the package (:func:`compile_bytecode`).
 """
 
 from __future__ import annotations
@@ -33,28 +36,48 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def load(bag: bool = True) -> list[str]:
-    """Run every compiled path once (both models, both input paths, a signal, the bag
-    framing when ``bag``); returns what was run."""
+def load(bag: bool = True, bytecode: bool = False) -> list[str]:
+    """Run every compiled path once (both models, each with both solutions, the held inputs
+    of a node tick and the signals of the CLI, a profile evaluated in Python, the bag
+    framing when ``bag``), and with ``bytecode`` the package byte-compiled (see
+    :func:`compile_bytecode`); returns what was done. One kernel signature serves every
+    method, choice rule and fallback (they are run-time codes), so one run per model and
+    solution compiles all of them."""
     import numpy as np
 
     from fuzzy_hdc_ros.models import registry
     from fuzzy_hdc_ros.solver import signals
-    from fuzzy_hdc_ros.solver.factory import make_stepper
+    from fuzzy_hdc_ros.solver.factory import SOLUTIONS, make_stepper
 
     done = []
     for name in registry.names():
-        stepper = make_stepper(name, 3)
-        n_in = len(stepper.model.inputs)
-        stepper.advance_held(2, np.zeros(n_in))  # the node's tick (compiled entry point)
-        stepper.advance(2, [signals.parse("sine:1,1")] * n_in)  # the CLI's signals
+        for solution in SOLUTIONS:
+            extension = {"samples": 2, "threads": 1} if solution == "extension" else {}
+            stepper = make_stepper(name, 3, solution=solution, **extension)
+            n_in = len(stepper.model.inputs)
+            stepper.advance_held(2, np.zeros(n_in))  # the node's tick (compiled entry point)
+            stepper.advance(2, [signals.parse("sine:1,1")] * n_in)  # the CLI's signals
         done.append(f"model {name}")
     signals.parse("sine:1,1")(0.0)  # fuzzy-hdc command evaluates profiles in Python
     done.append("input profiles")
     if bag:
         _bag()
         done.append("bag framing")
+    if bytecode and compile_bytecode():
+        done.append("bytecode")
     return done
+
+
+def compile_bytecode() -> bool:
+    """Byte-compile the package into its ``__pycache__`` (only the files whose ``.pyc`` is
+    missing or out of date); False when that is not writable. Python reads these even with
+    ``PYTHONDONTWRITEBYTECODE=1`` (which only stops it writing them, and stops setuptools'
+    ``install_lib`` from compiling): without them every start compiles each module it
+    imports from source. ``pip install`` compiles them itself."""
+    import compileall
+
+    package = Path(__file__).resolve().parents[1]
+    return bool(compileall.compile_dir(package, quiet=2))
 
 
 def _bag() -> None:
@@ -71,12 +94,16 @@ def _bag() -> None:
 
 
 @contextlib.contextmanager
-def compile_notice(prog: str, log: Callable[[str], None] = _stderr) -> Iterator[None]:
-    """Log before and after the block when it compiles kernels (no usable JIT cache).
+def compile_notice(
+    prog: str, log: Callable[[str], None] = _stderr
+) -> Iterator[tuple[bool, str] | None]:
+    """Log before and after the block when it compiles kernels (no usable JIT cache); the
+    block gets the cache state.
 
     Whether the cache is there comes from
-    :func:`fuzzy_hdc_ros.solver.numba_internals.kernel_cached`;
-    when that cannot tell, a line is logged after :data:`NOTICE_AFTER` s of silence instead.
+    :func:`fuzzy_hdc_ros.solver.numba_internals.kernel_cached` (``(cached, cache_dir)``, or
+    None when it cannot tell); then a line is logged after :data:`NOTICE_AFTER` s of
+    silence instead.
     """
     from fuzzy_hdc_ros.solver.numba_internals import kernel_cached
 
@@ -99,7 +126,7 @@ def compile_notice(prog: str, log: Callable[[str], None] = _stderr) -> Iterator[
         timer.daemon = True
         timer.start()
     try:
-        yield
+        yield state
     finally:
         if timer is not None:
             timer.cancel()
@@ -137,9 +164,11 @@ def prepare(
     interrupt_code: int | None = None,
 ) -> None:
     """First call of an entry point: ``AMENT_PREFIX_PATH`` (see
-    :func:`fuzzy_hdc_ros.resources.default_ament_prefix`), then every kernel loaded or
-    compiled under :func:`compile_notice`. With ``interrupt_code``, SIGINT or SIGTERM
-    meanwhile end the process with that code (the node's 0, the CLI's 130)."""
+    :func:`fuzzy_hdc_ros.resources.default_ament_prefix`), then under
+    :func:`compile_notice` the solver imported (the kernel cache is valid: see
+    :func:`import_solver`) or every kernel compiled (:func:`load`). With ``interrupt_code``,
+    SIGINT or SIGTERM meanwhile end the process with that code (the node's 0, the CLI's
+    130)."""
     from fuzzy_hdc_ros.resources import default_ament_prefix
 
     default_ament_prefix()
@@ -148,8 +177,23 @@ def prepare(
         if interrupt_code is not None
         else contextlib.nullcontext()
     )
-    with guard, compile_notice(prog, log):
-        load(bag=bag)
+    with guard:
+        from fuzzy_hdc_ros.solver.numba_internals import load_target
+
+        load_target()  # numba without scipy.linalg (see there)
+        with compile_notice(prog, log) as state:
+            if state is not None and state[0]:
+                import_solver()
+            else:
+                load(bag=bag)
+
+
+def import_solver() -> None:
+    """Import the solver: the kernel, the choice rules, the signals and the model hooks'
+    signatures load from numba's cache as they import (explicit signatures; a function
+    whose entry is missing or stale compiles there). The models load when first used
+    (:func:`fuzzy_hdc_ros.models.registry.get`): a start loads the one it runs."""
+    import fuzzy_hdc_ros.solver.factory  # noqa: F401
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -161,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         bag = True
     except ImportError:
         bag = False
-    done = load(bag=bag)
+    done = load(bag=bag, bytecode=True)
     print(f"fuzzy_hdc_ros warmup: {', '.join(done)} in {time.monotonic() - t0:.1f} s")
     return 0
 

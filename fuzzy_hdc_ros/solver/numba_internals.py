@@ -17,13 +17,17 @@ Both are used only for the numba versions in :data:`CHECKED` (the equality tests
 With ``NUMBA_DISABLE_JIT=1`` the kernel is plain Python and neither applies.
 
 A third, :func:`kernel_cached`, reads numba's cache index before the kernel is imported (so
-that a first start can say it is compiling): under the same conditions, else None.
+that a first start can say it is compiling): under the same conditions, else None. A fourth,
+:func:`load_target`, imports numba's array implementations with ``scipy.linalg`` hidden, so
+that a start does not import scipy.linalg for nothing (the entry points call it first).
 What the fast paths gain is measured by ``python -m fuzzy_hdc_ros.bench hdc`` (docs/NODE.md).
 """
 
 from __future__ import annotations
 
+import importlib.abc
 import os
+import sys
 import types as pytypes
 from pathlib import Path
 from typing import Any
@@ -170,3 +174,38 @@ def kernel_cached() -> tuple[bool, str] | None:
         return any(key[1] == magic for key in index), str(cache.cache_path)
     except Exception:  # an internal that moved: the public fallback
         return None
+
+
+class _Hidden(importlib.abc.MetaPathFinder):
+    """While on ``sys.meta_path``: the named packages and their submodules do not import."""
+
+    def __init__(self, *names: str) -> None:
+        self.names = names
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> None:
+        if any(fullname == n or fullname.startswith(n + ".") for n in self.names):
+            raise ModuleNotFoundError(f"{fullname} hidden while numba loads", name=fullname)
+
+
+def load_target() -> bool:
+    """Import ``numba.np.arraymath`` (what numba's first compile or cache load imports) with
+    ``scipy.linalg`` hidden; returns whether it did (only when the internals are
+    :data:`ENABLED` and neither module is imported yet).
+
+    numba 0.68's arraymath imports ``scipy.linalg.cython_blas`` at import only to set
+    ``_HAVE_BLAS``, which picks numba's ``np.correlate``/``np.convolve`` implementation (a
+    BLAS dot or a loop). Importing ``scipy.linalg`` (and through it ``numpy.f2py``,
+    ``numpy.testing``, ``pydoc``...) is the largest part of a warm start's import time, for
+    functions no kernel here uses. Everything else in numba calls ``ensure_blas`` lazily and
+    imports scipy.linalg then, as without this. Call it first thing in a process, before
+    other threads import (the hiding is process-wide while it lasts).
+    """
+    if not ENABLED or "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return False
+    hidden = _Hidden("scipy.linalg")
+    sys.meta_path.insert(0, hidden)
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        sys.meta_path.remove(hidden)
+    return True

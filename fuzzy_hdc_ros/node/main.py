@@ -4,12 +4,14 @@ SIGINT and SIGTERM stop the executor, finalize the bag and exit 0; an invalid st
 configuration (a bad argument, params file, remap, parameter value, or a model that does
 not run) prints one line ``hdc_node: error: <reason>`` and exits 2. The numba kernels are
 loaded (compiled, with a notice, when there is no JIT cache yet) once the arguments are
-accepted, so a bad argument fails at once.
+accepted, so a bad argument fails at once. The start runs without garbage collections (see
+:func:`_started`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import sys
 import tempfile
@@ -72,10 +74,11 @@ def run(
     args: Sequence[str] | None = None,
     stop: threading.Event | None = None,
     prepare: Callable[[], None] | None = None,
+    started: Callable[[], None] | None = None,
 ) -> int:
     """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code. ``prepare``
     runs once the arguments are accepted, before the node is built (``main``: the kernels
-    are loaded or compiled with a notice)."""
+    are loaded or compiled with a notice); ``started`` once it is built, before it spins."""
     from fuzzy_hdc_ros.node.executors import signals_set
 
     stop = stop or threading.Event()
@@ -83,11 +86,14 @@ def run(
     # gets it after at most this long (default 5 ms, five ticks at 1 kHz)
     sys.setswitchinterval(SWITCH_INTERVAL)
     with signals_set(stop):
-        return _run(args, stop, prepare)
+        return _run(args, stop, prepare, started)
 
 
 def _run(
-    args: Sequence[str] | None, stop: threading.Event, prepare: Callable[[], None] | None
+    args: Sequence[str] | None,
+    stop: threading.Event,
+    prepare: Callable[[], None] | None,
+    started: Callable[[], None] | None,
 ) -> int:
     import rclpy
 
@@ -117,6 +123,8 @@ def _run(
         executor = make_executor(str(node.get_parameter("executor").value), ctx)
         executor.add_node(node)
         _log_start(node)
+        if started is not None:
+            started()
         spin_until_stopped(executor, stop, ctx)
     finally:
         if node is not None:
@@ -157,13 +165,24 @@ def _log_start(node: Any) -> None:
     )
 
 
+def _started() -> None:
+    """The node is up: what the start allocated (numba's and rclpy's objects, most of the
+    heap) moves to the permanent generation, which later collections skip (a full one would
+    otherwise walk it while holding the GIL the tick thread needs), and collections resume.
+    They are off until here (``main``): the start would run a few hundred of them over its
+    growing heap. The few cycles it leaves (garbage of the imports) are kept, once."""
+    gc.freeze()
+    gc.enable()
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``hdc_node``."""
+    gc.disable()  # until _started (compiling, in prepare, turns collections on meanwhile)
     from fuzzy_hdc_ros.offline.warmup import prepare  # AMENT_PREFIX_PATH, first-start notice
     from fuzzy_hdc_ros.resources import default_ament_prefix
 
     default_ament_prefix()
-    return run(args, prepare=lambda: prepare(PROG, bag=False, interrupt_code=0))
+    return run(args, prepare=lambda: prepare(PROG, bag=False, interrupt_code=0), started=_started)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ warmup`` also byte-compile the package (:func:`compile_bytecode`).
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import signal
 import sys
@@ -185,7 +186,21 @@ def prepare(
             if state is not None and state[0]:
                 import_solver()
             else:
-                load(bag=bag)
+                with _collecting():
+                    load(bag=bag)
+
+
+@contextlib.contextmanager
+def _collecting() -> Iterator[None]:
+    """Garbage collections on inside (compiling leaves much cyclic garbage), as they were
+    after (``hdc_node`` starts without them)."""
+    was = gc.isenabled()
+    gc.enable()
+    try:
+        yield
+    finally:
+        if not was:
+            gc.disable()
 
 
 def import_solver() -> None:

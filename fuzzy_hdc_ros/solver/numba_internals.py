@@ -195,10 +195,11 @@ def load_target() -> bool:
     numba 0.68's arraymath imports ``scipy.linalg.cython_blas`` at import only to set
     ``_HAVE_BLAS``, which picks numba's ``np.correlate``/``np.convolve`` implementation (a
     BLAS dot or a loop). Importing ``scipy.linalg`` (and through it ``numpy.f2py``,
-    ``numpy.testing``, ``pydoc``...) is the largest part of a warm start's import time, for
-    functions no kernel here uses. Everything else in numba calls ``ensure_blas`` lazily and
-    imports scipy.linalg then, as without this. Call it first thing in a process, before
-    other threads import (the hiding is process-wide while it lasts).
+    ``numpy.testing``, ``pydoc``...) is a large part of a warm start's imports (README.md,
+    start section), for functions no kernel here uses. Everything else in numba calls
+    ``ensure_blas`` lazily and imports scipy.linalg then, as without this. Call it first
+    thing in a process, before other threads import (the hiding is process-wide while it
+    lasts).
     """
     if not ENABLED or "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
         return False

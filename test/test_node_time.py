@@ -47,11 +47,15 @@ def test_publish_clock_runs_faster_than_real_time_and_stamps_follow_it():
         assert all((b - a) % PERIOD_NS == 0 for a, b in itertools.pairwise(stamps))
         # the model keeps pace with the clock it publishes (no ticks dropped here)
         assert g.node.device.pacer.dropped == 0
-        model_s = (ticks1 - ticks0) * PERIOD_NS * 1e-9
-        # /clock messages still in flight to the probe make the device's tick count run
-        # ahead of the last clock received (by 0.22 s on a starved machine)
+        model_ns = (ticks1 - ticks0) * PERIOD_NS
         clock_s = (c1 - c0) * 1e-9
-        assert clock_s - 0.2 <= model_s <= clock_s + 0.5
+        assert clock_s - 0.2 <= model_ns * 1e-9
+        # the /clock messages still in flight to the probe (its executor lags the tick thread
+        # on a loaded machine) arrive: one per tick, none missing, none ahead of the model
+        assert g.spin_until(lambda: clocks[-1][1] - c0 >= model_ns)
+        between = [c for _, c in clocks if c0 < c <= c0 + model_ns]
+        assert all(b - a == PERIOD_NS for a, b in itertools.pairwise([c0, *between]))
+        assert len(between) == ticks1 - ticks0
         # every stamp is a /clock instant: the one published just before it in that tick
         assert g.spin_until(lambda: len(joints) >= 50)
         published = set(stamps)

@@ -18,8 +18,16 @@ with raw subscriptions on rclpy's C++ EventsExecutor:
   seconds since the run's origin) as its value, so the ``applied_valve_voltage`` of each
   tick says which command the tick applied; age = its arrival here - that send time (p50,
   p99, max): the age at the tick plus the delivery back to this process, an upper bound;
+  and the age at the tick's publication (the message's source time stamp, taken by the
+  node's tick thread as it publishes - the send time: p50, p99), without the way back;
 - the flood rate reached (messages sent / s) and the commands the node took (its
-  diagnostics' ``commands_received``: at most one per topic per pass of its tick thread).
+  diagnostics' ``commands_received``: at most one per topic per pass of its tick thread);
+- the node's CPU per tick (utime + stime of its process over the ticks received) and the
+  SCHED_FIFO priority its tick thread got (diagnostics ``tick_thread_priority``).
+
+Each setting runs once per ``thread_priority`` (default 50, then 0: normal scheduling),
+back to back, so that the ratios priority on / off (the ``ratio`` column) compare runs under
+the same load; ``--switch-intervals`` also varies the node's ``sys.setswitchinterval``.
 
 The flood is held for ``seconds`` (default FLOOD_S, or ``$FUZZY_HDC_FLOOD_S``); docs/NODE.md
 has the 90 s runs.
@@ -46,6 +54,13 @@ FLOOD_S = 20.0
 #: flood rates of ``make bench`` (messages/s; 0: as fast as the flooder can)
 RATES = (10_000.0, 0.0)
 EXECUTORS = ("events", "single_threaded")
+#: the tick thread's priorities of ``make bench`` (run back to back: on, then off)
+PRIORITIES = (50, 0)
+#: runs the node with the switch interval given as its first argument
+SWITCH_WRAPPER = (
+    "import sys; import fuzzy_hdc_ros.node.main as m; "
+    "m.SWITCH_INTERVAL = float(sys.argv.pop(1)); sys.exit(m.main())"
+)
 #: seconds of normal ticking before the flood starts (RSS baseline, warm JIT)
 SETTLE_S = 3.0
 #: the most seconds a reliable flooder waits for its last messages to be acknowledged
@@ -144,8 +159,25 @@ def _env() -> dict[str, str]:
     )
 
 
-def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "reliable") -> dict:
-    """One node, one flood; the measurements as a dict."""
+def node_command(params: list[str], switch_interval: float | None = None) -> list[str]:
+    """The command line of an ``hdc_node`` with ``-p`` ``params`` (``name:=value``);
+    ``switch_interval``: run it with that ``sys.setswitchinterval`` instead of the node's."""
+    start = ["-m", "fuzzy_hdc_ros.node.main"]
+    if switch_interval is not None:
+        start = ["-c", SWITCH_WRAPPER, repr(float(switch_interval))]
+    return [sys.executable, *start, "--ros-args", *(a for p in params for a in ("-p", p))]
+
+
+def run_once(
+    executor: str,
+    flood_rate: float,
+    seconds: float,
+    qos: str = "reliable",
+    priority: int = PRIORITIES[0],
+    switch_interval: float | None = None,
+) -> dict:
+    """One node (tick thread at SCHED_FIFO ``priority``, 0: normal), one flood; the
+    measurements as a dict."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -157,30 +189,20 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
 
     env = _env()
     origin = float(int(time.time()) - 1)
-    node_cmd = [
-        sys.executable,
-        "-m",
-        "fuzzy_hdc_ros.node.main",
-        "--ros-args",
-        "-p",
+    params = [
         "model:=hdc",
-        "-p",
         f"rate_hz:={RATE}",
-        "-p",
         f"alpha_levels:={K}",
-        "-p",
         "command_timeout:=0.0",
-        "-p",
         "max_valve_voltage:=1000000.0",
-        "-p",
         f"executor:={executor}",
-        "-r",
-        f"__ns:={NS}",
+        f"thread_priority:={priority}",
     ]
+    node_cmd = [*node_command(params, switch_interval), "-r", f"__ns:={NS}"]
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
     node = rclpy.create_node(f"flood_probe_{random.randrange(1 << 16)}", context=ctx)
-    applied: list[float] = []
+    applied: list[tuple[int, float]] = []
     stamps: list[int] = []
     diags: list[tuple[float, Any]] = []
 
@@ -190,6 +212,21 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
 
     def on_applied(d: bytes) -> None:
         applied.append((time.time_ns(), struct.unpack_from("<d", d, 4)[0]))
+
+    # the same topic taken with its message info (source time stamps) by polling: a node
+    # no executor spins (the EventsExecutor passes no message info to raw callbacks)
+    poller = rclpy.create_node(f"flood_stamps_{random.randrange(1 << 16)}", context=ctx)
+    stamped_sub = poller.create_subscription(
+        Float64, f"{NS}/{topics.APPLIED_VALVE_VOLTAGE}", lambda d: None, 10_000, raw=True
+    )
+    published: list[tuple[int, float]] = []
+
+    def spin(timeout: float) -> None:
+        ex.spin_once(timeout_sec=timeout)
+        with stamped_sub.handle:
+            while (got := stamped_sub.handle.take_message(Float64, True)) is not None:
+                value = struct.unpack_from("<d", got[0], 4)[0]
+                published.append((int(got[1]["source_timestamp"]), value))
 
     node.create_subscription(JointState, f"{NS}/{topics.JOINT_STATES}", on_joint, 1000, raw=True)
     node.create_subscription(
@@ -204,12 +241,13 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
     proc = subprocess.Popen(node_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     flooder = None
     out: dict[str, Any] = {"executor": executor, "flood_rate": flood_rate, "seconds": seconds}
+    from fuzzy_hdc_ros.bench.node import _cpu_s
 
     def spin_for(s: float, rss: list[int] | None = None) -> None:
         end = time.monotonic() + s
         next_rss = time.monotonic()
         while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.01)
+            spin(0.01)
             if rss is not None and time.monotonic() >= next_rss:
                 v = _rss_kib(proc.pid)
                 if v is not None:
@@ -219,7 +257,7 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
     try:
         end = time.monotonic() + 90
         while not stamps and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
+            spin(0.05)
         if not stamps:
             raise RuntimeError("the node did not start: " + proc.stderr.read1().decode())
         spin_for(SETTLE_S)
@@ -249,15 +287,20 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
         # applied command (commands are the wall time since origin, > 0)
         end = time.monotonic() + 30
         while not any(v > 0 for _t, v in applied[-50:]) and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.01)
+            spin(0.01)
         applied.clear()
+        published.clear()
         stamps.clear()
         diags.clear()
         rss: list[int] = []
+        cpu0 = _cpu_s(proc.pid)
         spin_for(seconds - 1.0, rss)  # the flood's last second is not measured
+        cpu1 = _cpu_s(proc.pid)
         n_stamps = len(stamps)
-        got = np.array([(t, v) for t, v in applied if v > 0], dtype=float).reshape(-1, 2)
+        got = np.array([a for a in applied if a[1] > 0], dtype=float).reshape(-1, 2)
         age = got[:, 0] * 1e-9 - origin - got[:, 1]  # arrival here - send time
+        pub = np.array([a for a in published if a[1] > 0], dtype=float).reshape(-1, 2)
+        at_tick = pub[:, 0] * 1e-9 - origin - pub[:, 1]  # the node's publication - send time
         gaps = np.diff([t for t, _ in diags]) if len(diags) > 1 else np.array([np.inf])
         vals = [_diag(m) for _, m in diags]
         node_late = sum(int(v.get("late_ticks_window", 0)) for v in vals)
@@ -275,7 +318,11 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
             age_p50_ms=float(np.percentile(age, 50)) * 1e3 if age.size else float("nan"),
             age_p99_ms=float(np.percentile(age, 99)) * 1e3 if age.size else float("nan"),
             age_max_ms=float(np.max(age)) * 1e3 if age.size else float("nan"),
+            tick_age_p50_ms=_pct(at_tick, 50),
+            tick_age_p99_ms=_pct(at_tick, 99),
             intake_hz=(received[-1] - received[0]) / window if len(received) > 1 else 0.0,
+            cpu_per_tick_us=(cpu1 - cpu0) / max(n_stamps, 1) * 1e6,
+            priority_got=_got_priority(vals),
         )
     finally:
         if flooder is not None:
@@ -297,11 +344,26 @@ def run_once(executor: str, flood_rate: float, seconds: float, qos: str = "relia
         out["load"] = max(load0, os.getloadavg()[0])
         ex.shutdown()
         node.destroy_node()
+        poller.destroy_node()
         ctx.try_shutdown()
     return out
 
 
+def _pct(a: Any, q: float) -> float:
+    """Percentile ``q`` of ``a`` in ms (nan when empty)."""
+    import numpy as np
+
+    return float(np.percentile(a, q)) * 1e3 if len(a) else float("nan")
+
+
+def _got_priority(vals: list[dict[str, str]]) -> float:
+    """The tick thread's SCHED_FIFO priority as its diagnostics report it (nan: none)."""
+    got = [v["tick_thread_priority"] for v in vals if "tick_thread_priority" in v]
+    return float(got[-1]) if got else float("nan")
+
+
 ROWS = (
+    ("tick thread SCHED_FIFO priority got (diagnostics)", "priority_got", 0, ""),
     ("flood rate sent", "flood_sent_hz", 0, "msg/s"),
     ("commands taken by the node (latest wins)", "intake_hz", 0, "msg/s"),
     ("late ticks counted by the node", "late_node_pct", 2, "%"),
@@ -313,8 +375,22 @@ ROWS = (
     ("applied-command age p50", "age_p50_ms", 2, "ms"),
     ("applied-command age p99", "age_p99_ms", 2, "ms"),
     ("applied-command age max", "age_max_ms", 2, "ms"),
+    ("applied-command age at the tick's publication p50", "tick_age_p50_ms", 2, "ms"),
+    ("applied-command age at the tick's publication p99", "tick_age_p99_ms", 2, "ms"),
+    ("node CPU per tick", "cpu_per_tick_us", 1, "us"),
     ("exit code after SIGINT", "exit_code", 0, ""),
     ("machine load, 1 min", "load", 2, ""),
+)
+
+
+#: the rows that also get the ratio priority on / priority off (same run)
+RATIO_KEYS = (
+    "late_node_pct",
+    "late_stamp_pct",
+    "age_p50_ms",
+    "age_p99_ms",
+    "tick_age_p99_ms",
+    "cpu_per_tick_us",
 )
 
 
@@ -322,20 +398,40 @@ def run(
     seconds: float | None = None,
     rates: tuple[float, ...] = RATES,
     executors: tuple[str, ...] = EXECUTORS,
+    priorities: tuple[int, ...] = PRIORITIES,
+    switch_intervals: tuple[float | None, ...] = (None,),
 ) -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit"}`` for every executor and flood rate."""
+    """Rows ``{"benchmark", "value", "unit"}`` for every executor, flood rate, switch
+    interval and tick-thread priority (the priorities back to back; the rows of each but
+    the last have the ratio to the last one's, e.g. priority 50 / priority 0)."""
     seconds = float(os.environ.get("FUZZY_HDC_FLOOD_S", FLOOD_S)) if seconds is None else seconds
     rows: list[dict] = []
     for executor in executors:
         for rate in rates:
-            res = run_once(executor, rate, seconds)
-            flood = f"{rate:g}/s" if rate > 0 else "max rate"
-            tag = f"hdc K={K} at {RATE:g} Hz, {flood} flood for {seconds:g} s, {executor}"
-            for label, key, digits, unit in ROWS:
-                v = res.get(key, float("nan"))
-                rows.append(
-                    {"benchmark": f"{label} ({tag})", "value": round(v, digits), "unit": unit}
-                )
+            for si in switch_intervals:
+                results = [
+                    (p, run_once(executor, rate, seconds, "reliable", p, si)) for p in priorities
+                ]
+                base = results[-1][1]
+                for priority, res in results:
+                    flood = f"{rate:g}/s" if rate > 0 else "max rate"
+                    tag = (
+                        f"hdc K={K} at {RATE:g} Hz, {flood} flood for {seconds:g} s, {executor}, "
+                        f"thread_priority {priority}"
+                    )
+                    if si is not None:
+                        tag += f", switch interval {si * 1e3:g} ms"
+                    for label, key, digits, unit in ROWS:
+                        v = res.get(key, float("nan"))
+                        row = {
+                            "benchmark": f"{label} ({tag})",
+                            "value": round(v, digits),
+                            "unit": unit,
+                        }
+                        b = base.get(key, float("nan"))
+                        if key in RATIO_KEYS and res is not base and b:
+                            row["ratio"] = round(v / b, 3)
+                        rows.append(row)
     return rows
 
 
@@ -351,6 +447,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=None, help=f"flood length (default {FLOOD_S})")
     ap.add_argument("--rates", default=",".join(f"{r:g}" for r in RATES))
     ap.add_argument("--executors", default=",".join(EXECUTORS))
+    ap.add_argument(
+        "--priorities",
+        default=",".join(str(p) for p in PRIORITIES),
+        help="thread_priority values, run back to back (0: normal scheduling)",
+    )
+    ap.add_argument(
+        "--switch-intervals",
+        default="",
+        help="sys.setswitchinterval values of the node (s; default: the node's own)",
+    )
     args = ap.parse_args(argv)
     if args.cmd == "publish":
         return publish(args.topic, args.rate, args.seconds, args.origin, args.qos)
@@ -358,9 +464,13 @@ def main(argv: list[str] | None = None) -> int:
         args.seconds,
         tuple(float(r) for r in args.rates.split(",")),
         tuple(args.executors.split(",")),
+        tuple(int(p) for p in args.priorities.split(",")),
+        tuple(float(v) for v in args.switch_intervals.split(","))
+        if args.switch_intervals
+        else (None,),
     )
     for row in rows:
-        print(f"| {row['benchmark']} | {row['value']} | {row['unit']} |")
+        print(f"| {row['benchmark']} | {row['value']} | {row['unit']} | {row.get('ratio', '')} |")
     return 0
 
 

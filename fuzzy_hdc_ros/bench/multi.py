@@ -16,7 +16,9 @@ Rows per setting: late ticks by arrival (all cylinders, and the worst one), late
 nodes counted (diagnostics), received rate per cylinder, CPU per tick (utime+stime of the
 ``hdc_multi`` processes over the ticks received) and the CPU in cores, and the 1-minute
 load. A setting "sustains" N cylinders when late ticks by arrival are <= 1 % on every
-cylinder. docs/CONTROL.md has the runs.
+cylinder. Each setting runs once per ``--priorities`` value (the nodes' ``thread_priority``,
+default 50 then 0: normal scheduling), back to back, with the ratio on / off in the
+``ratio`` column. docs/CONTROL.md has the runs.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzy_hdc_ros.bench.flood import PRIORITIES
 from fuzzy_hdc_ros.bench.node import _cpu_s, _late
 
 RATE = 1000.0
@@ -55,10 +58,11 @@ def run_setting(
     seconds: float,
     env: dict,
     baseline: bool = False,
+    priority: int = PRIORITIES[0],
 ) -> dict[str, Any]:
     """One setting: start the processes, measure ``seconds`` after a warm-up, stop them.
     ``baseline``: one plain ``hdc_node`` (namespaced, same parameters) instead of
-    ``hdc_multi``, measured the same way."""
+    ``hdc_multi``, measured the same way. ``priority``: the nodes' ``thread_priority``."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -88,6 +92,7 @@ def run_setting(
             sys.executable, "-m", *start,
             "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
             "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
+            "-p", f"thread_priority:={priority}",
         ]  # fmt: skip
         procs.append(
             subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -220,8 +225,10 @@ def run(
     publish_every: tuple[int, ...] = (1, 10),
     processes: tuple[int, ...] = (1, 2),
     seconds: float = 10.0,
+    priorities: tuple[int, ...] = PRIORITIES,
 ) -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit"}`` for every setting."""
+    """Rows ``{"benchmark", "value", "unit"}`` for every setting, once per priority (back
+    to back; the rows of each but the last have the ratio to the last one's)."""
     env = _env()
     run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
     rows: list[dict] = [
@@ -235,33 +242,46 @@ def run(
     for pe in publish_every:
         settings = [(1, 1, True)] + [(n, p, False) for p in processes for n in counts if p <= n]
         for n, procs, baseline in settings:
-            r = run_setting(n, pe, procs, seconds, env, baseline)
-            what = "hdc_node (baseline)" if baseline else f"{procs} hdc_multi process(es)"
-            tag = f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {what}"
-            ok = r.get("worst_late_pct", math.inf) <= LATE_LIMIT
-            for label, key, digits, unit in (
-                ("late ticks by arrival, all cylinders", "late_pct", 2, "%"),
-                ("late ticks by arrival, worst cylinder", "worst_late_pct", 2, "%"),
-                ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
-                ("received rate per cylinder (median)", "rate", 1, "Hz"),
-                ("CPU per tick", "cpu_per_tick_us", 1, "us"),
-                ("CPU", "cores", 2, "cores"),
-                ("exit code after SIGINT (largest)", "exit_code", 0, ""),
-                ("machine load, 1 min", "load", 2, ""),
-            ):
-                v = r.get(key, math.nan)
-                rows.append(
-                    {
+            results = [
+                (p, run_setting(n, pe, procs, seconds, env, baseline, p)) for p in priorities
+            ]
+            base = results[-1][1]
+            for priority, r in results:
+                what = "hdc_node (baseline)" if baseline else f"{procs} hdc_multi process(es)"
+                tag = (
+                    f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {what}, thread_priority {priority}"
+                )
+                ok = r.get("worst_late_pct", math.inf) <= LATE_LIMIT
+                for label, key, digits, unit in ROWS:
+                    v = r.get(key, math.nan)
+                    row = {
                         "benchmark": f"{label} ({tag})",
                         "value": v if key == "exit_code" else round(v, digits),
                         "unit": unit,
                     }
-                )
-            rows.append(
-                {"benchmark": f"sustained, <= {LATE_LIMIT:g} % late ({tag})",
-                 "value": "yes" if ok else "no", "unit": ""}
-            )  # fmt: skip
+                    b = base.get(key, math.nan)
+                    if key in RATIO_KEYS and r is not base and b:
+                        row["ratio"] = round(v / b, 3)
+                    rows.append(row)
+                rows.append(
+                    {"benchmark": f"sustained, <= {LATE_LIMIT:g} % late ({tag})",
+                     "value": "yes" if ok else "no", "unit": ""}
+                )  # fmt: skip
     return rows
+
+
+ROWS = (
+    ("late ticks by arrival, all cylinders", "late_pct", 2, "%"),
+    ("late ticks by arrival, worst cylinder", "worst_late_pct", 2, "%"),
+    ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
+    ("received rate per cylinder (median)", "rate", 1, "Hz"),
+    ("CPU per tick", "cpu_per_tick_us", 1, "us"),
+    ("CPU", "cores", 2, "cores"),
+    ("exit code after SIGINT (largest)", "exit_code", 0, ""),
+    ("machine load, 1 min", "load", 2, ""),
+)
+#: the rows that also get the ratio priority on / priority off (same run)
+RATIO_KEYS = ("late_pct", "worst_late_pct", "node_late_pct", "rate", "cpu_per_tick_us")
 
 
 def _ints(text: str) -> tuple[int, ...]:
@@ -274,9 +294,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--publish-every", type=_ints, default=(1, 10))
     ap.add_argument("--processes", type=_ints, default=(1, 2))
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--priorities", type=_ints, default=PRIORITIES, help="thread_priority values")
     a = ap.parse_args(argv)
-    for row in run(a.counts, a.publish_every, a.processes, a.seconds):
-        print(f"| {row['benchmark']} | {row['value']} | {row['unit']} |", flush=True)
+    for row in run(a.counts, a.publish_every, a.processes, a.seconds, a.priorities):
+        print(f"| {row['benchmark']} | {row['value']} | {row['unit']} | {row.get('ratio', '')} |")
     return 0
 
 

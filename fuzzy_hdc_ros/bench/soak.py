@@ -11,6 +11,10 @@ read back. Checks (PASS/FAIL, exit code 1 on a failure):
 - late ticks (the node's own count over its diagnostics windows) <= LATE_PCT of the ticks;
 - the recording: no message dropped, the bag holds what the last diagnostics counted as
   recorded, exit code 0.
+
+It runs once per ``--priorities`` value (the node's ``thread_priority``; default 50, then 0:
+normal scheduling), back to back; the exit code is the first run's checks. Rows also give the
+node's CPU per tick and the priority its tick thread got.
 """
 
 from __future__ import annotations
@@ -28,7 +32,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from fuzzy_hdc_ros.bench.flood import _diag, _env, _rss_kib
+from fuzzy_hdc_ros.bench.flood import PRIORITIES, _diag, _env, _rss_kib
+from fuzzy_hdc_ros.bench.node import _cpu_s
 
 RATE = 1000.0
 K = 11
@@ -41,8 +46,8 @@ LATE_PCT = 1.0
 COMMAND_HZ = 50.0
 
 
-def run(minutes: float = 10.0) -> tuple[list[dict], bool]:
-    """Rows and whether every check passed."""
+def run(minutes: float = 10.0, priority: int = PRIORITIES[0]) -> tuple[list[dict], bool]:
+    """Rows and whether every check passed (tick thread at SCHED_FIFO ``priority``)."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -59,7 +64,8 @@ def run(minutes: float = 10.0) -> tuple[list[dict], bool]:
         cmd = [
             sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args",
             "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
-            "-p", f"record_path:={bag}", "-r", f"__ns:={NS}",
+            "-p", f"record_path:={bag}", "-p", f"thread_priority:={priority}",
+            "-r", f"__ns:={NS}",
         ]  # fmt: skip
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
@@ -79,6 +85,7 @@ def run(minutes: float = 10.0) -> tuple[list[dict], bool]:
             if not diags:
                 raise RuntimeError("the node did not start: " + proc.stderr.read1().decode())
             diags.clear()
+            cpu0 = _cpu_s(proc.pid)
             t0 = time.monotonic()
             next_cmd, next_rss, next_load = t0, t0, t0 + 60
             while (now := time.monotonic()) < t0 + seconds:
@@ -95,6 +102,7 @@ def run(minutes: float = 10.0) -> tuple[list[dict], bool]:
                     load.append(os.getloadavg()[0])
                     next_load += 60
                 ex.spin_once(timeout_sec=0.005)
+            cpu1 = _cpu_s(proc.pid)
         finally:
             proc.send_signal(signal.SIGINT)
             try:
@@ -128,7 +136,8 @@ def run(minutes: float = 10.0) -> tuple[list[dict], bool]:
         "recording complete": dropped == 0 and in_bag >= recorded > 0,
         "exit code 0": proc.returncode == 0,
     }
-    tag = f"hdc K={K} at {RATE:g} Hz with recording, {minutes:g} min"
+    tag = f"hdc K={K} at {RATE:g} Hz with recording, {minutes:g} min, thread_priority {priority}"
+    got = [v["tick_thread_priority"] for v in vals if "tick_thread_priority" in v]
     rows = [
         ("RSS after the first minute", float(settled[0]) if settled.size else math.nan, "MiB"),
         ("RSS growth after the first minute", growth, "MiB"),
@@ -136,6 +145,8 @@ def run(minutes: float = 10.0) -> tuple[list[dict], bool]:
         ("RSS largest", float(m.max()) if m.size else math.nan, "MiB"),
         ("ticks (diagnostics)", ticks, ""),
         ("late ticks counted by the node", late_pct, "%"),
+        ("node CPU per tick", (cpu1 - cpu0) / max(ticks, 1) * 1e6, "us"),
+        ("tick thread SCHED_FIFO priority got (diagnostics)", got[-1] if got else "none", ""),
         ("dropped ticks", float(last.get("dropped_ticks", math.nan)), ""),
         ("messages recorded (last diagnostics)", recorded, ""),
         ("messages in the bag", in_bag, ""),
@@ -162,12 +173,20 @@ def _round(v: Any) -> Any:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="soak run of hdc_node (see the module docstring)")
     ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument(
+        "--priorities",
+        default=",".join(str(p) for p in PRIORITIES),
+        help="thread_priority of each run, back to back; the checks are the first run's",
+    )
     args = ap.parse_args(argv)
-    rows, ok = run(args.minutes)
-    for r in rows:
-        print(f"| {r['benchmark']} | {r['value']} | {r['unit']} |")
-    print("soak: PASS" if ok else "soak: FAIL")
-    return 0 if ok else 1
+    passed = []
+    for priority in (int(p) for p in args.priorities.split(",")):
+        rows, ok = run(args.minutes, priority)
+        for r in rows:
+            print(f"| {r['benchmark']} | {r['value']} | {r['unit']} |", flush=True)
+        passed.append(ok)
+    print("soak: PASS" if passed[0] else "soak: FAIL")
+    return 0 if passed[0] else 1
 
 
 if __name__ == "__main__":

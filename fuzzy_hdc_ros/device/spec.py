@@ -34,6 +34,8 @@ MAX_ALPHA_LEVELS = 101
 #: default command timeout (s): half a period longer than the 1 Hz at which ``ros2 topic
 #: pub`` republishes by default, so that a command repeated at 1 Hz or faster never lapses
 COMMAND_TIMEOUT = 1.5
+#: default SCHED_FIFO priority of the tick thread (ros2_control's controller_manager's)
+THREAD_PRIORITY = 50
 
 
 def closest_hint(name: str, known: Any) -> str:
@@ -340,6 +342,17 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             "single_threaded when it is not available) or single_threaded",
             RESTART,
             choices=("events", "single_threaded"),
+        ),
+        ParamSpec(
+            "thread_priority",
+            THREAD_PRIORITY,
+            "int",
+            "SCHED_FIFO priority of the tick thread (0: normal scheduling); when the OS "
+            "refuses it (no CAP_SYS_NICE or rtprio limit, not Linux) the node warns once and "
+            "runs on with normal scheduling",
+            RESTART,
+            0,
+            99,
         ),
     ]
     for s in model.state_names:

@@ -9,6 +9,12 @@ Python threads nothing per message (rclpy's EventsExecutor queues one task per m
 told about, without bound, when it cannot keep up), and the command a tick applies is the
 latest one received.
 
+The subscriptions have no QoS event handlers (rclpy's default ones warn of an incompatible
+publisher, which one of the pair always is for a publisher of the other reliability): a
+handler is a waitable of the node that rclpy's Python executor puts in its wait set, and
+with it that executor woke at every message on the topic and rebuilt its wait set, holding
+the GIL the tick thread needs (docs/NODE.md, Limits).
+
 A reliable publisher reaches both subscriptions: a copy (same source time stamp and
 publication sequence number as the message applied last) is ignored. Of two different
 messages the one sent last (source time stamp) wins; a message older than the one applied
@@ -21,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -83,6 +90,7 @@ class CommandIntake:
                         qos.command_profile(entity_id),
                         raw=True,
                         qos_overriding_options=qos.overriding(entity_id),
+                        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
                     )
                     for entity_id, _profile in qos.COMMANDS
                 ],

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -30,51 +29,6 @@ def namespaces(count: int, prefix: str = "/cyl") -> list[str]:
     """``/cyl1`` .. ``/cyl<count>`` (numbered from 1, as ``launch/multi_hdc.launch.py``)."""
     prefix = "/" + prefix.strip("/")
     return [f"{prefix}{i}" for i in range(1, count + 1)]
-
-
-class SharedTickThread:
-    """One thread running the due ticks of every node (each under its node's lock), then
-    sleeping until the earliest next tick (with sim time: until a ``/clock`` update)."""
-
-    def __init__(self, nodes: Sequence[Any]) -> None:
-        self._nodes = list(nodes)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="hdc_ticks", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        from fuzzy_hdc_ros.device.device import POLL_S
-
-        nodes = self._nodes
-        while not self._stop.is_set():
-            wait = POLL_S
-            for n in nodes:
-                dev = n.device
-                with n.lock:
-                    try:
-                        before = dev.fault
-                        now = dev.now()
-                        n.intake.poll(dev, now)  # the commands, as the node's own thread
-                        dev.tick(now)
-                        if dev.fault is not None and before is None:
-                            n.get_logger().error(dev.fault)
-                        wait = min(wait, dev.wait_s(dev.now()))
-                    except Exception as exc:  # the clock or the logger: never die silently
-                        n.get_logger().error(f"tick thread: {exc!r}")
-            clock = nodes[0].pacing_clock
-            if any(n.pacing_clock.sim_active for n in nodes):
-                clock.wake.wait(wait)
-                clock.wake.clear()
-            elif wait > 0:
-                time.sleep(wait)
-
-    def stop(self) -> None:
-        self._stop.set()
-        for n in self._nodes:
-            n.device.stopping = True  # a catch-up batch ends after its current tick
-            n.pacing_clock.wake.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=5.0)
 
 
 class Instances:
@@ -103,7 +57,7 @@ class Instances:
             raise InvalidInputError(f"--ticks must be one of {', '.join(TICKS)}, got {ticks!r}")
         self.nodes: list[Any] = []
         self.controllers: list[Any] = []
-        self._shared: SharedTickThread | None = None
+        self._shared: Any = None
         try:
             for ns in namespaces(count, prefix):
                 over = list(overrides)
@@ -123,8 +77,13 @@ class Instances:
         except Exception:
             self.close()
             raise
-        if ticks == "shared":
-            self._shared = SharedTickThread(self.nodes)
+        if ticks == "shared":  # one thread for every device, at their highest priority
+            from fuzzy_hdc_ros.node.ticks import TickThread
+
+            priority = max(int(n.device.cfg.values["thread_priority"]) for n in self.nodes)
+            self._shared = TickThread([n.runtime.ticked() for n in self.nodes], priority)
+            for n in self.nodes:
+                n.runtime.tick_scheduling = self._shared.scheduling
 
     @property
     def all_nodes(self) -> list[Any]:

@@ -25,7 +25,8 @@ from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.node import diagnostics, qos
 from fuzzy_hdc_ros.node.commands import CommandIntake
 from fuzzy_hdc_ros.node.output import Output, open_recorder
-from fuzzy_hdc_ros.node.ticks import PacingClock, TickThread
+from fuzzy_hdc_ros.node.realtime import Scheduling
+from fuzzy_hdc_ros.node.ticks import PacingClock, Ticked, TickThread
 
 MESSAGES = {
     topics.FLOAT64: Float64,
@@ -41,7 +42,8 @@ class Runtime:
     """Everything of the device on ``node``. Raises InvalidInputError for an invalid
         configuration (nothing is left behind). ``paused``: start with the ticks paused.
         ``name`` and ``hardware_id`` label the diagnostics. ``tick_thread=False``: no tick thread
-    (the owner polls :attr:`intake` and ticks the device). Call :meth:`close` to release."""
+    (the owner runs :meth:`ticked` in its own :class:`~.ticks.TickThread` and sets
+    :attr:`tick_scheduling`). Call :meth:`close` to release."""
 
     def __init__(
         self,
@@ -63,6 +65,8 @@ class Runtime:
         self._entities: list[tuple[Callable[[Any], Any], Any]] = []
         self.out: Output | None = None
         self._ticks: TickThread | None = None
+        #: what the thread running this device's ticks got (set by whoever starts it)
+        self.tick_scheduling: Scheduling | None = None
         self.pacing_clock = PacingClock(node)
         try:
             self.device = dev = Device(model, values, clock=self.pacing_clock.now_ns)
@@ -121,7 +125,14 @@ class Runtime:
         timer = node.create_timer(period, self._on_diagnostics, clock=steady)
         self._keep(node.destroy_timer, timer)
         if self._tick_thread:  # else the owner runs the ticks (hdc_multi's shared thread)
-            self._ticks = TickThread(dev, self.pacing_clock, self.lock, log.error, intake)
+            self._ticks = TickThread([self.ticked()], int(dev.cfg.values["thread_priority"]))
+            self.tick_scheduling = self._ticks.scheduling
+
+    def ticked(self) -> Ticked:
+        """This device as a tick thread runs it."""
+        return Ticked(
+            self.device, self.pacing_clock, self.lock, self.intake, self.node.get_logger()
+        )
 
     def _record(self, topic: str, data: bytes, t_ns: int) -> None:
         if self.out is not None:
@@ -158,6 +169,11 @@ class Runtime:
         rec = out.recorder if out is not None else None
         health = dev.health(rec)
         health.values.update(self.intake.counts())
+        sched = self.tick_scheduling
+        if sched is not None:
+            health.values.update(
+                tick_thread_policy=sched.policy, tick_thread_priority=sched.priority
+            )
         if rec is not None and rec.error and not rec.reported:
             self.node.get_logger().error(rec.error + "; further messages are dropped")
             rec.reported = True

@@ -1,14 +1,18 @@
-"""The node's pacing clock and the thread that runs the device's ticks.
+"""The node's pacing clock and the thread that runs the devices' ticks.
 
 Ticks run in a dedicated thread that sleeps until the next tick is due (an rclpy timer at
 the tick rate costs more executor time than the tick itself); with sim time every
-``/clock`` update wakes it.
+``/clock`` update wakes it. One thread runs one device (``hdc_node``, ``hdc_multi --ticks
+per-node``) or several (``hdc_multi --ticks shared``), at SCHED_FIFO priority
+``thread_priority`` where the OS allows it (:mod:`.realtime`).
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from rclpy.clock import ClockChange, JumpThreshold
@@ -16,6 +20,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from fuzzy_hdc_ros.device.device import POLL_S, Device
+from fuzzy_hdc_ros.node import realtime
 
 #: how long close() waits for the tick thread (s)
 JOIN_S = 5.0
@@ -60,51 +65,84 @@ class PacingClock:
         self.wake.set()
 
 
-class TickThread:
-    """Takes the new commands (``intake.poll(device, now)``) and runs ``device.tick`` under
-    ``lock``, then sleeps until the next tick is due (or, with sim time, until the next
-    ``/clock`` update); ``on_fault(text)`` when a fault begins."""
+@dataclass
+class Ticked:
+    """One device as a tick thread runs it: under ``lock``, ``intake.poll(device, now)``
+    then ``device.tick(now)``; ``log.error`` when a fault begins."""
 
-    def __init__(
-        self,
-        device: Device,
-        clock: PacingClock,
-        lock: threading.RLock,
-        on_fault: Any,
-        intake: Any = None,
-    ) -> None:
-        self._device, self._clock, self._lock, self._on_fault = device, clock, lock, on_fault
-        self._intake = intake
+    device: Device
+    clock: PacingClock
+    lock: threading.RLock
+    intake: Any
+    log: Any
+
+
+class TickThread:
+    """Runs the due ticks of ``devices`` (each under its lock, the new commands taken right
+    before), then sleeps until the earliest next tick is due (or, with sim time, until the
+    next ``/clock`` update). It asks for SCHED_FIFO at ``priority`` first (0: normal
+    scheduling; :mod:`.realtime`): :attr:`scheduling` is what it got, and a refusal is
+    logged once as a warning on ``log``."""
+
+    def __init__(self, devices: Sequence[Ticked], priority: int = 0, log: Any = None) -> None:
+        self._devices = list(devices)
+        self._priority = int(priority)
+        self._log = log if log is not None else self._devices[0].log
         self._stop = threading.Event()
+        self._started = threading.Event()
+        self.scheduling: realtime.Scheduling | None = None
         self._thread = threading.Thread(target=self._run, name="hdc_ticks", daemon=True)
         self._thread.start()
+        self._started.wait(JOIN_S)  # the scheduling is known once the constructor returns
 
     def _run(self) -> None:
-        dev, clock = self._device, self._clock
+        try:
+            sched = realtime.configure_sched_fifo(self._priority)
+        except Exception as exc:  # never keep the ticks from running
+            sched = realtime.of_thread(warning=f"tick thread scheduling failed: {exc!r}")
+        self.scheduling = sched
+        self._started.set()
+        if sched.warning:
+            self._log.warn(sched.warning)
+        elif sched.realtime:
+            self._log.info(f"tick thread: {sched.policy} with priority {sched.priority}")
+        devices, rt = self._devices, sched.realtime
+        clock = devices[0].clock
         while not self._stop.is_set():
-            with self._lock:
-                try:
-                    before = dev.fault
-                    now = dev.now()
-                    if self._intake is not None:
-                        self._intake.poll(dev, now)
-                    dev.tick(now)
-                    if dev.fault is not None and before is None:
-                        self._on_fault(dev.fault)
-                    wait = dev.wait_s(dev.now())
-                except Exception as exc:  # the clock or the logger: never die silently
-                    self._on_fault(f"tick thread: {exc!r}")
-                    wait = POLL_S
-            if clock.sim_active:
-                clock.wake.wait(wait)
+            woke = time.monotonic()
+            wait = POLL_S
+            for d in devices:
+                wait = min(wait, self._pass(d))
+            rest = realtime.rest_s(wait, time.monotonic() - woke, rt)
+            if any(d.clock.sim_active for d in devices):
+                clock.wake.wait(rest)
                 clock.wake.clear()
-            elif wait > 0:
-                time.sleep(wait)
+            elif rest > 0:
+                time.sleep(rest)
+
+    @staticmethod
+    def _pass(d: Ticked) -> float:
+        """Run what is due of one device; the seconds until its next tick."""
+        dev = d.device
+        with d.lock:
+            try:
+                before = dev.fault
+                now = dev.now()
+                if d.intake is not None:
+                    d.intake.poll(dev, now)
+                dev.tick(now)
+                if dev.fault is not None and before is None:
+                    d.log.error(dev.fault)
+                return dev.wait_s(dev.now())
+            except Exception as exc:  # the clock or the logger: never die silently
+                d.log.error(f"tick thread: {exc!r}")
+                return POLL_S
 
     def stop(self) -> None:
         """Stop and join the thread (idempotent)."""
         self._stop.set()
-        self._device.stopping = True  # a catch-up batch ends after its current tick
-        self._clock.wake.set()
+        for d in self._devices:
+            d.device.stopping = True  # a catch-up batch ends after its current tick
+            d.clock.wake.set()
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(timeout=JOIN_S)

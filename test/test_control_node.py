@@ -23,6 +23,12 @@ from std_srvs.srv import SetBool, Trigger
 from test_control_loop import _kv, _predicted_settling
 
 RATE = 200.0
+#: lock step: the clock is published again after this long without progress (s)
+CLOCK_AGAIN_S = 1.0
+#: ... and a step fails after this long without progress (s)
+STALL_S = 60.0
+#: the bound of a whole lock-stepped run: this plus so much per tick (s)
+LOCK_STEP_S, LOCK_STEP_PER_TICK_S = 60.0, 1.0
 
 
 class Loop:
@@ -84,7 +90,7 @@ class Loop:
         from rosgraph_msgs.msg import Clock
 
         pub = getattr(self, "_clock", None)
-        dev, ctl = self.device.device, self.ctl.controller
+        dev = self.device.device
         if pub is None:
             pub = self._clock = self.probe.create_publisher(Clock, "/clock", 10)
             assert self.spin_until(
@@ -97,14 +103,35 @@ class Loop:
             self._publish_clock(self._t)  # the schedule starts here: no tick
             assert self.spin_until(lambda: self.device.get_clock().now().nanoseconds > 0)
         period = round(dev.cfg.period * 1e9)
+        end = time.monotonic() + LOCK_STEP_S + ticks * LOCK_STEP_PER_TICK_S
         for _ in range(ticks):
             k = dev.total_ticks + 1
             self._t += period
             self._publish_clock(self._t + 1000)  # a little past the slot: the tick is due
-            assert self.spin_until(
-                lambda k=k: dev.total_ticks == k and ctl.positions == k and dev.u_cmd.received >= k,
-                limit=10.0,
-            ), (dev.total_ticks, ctl.positions, dev.u_cmd.received, k)
+            self._wait_for_tick(k, end)
+
+    def _wait_for_tick(self, k: int, end: float) -> None:
+        """Spin until tick ``k`` ran, the controller took its position and the device got
+        its U. rclpy's time source takes ``/clock`` best effort, so the clock is published
+        again whenever nothing moved for CLOCK_AGAIN_S (the same instant: no second tick);
+        the wait fails after STALL_S without progress, or at ``end``."""
+        dev, ctl = self.device.device, self.ctl.controller
+
+        def state() -> tuple[int, int, int]:
+            return dev.total_ticks, ctl.positions, dev.u_cmd.received
+
+        last, moved = state(), time.monotonic()
+        again = moved
+        while not (last[0] == k and last[1] == k and last[2] >= k):
+            now = time.monotonic()
+            assert now - moved < STALL_S and now < end, (*last, k)
+            if now - again > CLOCK_AGAIN_S:
+                self._publish_clock(self._t + 1000)
+                again = now
+            self.ex.spin_once(timeout_sec=0.02)
+            got = state()
+            if got != last:
+                last, moved, again = got, time.monotonic(), time.monotonic()
 
     def _publish_clock(self, ns: int) -> None:
         from rosgraph_msgs.msg import Clock

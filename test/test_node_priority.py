@@ -1,0 +1,174 @@
+"""``thread_priority``: the tick thread runs at SCHED_FIFO with the priority asked for (as the
+OS reports it for that thread), the diagnostics say what it got, 0 leaves it alone, a
+refused priority gives one warning on /rosout and the node ticks on, hdc_multi's threads
+(per node and shared) get it too, and a thread the tick thread starts gets normal
+scheduling back (SCHED_RESET_ON_FORK)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import random
+import threading
+
+import node_helpers
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Log
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from fuzzy_hdc_ros.node import realtime
+
+LIGHT = {"model": "dry_friction", "rate_hz": 100.0, "dt": 1e-4, "alpha_levels": 3}
+ROSOUT = QoSProfile(
+    depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+def _fifo_allowed() -> bool:
+    """Whether this process may set SCHED_FIFO (tried in a throwaway thread)."""
+    ok: list[bool] = []
+
+    def probe() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            ok.append(True)
+        except (AttributeError, OSError):
+            ok.append(False)
+
+    th = threading.Thread(target=probe)
+    th.start()
+    th.join()
+    return ok[0]
+
+
+needs_fifo = pytest.mark.skipif(
+    not _fifo_allowed(), reason="this process may not use SCHED_FIFO (no CAP_SYS_NICE/rtprio)"
+)
+
+
+def _policy(tid: int) -> tuple[int, int]:
+    """(policy without the reset-on-fork flag, real-time priority) the OS reports for tid."""
+    policy = os.sched_getscheduler(tid) & ~os.SCHED_RESET_ON_FORK
+    return policy, os.sched_getparam(tid).sched_priority
+
+
+def _tick_thread_ids() -> set[int]:
+    return {t.native_id for t in threading.enumerate() if t.name == "hdc_ticks"}
+
+
+def _diag_values(diags: list) -> dict[str, str]:
+    return {kv.key: kv.value for kv in diags[-1].status[0].values}
+
+
+@needs_fifo
+def test_the_tick_thread_runs_at_sched_fifo_with_the_priority_asked_for():
+    g = node_helpers.Graph({**LIGHT, "thread_priority": 7})
+    try:
+        diags = g.listen("/diagnostics", DiagnosticArray)
+        sched = g.node.runtime.tick_scheduling
+        assert sched.native_id in _tick_thread_ids()
+        assert _policy(sched.native_id) == (os.SCHED_FIFO, 7)
+        assert g.spin_until(lambda: any("tick_thread_priority" in _diag_values([d]) for d in diags))
+        vals = _diag_values(diags)
+        assert (vals["tick_thread_policy"], vals["tick_thread_priority"]) == ("SCHED_FIFO", "7")
+        ticks = g.node.device.total_ticks
+        assert g.spin_until(lambda: g.node.device.total_ticks > ticks + 10)
+    finally:
+        g.close()
+
+
+def test_priority_0_leaves_the_tick_thread_at_normal_scheduling():
+    g = node_helpers.Graph({**LIGHT, "thread_priority": 0})
+    try:
+        diags = g.listen("/diagnostics", DiagnosticArray)
+        sched = g.node.runtime.tick_scheduling
+        assert _policy(sched.native_id) == (os.SCHED_OTHER, 0)
+        assert g.spin_until(lambda: any("tick_thread_priority" in _diag_values([d]) for d in diags))
+        vals = _diag_values(diags)
+        assert (vals["tick_thread_policy"], vals["tick_thread_priority"]) == ("SCHED_OTHER", "0")
+    finally:
+        g.close()
+
+
+def test_a_refused_priority_warns_once_and_the_node_ticks_on(monkeypatch):
+    def refuse(pid: int, policy: int, param: object) -> None:
+        raise PermissionError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    g = node_helpers.Graph({**LIGHT, "thread_priority": 50})
+    try:
+        logs = g.listen("/rosout", Log, ROSOUT)
+        diags = g.listen("/diagnostics", DiagnosticArray)
+        ticks = g.node.device.total_ticks
+        assert g.spin_until(lambda: g.node.device.total_ticks > ticks + 20)
+        assert g.spin_until(lambda: any("tick_thread_priority" in _diag_values([d]) for d in diags))
+        warnings = [m for m in logs if "FIFO" in m.msg]
+        assert len(warnings) == 1
+        w = warnings[0]
+        assert w.level == Log.WARN and w.name == "t.fuzzy_hdc"
+        assert "Operation not permitted" in w.msg and "priority 50" in w.msg
+        assert "CAP_SYS_NICE" in w.msg and "limits.conf" in w.msg
+        sched = g.node.runtime.tick_scheduling
+        assert _policy(sched.native_id) == (os.SCHED_OTHER, 0)
+        vals = _diag_values(diags)
+        assert (vals["tick_thread_policy"], vals["tick_thread_priority"]) == ("SCHED_OTHER", "0")
+    finally:
+        g.close()
+
+
+@needs_fifo
+@pytest.mark.parametrize("ticks", ["per-node", "shared"])
+def test_hdc_multi_tick_threads_get_the_priority(ticks):
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from fuzzy_hdc_ros.node.multi import Instances
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    over = [Parameter(k, value=v) for k, v in {**LIGHT, "thread_priority": 9}.items()]
+    inst = Instances(ctx, 2, "/p", ticks, overrides=over)
+    try:
+        got = [n.runtime.tick_scheduling for n in inst.nodes]
+        ids = {s.native_id for s in got}
+        assert len(ids) == (2 if ticks == "per-node" else 1)
+        assert ids <= _tick_thread_ids()
+        for tid in ids:
+            assert _policy(tid) == (os.SCHED_FIFO, 9)
+        assert all((s.policy, s.priority) == ("SCHED_FIFO", 9) for s in got)
+    finally:
+        inst.close()
+        ctx.try_shutdown()
+
+
+@needs_fifo
+def test_a_thread_started_by_a_real_time_thread_gets_normal_scheduling():
+    """The attainable set's worker pool is started from the tick thread: it must not
+    inherit SCHED_FIFO."""
+    seen: dict[str, tuple[int, int]] = {}
+
+    def child() -> None:
+        seen["child"] = _policy(threading.get_native_id())
+
+    def parent() -> None:
+        got = realtime.configure_sched_fifo(3)
+        seen["parent"] = _policy(got.native_id)
+        th = threading.Thread(target=child)
+        th.start()
+        th.join()
+
+    th = threading.Thread(target=parent)
+    th.start()
+    th.join()
+    assert seen == {"parent": (os.SCHED_FIFO, 3), "child": (os.SCHED_OTHER, 0)}
+
+
+def test_a_real_time_thread_always_rests_between_passes():
+    """A normal thread sleeps until the next tick; a real-time one also when it is behind
+    (at least MIN_REST_S, and a tenth of the pass it ran)."""
+    assert realtime.rest_s(0.0, 0.05, realtime=False) == 0.0
+    assert realtime.rest_s(0.0007, 0.0003, realtime=False) == 0.0007
+    assert realtime.rest_s(0.0007, 0.0003, realtime=True) == 0.0007  # on time: unchanged
+    assert realtime.rest_s(0.0, 0.0, realtime=True) >= realtime.MIN_REST_S > 0
+    assert realtime.rest_s(0.0, 2.0, realtime=True) >= 0.2

@@ -10,10 +10,10 @@ told about, without bound, when it cannot keep up), and the command a tick appli
 latest one received.
 
 The subscriptions have no QoS event handlers (rclpy's default ones warn of an incompatible
-publisher, which one of the pair always is for a publisher of the other reliability): a
+publisher, which the reliable one of the pair is for every best-effort publisher): a
 handler is a waitable of the node that rclpy's Python executor puts in its wait set, and
 with it that executor woke at every message on the topic and rebuilt its wait set, holding
-the GIL the tick thread needs (docs/NODE.md, Limits).
+the GIL the tick thread needs (docs/NODE.md, Timing model).
 
 A reliable publisher reaches both subscriptions: a copy (same source time stamp and
 publication sequence number as the message applied last) is ignored. Of two different

@@ -9,8 +9,9 @@ thread per node (``per-node``, default: the kernel releases the GIL, so two core
 kernels at once) or in one thread for all (``shared``), at SCHED_FIFO priority
 ``thread_priority`` (the shared thread: the highest of its nodes'). ``--record-dir``
 records instance i to ``DIR/cyl<i>.mcap``; ``--controller-node`` adds an
-``hdc_position_controller`` to each namespace. Do not remap ``__ns``: the namespaces are the instances. SIGINT/SIGTERM stop
-it (exit 0); an invalid configuration exits 2 with the reason.
+``hdc_position_controller`` to each namespace. Do not remap ``__ns``: the namespaces are
+the instances. SIGINT/SIGTERM stop it (exit 0); an invalid configuration exits 2 with the
+reason.
 """
 
 from __future__ import annotations

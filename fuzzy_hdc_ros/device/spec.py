@@ -11,7 +11,6 @@ is checked against it. ``apply`` is one of
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import importlib
 import math
 import sys
@@ -36,12 +35,6 @@ MAX_ALPHA_LEVELS = 101
 COMMAND_TIMEOUT = 1.5
 #: default SCHED_FIFO priority of the tick thread (ros2_control's controller_manager's)
 THREAD_PRIORITY = 50
-
-
-def closest_hint(name: str, known: Any) -> str:
-    """`` (did you mean 'x'?)`` for the known name closest to ``name`` (difflib), or ''."""
-    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return f" (did you mean {match[0]!r}?)" if match else ""
 
 
 @dataclass(frozen=True)

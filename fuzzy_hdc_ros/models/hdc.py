@@ -282,15 +282,25 @@ def check_initial(params: HdcParams, values: Mapping[str, float | Sequence[float
 
 @njit(cache=True, inline="always")
 def _cut(params, block, j, k):
-    """The (lo, hi) cut of the parameter block ``block`` (index in CUT_NAMES) at level j."""
-    i = _LEVELS + k + 2 * (block * k + j)
-    return params[i], params[i + 1]
+    """The (lo, hi) cut of the parameter block ``block`` (index in CUT_NAMES) at level j.
+
+    The index is unsigned: numba compiles a signed index with a negative-index wrap-around
+    per read, a large share of the rhs's time (likewise :func:`_pick`, :func:`_level`).
+    """
+    i = np.uint64(_LEVELS + k + 2 * (block * k + j))
+    return params[i], params[i + np.uint64(1)]
 
 
 @njit(cache=True, inline="always")
 def _pick(params, m, j, k):
     """The point in [0, 1] crisp sample j takes inside the cut of signum term m."""
-    return params[_LEVELS + k + 2 * _N_CUTS * k + m * k + j]
+    return params[np.uint64(_LEVELS + k + 2 * _N_CUTS * k + m * k + j)]
+
+
+@njit(cache=True, inline="always")
+def _level(params, j):
+    """The alpha level of level j (in sample mode: of sample j)."""
+    return params[np.uint64(_LEVELS + j)]
 
 
 @njit(cache=True, inline="always")
@@ -368,7 +378,7 @@ def rhs(t, x, inputs, params, comp, out):
             elif sv < 0:
                 f_lo, f_hi = -g_hi, -g_lo
             else:
-                s_lo, s_hi = sgn_cut(vbar, eps, delta, params[_LEVELS + j])
+                s_lo, s_hi = sgn_cut(vbar, eps, delta, _level(params, j))
                 if sample:
                     s_lo = s_hi = s_lo + _pick(params, _PICK_V, j, k) * (s_hi - s_lo)
                 f_lo, f_hi = iv.mul(s_lo, s_hi, g_lo, g_hi)
@@ -396,7 +406,7 @@ def rhs(t, x, inputs, params, comp, out):
         l_lo = l_hi = 0.0
         su = _crisp_sign(u, ueps)
         for j in range(k):
-            r = params[_LEVELS + j]
+            r = _level(params, j)
             sg_lo = sg_hi = 0.0
             if su == 0:
                 sg_lo, sg_hi = sgn_cut(u, ueps, delta, r)

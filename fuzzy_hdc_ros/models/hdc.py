@@ -281,14 +281,26 @@ def check_initial(params: HdcParams, values: Mapping[str, float | Sequence[float
 
 
 @njit(cache=True, inline="always")
-def _cut(params, block, j, k):
+def _cut(params, block, j, k, sample):
     """The (lo, hi) cut of the parameter block ``block`` (index in CUT_NAMES) at level j.
 
-    The index is unsigned: numba compiles a signed index with a negative-index wrap-around
-    per read, a large share of the rhs's time (likewise :func:`_pick`, :func:`_level`).
+    In sample mode the cut is degenerate and read once: both ends are the same value, so
+    the compiler merges the two ends' arithmetic. The index is unsigned: numba compiles a
+    signed index with a negative-index wrap-around per read (likewise :func:`_pick`,
+    :func:`_level`).
     """
     i = np.uint64(_LEVELS + k + 2 * (block * k + j))
+    if sample:
+        v = params[i]
+        return v, v
     return params[i], params[i + np.uint64(1)]
+
+
+@njit(cache=True, inline="always")
+def _ends(x, i, j, sample):
+    """The cut of state i at level j; in sample mode the degenerate cut, read once."""
+    lo = x[i, j, 0]
+    return (lo, lo) if sample else (lo, x[i, j, 1])
 
 
 @njit(cache=True, inline="always")
@@ -304,14 +316,14 @@ def _level(params, j):
 
 
 @njit(cache=True, inline="always")
-def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params):
+def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params, sample):
     """Cut of ``G a(p, u) u`` for the crisp (saturated) voltage u: interval arithmetic.
 
     ``crisp`` is Sgn(u) when it is crisp (+1 or -1), 0 when it is fuzzy (|u| < valve_eps);
     then ``[sgn_lo, sgn_hi]`` is its cut at this level (a point in sample mode).
     """
-    p0_lo, p0_hi = _cut(params, _P0, j, k)
-    pt_lo, pt_hi = _cut(params, _PT, j, k)
+    p0_lo, p0_hi = _cut(params, _P0, j, k, sample)
+    pt_lo, pt_hi = _cut(params, _PT, j, k, sample)
     if crisp > 0:  # (p0 + pt - 2p)/2 + (p0 - pt)/2 = p0 - p, decreasing in p
         x_lo, x_hi = p0_lo - phi, p0_hi - plo
     elif crisp < 0:  # -(p0 + pt - 2p)/2 + (p0 - pt)/2 = p - pt
@@ -325,7 +337,7 @@ def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params):
     dp, inv_sqrt_dp = params[_DPLIN], params[_INV_SQRT_DP]
     a_lo = iv.signed_sqrt(x_lo, dp, inv_sqrt_dp)
     a_hi = a_lo if x_hi == x_lo else iv.signed_sqrt(x_hi, dp, inv_sqrt_dp)
-    g_lo, g_hi = _cut(params, _G, j, k)
+    g_lo, g_hi = _cut(params, _G, j, k, sample)
     c_lo, c_hi = iv.scale(u, g_lo, g_hi)  # G u, G >= 0
     return iv.mul(c_lo, c_hi, a_lo, a_hi)
 
@@ -340,37 +352,30 @@ def _crisp_sign(v, eps):
     return 0
 
 
-@njit(RHS, cache=True, error_model="numpy")
-def rhs(t, x, inputs, params, comp, out):
-    """Level-wise right-hand side of the cylinder (all components if comp < 0).
-
-    Every parameter is its cut at the level (crisp: a degenerate cut); in sample mode each
-    level is a crisp sample. Scalar indexing only: no array views or temporaries
-    (reference-count atomics per step).
-    """
+@njit(cache=True, inline="always")
+def _rhs_levels(t, x, inputs, params, comp, out, sample):
+    """The body of :func:`rhs`; ``sample``: every level is a crisp sample (degenerate cuts
+    of the state and the parameters, each read once)."""
     k = x.shape[1]
     if comp < 0 or comp == Y:
         for j in range(k):
-            out[Y, j, 0] = x[V, j, 0]
-            out[Y, j, 1] = x[V, j, 1]
+            out[Y, j, 0], out[Y, j, 1] = _ends(x, V, j, sample)
     delta = params[_DELTA]
-    sample = params[_SAMPLE] != 0.0
     if comp < 0 or comp == V:
         eps = params[_EPS]
         fd = inputs[1]
         vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
         sv = _crisp_sign(vbar, eps)
         for j in range(k):
-            vlo = x[V, j, 0]
-            vhi = x[V, j, 1]
+            vlo, vhi = _ends(x, V, j, sample)
             if sample:  # a crisp sample: the signum at its own velocity
                 vbar = vlo
                 sv = _crisp_sign(vbar, eps)
             m_lo, m_hi = iv.iabs(vlo, vhi)
-            al_lo, al_hi = _cut(params, _ALPHA, j, k)
+            al_lo, al_hi = _cut(params, _ALPHA, j, k, sample)
             e_lo, e_hi = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
-            fc_lo, fc_hi = _cut(params, _FC, j, k)
-            fs_lo, fs_hi = _cut(params, _FS, j, k)
+            fc_lo, fc_hi = _cut(params, _FC, j, k, sample)
+            fs_lo, fs_hi = _cut(params, _FS, j, k, sample)
             g_lo = fc_lo + fs_lo * e_lo  # F_c, F_s >= 0 and 0 < e <= 1
             g_hi = fc_hi + fs_hi * e_hi
             if sv > 0:
@@ -383,19 +388,21 @@ def rhs(t, x, inputs, params, comp, out):
                     s_lo = s_hi = s_lo + _pick(params, _PICK_V, j, k) * (s_hi - s_lo)
                 f_lo, f_hi = iv.mul(s_lo, s_hi, g_lo, g_hi)
             # F_f = mu v + Sgn(v) (F_c + F_s e); hydraulic force A_A pA - A_B pB
-            mu_lo, mu_hi = _cut(params, _MU, j, k)
+            mu_lo, mu_hi = _cut(params, _MU, j, k, sample)
             mv_lo, mv_hi = iv.mul(mu_lo, mu_hi, vlo, vhi)
             ff_lo = mv_lo + f_lo
             ff_hi = mv_hi + f_hi
-            aa_lo, aa_hi = _cut(params, _AA, j, k)
-            ab_lo, ab_hi = _cut(params, _AB, j, k)
-            fh_lo = aa_lo * x[PA, j, 0] - ab_hi * x[PB, j, 1]  # areas and pressures >= 0
-            fh_hi = aa_hi * x[PA, j, 1] - ab_lo * x[PB, j, 0]
-            d_lo, d_hi = _cut(params, _FD, j, k)
+            aa_lo, aa_hi = _cut(params, _AA, j, k, sample)
+            ab_lo, ab_hi = _cut(params, _AB, j, k, sample)
+            pa_lo, pa_hi = _ends(x, PA, j, sample)
+            pb_lo, pb_hi = _ends(x, PB, j, sample)
+            fh_lo = aa_lo * pa_lo - ab_hi * pb_hi  # areas and pressures >= 0
+            fh_hi = aa_hi * pa_hi - ab_lo * pb_lo
+            d_lo, d_hi = _cut(params, _FD, j, k, sample)
             # F_d plus the fuzzy spread; skipped when exactly 0 (bit for bit the crisp load)
             fd_lo = fd if d_lo == 0.0 else fd + d_lo
             fd_hi = fd if d_hi == 0.0 else fd + d_hi
-            im_lo, im_hi = _cut(params, _IM, j, k)
+            im_lo, im_hi = _cut(params, _IM, j, k, sample)
             out[V, j, 0], out[V, j, 1] = iv.mul(
                 fh_lo - ff_hi - fd_hi, fh_hi - ff_lo - fd_lo, im_lo, im_hi
             )
@@ -412,26 +419,26 @@ def rhs(t, x, inputs, params, comp, out):
                 sg_lo, sg_hi = sgn_cut(u, ueps, delta, r)
                 if sample:
                     sg_lo = sg_hi = sg_lo + _pick(params, _PICK_U, j, k) * (sg_hi - sg_lo)
-            vlo = x[V, j, 0]
-            vhi = x[V, j, 1]
+            vlo, vhi = _ends(x, V, j, sample)
+            y_lo, y_hi = _ends(x, Y, j, sample)
             # volumes at y clamped to the stroke: always >= V_pipe > 0
-            ylo = min(max(x[Y, j, 0], 0.0), h)
-            yhi = min(max(x[Y, j, 1], 0.0), h)
-            palo, pahi = x[PA, j, 0], x[PA, j, 1]
-            pblo, pbhi = x[PB, j, 0], x[PB, j, 1]
-            e_lo, e_hi = _cut(params, _E, j, k)
-            vp_lo, vp_hi = _cut(params, _VP, j, k)
+            ylo = min(max(y_lo, 0.0), h)
+            yhi = min(max(y_hi, 0.0), h)
+            palo, pahi = _ends(x, PA, j, sample)
+            pblo, pbhi = _ends(x, PB, j, sample)
+            e_lo, e_hi = _cut(params, _E, j, k, sample)
+            vp_lo, vp_hi = _cut(params, _VP, j, k, sample)
             if leaky:
-                cv_lo, cv_hi = _cut(params, _CV, j, k)
-                ci_lo, ci_hi = _cut(params, _CI, j, k)
-                p0_lo, p0_hi = _cut(params, _P0, j, k)
-                pt_lo, pt_hi = _cut(params, _PT, j, k)
+                cv_lo, cv_hi = _cut(params, _CV, j, k, sample)
+                ci_lo, ci_hi = _cut(params, _CI, j, k, sample)
+                p0_lo, p0_hi = _cut(params, _P0, j, k, sample)
+                pt_lo, pt_hi = _cut(params, _PT, j, k, sample)
                 ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
                 # C_i (pA - pB), the internal leak from A to B
                 i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
             if comp < 0 or comp == PA:
-                aa_lo, aa_hi = _cut(params, _AA, j, k)
-                q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params)
+                aa_lo, aa_hi = _cut(params, _AA, j, k, sample)
+                q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params, sample)
                 if leaky:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
                     c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
                     l_lo = c_lo - i_hi
@@ -445,8 +452,8 @@ def rhs(t, x, inputs, params, comp, out):
                 )
                 out[PA, j, 0], out[PA, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
             if comp < 0 or comp == PB:
-                ab_lo, ab_hi = _cut(params, _AB, j, k)
-                q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params)
+                ab_lo, ab_hi = _cut(params, _AB, j, k, sample)
+                q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params, sample)
                 # flow into B: A_B v + G a(pB, -U) (-U) + C_v (p0 + pt - 2 pB) + C_i (pA - pB)
                 if leaky:
                     c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
@@ -460,6 +467,21 @@ def rhs(t, x, inputs, params, comp, out):
                     vp_hi + ab_hi * (h - ylo),
                 )
                 out[PB, j, 0], out[PB, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
+
+
+@njit(RHS, cache=True, error_model="numpy")
+def rhs(t, x, inputs, params, comp, out):
+    """Level-wise right-hand side of the cylinder (all components if comp < 0).
+
+    Every parameter is its cut at the level (crisp: a degenerate cut); in sample mode each
+    level is a crisp sample. Scalar indexing only: no array views or temporaries
+    (reference-count atomics per step). One body (:func:`_rhs_levels`), compiled for each
+    mode.
+    """
+    if params[_SAMPLE] != 0.0:
+        _rhs_levels(t, x, inputs, params, comp, out, True)
+    else:
+        _rhs_levels(t, x, inputs, params, comp, out, False)
 
 
 @njit(cache=True)

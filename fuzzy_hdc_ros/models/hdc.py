@@ -366,14 +366,19 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
         fd = inputs[1]
         vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
         sv = _crisp_sign(vbar, eps)
+        # the Stribeck factor exp(-|v| / alpha) first, into out[V]: the loop below then has
+        # no function call (around which every live float would be spilled)
+        for j in range(k):
+            vlo, vhi = _ends(x, V, j, sample)
+            m_lo, m_hi = iv.iabs(vlo, vhi)
+            al_lo, al_hi = _cut(params, _ALPHA, j, k, sample)
+            out[V, j, 0], out[V, j, 1] = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
         for j in range(k):
             vlo, vhi = _ends(x, V, j, sample)
             if sample:  # a crisp sample: the signum at its own velocity
                 vbar = vlo
                 sv = _crisp_sign(vbar, eps)
-            m_lo, m_hi = iv.iabs(vlo, vhi)
-            al_lo, al_hi = _cut(params, _ALPHA, j, k, sample)
-            e_lo, e_hi = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
+            e_lo, e_hi = _ends(out, V, j, sample)
             fc_lo, fc_hi = _cut(params, _FC, j, k, sample)
             fs_lo, fs_hi = _cut(params, _FS, j, k, sample)
             g_lo = fc_lo + fs_lo * e_lo  # F_c, F_s >= 0 and 0 < e <= 1

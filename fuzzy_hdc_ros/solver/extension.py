@@ -106,7 +106,8 @@ class ExtensionStepper:
                 x[i, :, 1] = v
             packed = self.params.pack(r[a:b], self.dt, smp)  # type: ignore[attr-defined]
             st = Stepper(self.model, self.params, x, self.dt, rule, cparams.copy(), self.method,
-                         step_index=self.step_index, t0=self.t0, packed=packed)  # fmt: skip
+                         step_index=self.step_index, t0=self.t0, packed=packed,
+                         crisp=True)  # fmt: skip
             self._blocks.append(st)
         self._pool = ThreadPoolExecutor(len(self._blocks)) if len(self._blocks) > 1 else None
         self._refresh()

@@ -112,6 +112,9 @@ class Stepper:
     #: the model's packed vector, when the levels of x are not the standard alpha levels
     #: (the extension method's crisp samples); None: ``params.pack(levels, dt)``
     packed: np.ndarray | None = None
+    #: every level of x is a crisp sample with degenerate cuts (the extension method): the
+    #: kernel takes branch (i) without asking the rule and computes each cut once
+    crisp: bool = False
     counts: np.ndarray = field(init=False)
     aux: np.ndarray = field(init=False)
 
@@ -222,7 +225,8 @@ class Stepper:
         status, done, bad = call(
             rhs, self.rule.code, choose, post, dyn,
             self.x, float(self.t), self.dt, int(n_steps), kinds, spar, self._packed, self.cparams,
-            self._method, self._fallback, self._order, self._post_mask, int(sample_every),
+            self._method, self._fallback, int(self.crisp), self._order, self._post_mask,
+            int(sample_every),
             self._none_s if samples is None else samples,
             self._none_b if branches is None else branches,
             self.counts, self._work, inputs, self.aux if self._aux_on else self._no_aux,

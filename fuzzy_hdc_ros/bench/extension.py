@@ -4,7 +4,9 @@ The uncertain cylinder (``config/hdc_uncertain.yaml``, five fuzzy parameters, so
 vertices per level with the two signum picks) at K = 11 with N = 256 Sobol samples per
 level; each figure is the best of several timed ``advance_held`` calls after a warm-up,
 threads = 1 and threads = every core, in the same process. The real-time factor for a node
-ticking at dt = 1e-5 s follows from the rate and the number of samples.
+ticking at dt = 1e-5 s follows from the rate and the number of samples. Beside it, the gH
+solution's node tick (K = 11, 100 steps of dt = 1e-5 s, the crisp cylinder) in CPU time of
+its thread: what one 1 kHz cylinder costs a core.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from fuzzy_hdc_ros.solver.factory import make_stepper
 K, N, DT = 11, 256, 1e-5
 
 
-def _rate(threads: int, n: int, steps: int = 400, repeats: int = 5) -> tuple[float, int, float]:
+def _rate(threads: int, n: int, steps: int = 200, repeats: int = 10) -> tuple[float, int, float]:
     """(sample-steps per wall second, samples, sample-steps per CPU second of this thread):
     the CPU figure is the kernel's own speed when it runs in this thread (threads = 1) and
     is less sensitive to other processes on the machine."""
@@ -38,6 +40,19 @@ def _rate(threads: int, n: int, steps: int = 400, repeats: int = 5) -> tuple[flo
     st.close()
     work = st.design.size * steps
     return work / best, st.design.size, work / max(best_cpu, 1e-9)
+
+
+def _gh_tick(ticks: int = 200, repeats: int = 5) -> float:
+    """Seconds of thread CPU per gH node tick (best of ``repeats`` runs of ``ticks`` ticks)."""
+    st = make_stepper("hdc", K, dt=DT)
+    st.advance_held(100, [0.3, 0.0])
+    best = float("inf")
+    for _ in range(repeats):
+        c = time.thread_time()
+        for _ in range(ticks):
+            st.advance_held(100, [0.3, 0.0])
+        best = min(best, (time.thread_time() - c) / ticks)
+    return best
 
 
 def run() -> list[dict]:
@@ -60,6 +75,8 @@ def run() -> list[dict]:
                          f"{cores} threads",
             "value": f"{rate / s * DT:.3g}", "unit": "model s / wall s",
         })  # fmt: skip
+    rows.append({"benchmark": f"gH hdc K={K} node tick (100 steps of dt={DT:g} s), CPU of its "
+                 "thread", "value": f"{_gh_tick() * 1e6:.1f}", "unit": "us per tick"})  # fmt: skip
     return rows
 
 

@@ -59,9 +59,10 @@ class DryFrictionParams(FuzzyParams):
 
 @njit(cache=True, inline="always")
 def _cut(params, block, j, k):
-    """The (lo, hi) cut of fuzzy-capable parameter ``block`` at level j."""
-    i = _LEVELS + k + 2 * (block * k + j)
-    return params[i], params[i + 1]
+    """The (lo, hi) cut of fuzzy-capable parameter ``block`` at level j (an unsigned index:
+    no negative-index wrap-around per read)."""
+    i = np.uint64(_LEVELS + k + 2 * (block * k + j))
+    return params[i], params[i + np.uint64(1)]
 
 
 @njit(RHS, cache=True)
@@ -85,9 +86,9 @@ def rhs(t, x, inputs, params, comp, out):
         for j in range(k):
             if sample:  # a crisp sample: its own velocity, one point of the signum's cut
                 vbar = x[1, j, 0]
-            s_lo, s_hi = sgn_cut(vbar, eps, delta, params[_LEVELS + j])
+            s_lo, s_hi = sgn_cut(vbar, eps, delta, params[np.uint64(_LEVELS + j)])
             if sample:
-                s_lo = s_hi = s_lo + params[picks + j] * (s_hi - s_lo)
+                s_lo = s_hi = s_lo + params[np.uint64(picks + j)] * (s_hi - s_lo)
             a_lo, a_hi = _cut(params, _A, j, k)
             mu_lo, mu_hi = _cut(params, _MU, j, k)
             d_lo, d_hi = _cut(params, _D, j, k)

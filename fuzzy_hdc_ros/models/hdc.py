@@ -304,15 +304,6 @@ def _ends(x, i, j, sample):
 
 
 @njit(cache=True, inline="always")
-def _put(out, i, j, lo, hi, sample):
-    """Write the cut (lo, hi) of component i at level j. In sample mode the interval
-    operations on degenerate cuts give degenerate cuts (hi is lo, bit for bit), so lo is
-    written to both ends and the compiler drops the arithmetic of the upper ends."""
-    out[i, j, 0] = lo
-    out[i, j, 1] = lo if sample else hi
-
-
-@njit(cache=True, inline="always")
 def _pick(params, m, j, k):
     """The point in [0, 1] crisp sample j takes inside the cut of signum term m."""
     return params[np.uint64(_LEVELS + k + 2 * _N_CUTS * k + m * k + j)]
@@ -362,68 +353,6 @@ def _crisp_sign(v, eps):
 
 
 @njit(cache=True, inline="always")
-def _pressure_rates(x, params, out, j, k, u, h, ueps, delta, su, leaky, sample, do_a, do_b):
-    """The pressure rates of level j (chamber A if ``do_a``, B if ``do_b``)."""
-    l_lo = l_hi = 0.0
-    r = _level(params, j)
-    sg_lo = sg_hi = 0.0
-    if su == 0:
-        sg_lo, sg_hi = sgn_cut(u, ueps, delta, r)
-        if sample:
-            sg_lo = sg_hi = sg_lo + _pick(params, _PICK_U, j, k) * (sg_hi - sg_lo)
-    vlo, vhi = _ends(x, V, j, sample)
-    y_lo, y_hi = _ends(x, Y, j, sample)
-    # volumes at y clamped to the stroke: always >= V_pipe > 0
-    ylo = min(max(y_lo, 0.0), h)
-    yhi = min(max(y_hi, 0.0), h)
-    palo, pahi = _ends(x, PA, j, sample)
-    pblo, pbhi = _ends(x, PB, j, sample)
-    e_lo, e_hi = _cut(params, _E, j, k, sample)
-    vp_lo, vp_hi = _cut(params, _VP, j, k, sample)
-    if leaky:
-        cv_lo, cv_hi = _cut(params, _CV, j, k, sample)
-        ci_lo, ci_hi = _cut(params, _CI, j, k, sample)
-        p0_lo, p0_hi = _cut(params, _P0, j, k, sample)
-        pt_lo, pt_hi = _cut(params, _PT, j, k, sample)
-        ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
-        # C_i (pA - pB), the internal leak from A to B
-        i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
-    if do_a:
-        aa_lo, aa_hi = _cut(params, _AA, j, k, sample)
-        q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params, sample)
-        if leaky:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
-            c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
-            l_lo = c_lo - i_hi
-            l_hi = c_hi - i_lo
-        av_lo, av_hi = iv.mul(aa_lo, aa_hi, vlo, vhi)
-        d_lo, d_hi = iv.div_pos(
-            q_lo + l_lo - av_hi,
-            q_hi + l_hi - av_lo,
-            vp_lo + aa_lo * ylo,
-            vp_hi + aa_hi * yhi,
-        )
-        r_lo, r_hi = iv.mul(e_lo, e_hi, d_lo, d_hi)
-        _put(out, PA, j, r_lo, r_hi, sample)
-    if do_b:
-        ab_lo, ab_hi = _cut(params, _AB, j, k, sample)
-        q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params, sample)
-        # flow into B: A_B v + G a(pB, -U) (-U) + C_v (p0 + pt - 2 pB) + C_i (pA - pB)
-        if leaky:
-            c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
-            l_lo = c_lo + i_lo
-            l_hi = c_hi + i_hi
-        bv_lo, bv_hi = iv.mul(ab_lo, ab_hi, vlo, vhi)
-        d_lo, d_hi = iv.div_pos(
-            bv_lo + q_lo + l_lo,
-            bv_hi + q_hi + l_hi,
-            vp_lo + ab_lo * (h - yhi),
-            vp_hi + ab_hi * (h - ylo),
-        )
-        r_lo, r_hi = iv.mul(e_lo, e_hi, d_lo, d_hi)
-        _put(out, PB, j, r_lo, r_hi, sample)
-
-
-@njit(cache=True, inline="always")
 def _rhs_levels(t, x, inputs, params, comp, out, sample):
     """The body of :func:`rhs`; ``sample``: every level is a crisp sample (degenerate cuts
     of the state and the parameters, each read once)."""
@@ -443,8 +372,7 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
             vlo, vhi = _ends(x, V, j, sample)
             m_lo, m_hi = iv.iabs(vlo, vhi)
             al_lo, al_hi = _cut(params, _ALPHA, j, k, sample)
-            e_lo, e_hi = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
-            _put(out, V, j, e_lo, e_hi, sample)
+            out[V, j, 0], out[V, j, 1] = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
         for j in range(k):
             vlo, vhi = _ends(x, V, j, sample)
             if sample:  # a crisp sample: the signum at its own velocity
@@ -480,28 +408,70 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
             fd_lo = fd if d_lo == 0.0 else fd + d_lo
             fd_hi = fd if d_hi == 0.0 else fd + d_hi
             im_lo, im_hi = _cut(params, _IM, j, k, sample)
-            a_lo, a_hi = iv.mul(fh_lo - ff_hi - fd_hi, fh_hi - ff_lo - fd_lo, im_lo, im_hi)
-            _put(out, V, j, a_lo, a_hi, sample)
+            out[V, j, 0], out[V, j, 1] = iv.mul(
+                fh_lo - ff_hi - fd_hi, fh_hi - ff_lo - fd_lo, im_lo, im_hi
+            )
     if comp < 0 or comp >= PA:
         u = min(max(inputs[0], -1.0), 1.0)
         h, ueps = params[_H], params[_VEPS]
         leaky = params[_LEAKY] != 0.0  # the leak-free model skips those terms
+        l_lo = l_hi = 0.0
         su = _crisp_sign(u, ueps)
-        if comp < 0:
-            for j in range(k):
-                _pressure_rates(
-                    x, params, out, j, k, u, h, ueps, delta, su, leaky, sample, True, True
+        for j in range(k):
+            r = _level(params, j)
+            sg_lo = sg_hi = 0.0
+            if su == 0:
+                sg_lo, sg_hi = sgn_cut(u, ueps, delta, r)
+                if sample:
+                    sg_lo = sg_hi = sg_lo + _pick(params, _PICK_U, j, k) * (sg_hi - sg_lo)
+            vlo, vhi = _ends(x, V, j, sample)
+            y_lo, y_hi = _ends(x, Y, j, sample)
+            # volumes at y clamped to the stroke: always >= V_pipe > 0
+            ylo = min(max(y_lo, 0.0), h)
+            yhi = min(max(y_hi, 0.0), h)
+            palo, pahi = _ends(x, PA, j, sample)
+            pblo, pbhi = _ends(x, PB, j, sample)
+            e_lo, e_hi = _cut(params, _E, j, k, sample)
+            vp_lo, vp_hi = _cut(params, _VP, j, k, sample)
+            if leaky:
+                cv_lo, cv_hi = _cut(params, _CV, j, k, sample)
+                ci_lo, ci_hi = _cut(params, _CI, j, k, sample)
+                p0_lo, p0_hi = _cut(params, _P0, j, k, sample)
+                pt_lo, pt_hi = _cut(params, _PT, j, k, sample)
+                ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
+                # C_i (pA - pB), the internal leak from A to B
+                i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
+            if comp < 0 or comp == PA:
+                aa_lo, aa_hi = _cut(params, _AA, j, k, sample)
+                q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params, sample)
+                if leaky:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
+                    c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
+                    l_lo = c_lo - i_hi
+                    l_hi = c_hi - i_lo
+                av_lo, av_hi = iv.mul(aa_lo, aa_hi, vlo, vhi)
+                d_lo, d_hi = iv.div_pos(
+                    q_lo + l_lo - av_hi,
+                    q_hi + l_hi - av_lo,
+                    vp_lo + aa_lo * ylo,
+                    vp_hi + aa_hi * yhi,
                 )
-        elif comp == PA:
-            for j in range(k):
-                _pressure_rates(
-                    x, params, out, j, k, u, h, ueps, delta, su, leaky, sample, True, False
+                out[PA, j, 0], out[PA, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
+            if comp < 0 or comp == PB:
+                ab_lo, ab_hi = _cut(params, _AB, j, k, sample)
+                q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params, sample)
+                # flow into B: A_B v + G a(pB, -U) (-U) + C_v (p0 + pt - 2 pB) + C_i (pA - pB)
+                if leaky:
+                    c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
+                    l_lo = c_lo + i_lo
+                    l_hi = c_hi + i_hi
+                bv_lo, bv_hi = iv.mul(ab_lo, ab_hi, vlo, vhi)
+                d_lo, d_hi = iv.div_pos(
+                    bv_lo + q_lo + l_lo,
+                    bv_hi + q_hi + l_hi,
+                    vp_lo + ab_lo * (h - yhi),
+                    vp_hi + ab_hi * (h - ylo),
                 )
-        else:
-            for j in range(k):
-                _pressure_rates(
-                    x, params, out, j, k, u, h, ueps, delta, su, leaky, sample, False, True
-                )
+                out[PB, j, 0], out[PB, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
 
 
 @njit(RHS, cache=True, error_model="numpy")

@@ -141,6 +141,28 @@ def test_crisp_values_as_lists_reproduce_the_crisp_parameters_bit_for_bit():
     np.testing.assert_array_equal(a.x, b.x)
 
 
+@pytest.mark.parametrize("model", ["hdc", "dry_friction"])
+def test_the_kernels_crisp_mode_equals_its_level_wise_path_on_the_samples(model):
+    """The extension stepper's blocks run in the kernel's crisp mode (branch (i) without the
+    rule, lower ends only). The general path (existence test, rule, both ends) on the same
+    degenerate samples gives the same numbers: both branches coincide there. Also after a
+    divergence, which restores the last finite state."""
+    fuzzy = {"hdc": {"viscous_friction": (120.0, 175.0, 175.0, 230.0)},
+             "dry_friction": {"mu": (0.5, 1.0, 1.0, 1.5)}}[model]  # fmt: skip
+    ext = make_stepper(model, 5, params=fuzzy, solution="extension", samples=16, threads=1)
+    crisp = ext._blocks[0]
+    level = Stepper(crisp.model, crisp.params, crisp.x.copy(), crisp.dt, crisp.rule,
+                    crisp.cparams.copy(), crisp.method, packed=crisp.packed)  # fmt: skip
+    assert crisp.crisp and not level.crisp
+    rest = [0.0] * (len(crisp.model.inputs) - 1)
+    for st in (crisp, level):
+        assert st.advance_held(2000, [0.5, *rest]) is None
+        assert st.advance_held(5, [float("nan"), *rest]) is not None  # diverges: restored
+    np.testing.assert_array_equal(crisp.x, level.x)
+    assert np.all(crisp.x[..., 0] == crisp.x[..., 1])  # still degenerate
+    assert crisp.step_index == level.step_index == 2000
+
+
 def test_fuzzy_friction_widens_the_gh_bands_and_the_attainable_set():
     """Uncertain viscous friction: the velocity's support is wider than with crisp friction,
     for the gH method and for the attainable set, and every result is a nested fuzzy number."""

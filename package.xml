@@ -20,7 +20,6 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
@@ -29,6 +28,8 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-argcomplete</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- the sweep bench's CPU times of the Dask processes (dask.distributed needs it too) -->
+  <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-setuptools</exec_depend>
   <!-- launch/*.launch.py -->
   <exec_depend>launch</exec_depend>

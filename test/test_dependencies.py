@@ -41,6 +41,7 @@ RUNTIME = {
     "distributed": None,  # fuzzy-hdc sweep
     "dask": None,
     "pyarrow": None,
+    "psutil": "python3-psutil",  # bench sweep (and dask.distributed)
     "launch": "launch",  # launch/*.launch.py, run by ros2 launch
     "launch_ros": "launch_ros",
 }

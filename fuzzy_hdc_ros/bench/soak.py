@@ -46,8 +46,11 @@ LATE_PCT = 1.0
 COMMAND_HZ = 50.0
 
 
-def run(minutes: float = 10.0, priority: int = PRIORITIES[0]) -> tuple[list[dict], bool]:
-    """Rows and whether every check passed (tick thread at SCHED_FIFO ``priority``)."""
+def run(
+    minutes: float = 10.0, priority: int = PRIORITIES[0], record: bool = True
+) -> tuple[list[dict], bool]:
+    """Rows and whether every check passed (tick thread at SCHED_FIFO ``priority``;
+    ``record``: with the recording, else its checks are skipped)."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -64,7 +67,7 @@ def run(minutes: float = 10.0, priority: int = PRIORITIES[0]) -> tuple[list[dict
         cmd = [
             sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args",
             "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
-            "-p", f"record_path:={bag}", "-p", f"thread_priority:={priority}",
+            "-p", f"record_path:={bag if record else ''}", "-p", f"thread_priority:={priority}",
             "-r", f"__ns:={NS}",
         ]  # fmt: skip
         ctx = rclpy.Context()
@@ -119,24 +122,32 @@ def run(minutes: float = 10.0, priority: int = PRIORITIES[0]) -> tuple[list[dict
         late = sum(int(v.get("late_ticks_window", 0)) for v in vals[1:])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            with BagReader(bag) as r:
-                in_bag = r.message_count
-            bag_mib = bag.stat().st_size / 2**20
+            in_bag, bag_mib = 0, 0.0
+            if record:
+                with BagReader(bag) as r:
+                    in_bag = r.message_count
+                bag_mib = bag.stat().st_size / 2**20
     t = np.array([a for a, _ in rss])
     m = np.array([b for _, b in rss]) / 1024.0
-    settled = m[t >= SETTLE_S] if np.any(t >= SETTLE_S) else m
+    after = t >= SETTLE_S
+    if not after.any():  # a run shorter than the warm-up: all of it
+        after = np.ones(t.shape, dtype=bool)
+    settled = m[after]
     growth = float(settled[-1] - settled[0]) if settled.size else math.nan
-    slope = float(np.polyfit(t[t >= SETTLE_S] / 60, settled, 1)[0]) if settled.size > 2 else 0.0
+    slope = float(np.polyfit(t[after] / 60, settled, 1)[0]) if settled.size > 2 else 0.0
     late_pct = 100.0 * late / max(ticks, 1)
+    per_minute = _late_per_minute(vals)
     recorded = int(last.get("recorded", -1))
     dropped = int(last.get("dropped", -1))
     checks = {
         "RSS flat": growth <= RSS_GROWTH_MIB,
         "late ticks": late_pct <= LATE_PCT,
-        "recording complete": dropped == 0 and in_bag >= recorded > 0,
         "exit code 0": proc.returncode == 0,
     }
-    tag = f"hdc K={K} at {RATE:g} Hz with recording, {minutes:g} min, thread_priority {priority}"
+    if record:
+        checks["recording complete"] = dropped == 0 and in_bag >= recorded > 0
+    how = "with recording" if record else "without recording"
+    tag = f"hdc K={K} at {RATE:g} Hz {how}, {minutes:g} min, thread_priority {priority}"
     got = [v["tick_thread_priority"] for v in vals if "tick_thread_priority" in v]
     rows = [
         ("RSS after the first minute", float(settled[0]) if settled.size else math.nan, "MiB"),
@@ -145,12 +156,19 @@ def run(minutes: float = 10.0, priority: int = PRIORITIES[0]) -> tuple[list[dict
         ("RSS largest", float(m.max()) if m.size else math.nan, "MiB"),
         ("ticks (diagnostics)", ticks, ""),
         ("late ticks counted by the node", late_pct, "%"),
+        ("late ticks per minute of the run", per_minute, "%"),
         ("node CPU per tick", (cpu1 - cpu0) / max(ticks, 1) * 1e6, "us"),
         ("tick thread SCHED_FIFO priority got (diagnostics)", got[-1] if got else "none", ""),
         ("dropped ticks", float(last.get("dropped_ticks", math.nan)), ""),
         ("messages recorded (last diagnostics)", recorded, ""),
         ("messages in the bag", in_bag, ""),
         ("messages dropped by the recorder", dropped, ""),
+        (
+            "recorder writes in the tick thread's idle windows",
+            last.get("recorder_window_writes"),
+            "",
+        ),
+        ("recorder full drains (no window, a backlog)", last.get("recorder_drains"), ""),
         ("bag size", bag_mib, "MiB"),
         ("exit code after SIGINT", proc.returncode, ""),
         ("machine load, 1 min (smallest to largest)", f"{min(load):.2f} to {max(load):.2f}", ""),
@@ -166,6 +184,18 @@ def run(minutes: float = 10.0, priority: int = PRIORITIES[0]) -> tuple[list[dict
     return out, all(checks.values())
 
 
+def _late_per_minute(vals: list[dict]) -> str:
+    """The late ticks of each minute of diagnostics windows, in % of that minute's ticks."""
+    out, ticks, late = [], 0, 0
+    for i, v in enumerate(vals[1:], 1):
+        ticks += int(v.get("ticks", 0)) - int(vals[i - 1].get("ticks", 0))
+        late += int(v.get("late_ticks_window", 0))
+        if i % 60 == 0 or i == len(vals) - 1:
+            out.append(f"{100.0 * late / max(ticks, 1):.2f}")
+            ticks = late = 0
+    return " ".join(out)
+
+
 def _round(v: Any) -> Any:
     return round(v, 3) if isinstance(v, float) else v
 
@@ -178,10 +208,11 @@ def main(argv: list[str] | None = None) -> int:
         default=",".join(str(p) for p in PRIORITIES),
         help="thread_priority of each run, back to back; the checks are the first run's",
     )
+    ap.add_argument("--no-record", action="store_true", help="without the recording (to compare)")
     args = ap.parse_args(argv)
     passed = []
     for priority in (int(p) for p in args.priorities.split(",")):
-        rows, ok = run(args.minutes, priority)
+        rows, ok = run(args.minutes, priority, record=not args.no_record)
         for r in rows:
             print(f"| {r['benchmark']} | {r['value']} | {r['unit']} |", flush=True)
         passed.append(ok)

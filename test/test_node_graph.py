@@ -206,8 +206,6 @@ def test_recording_replays_to_round_off(tmp_path: Path):
             pub.publish(Float64(data=u))
             n = len(pos)
             g.spin_until(lambda n=n: len(pos) >= n + 5)
-        rec = g.node.out.recorder  # the tick thread's idle windows reach the recorder
-        assert g.spin_until(lambda: rec.window_writes > 0)
     finally:
         g.close()
     with BagReader(bag) as r:

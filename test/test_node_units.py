@@ -270,63 +270,6 @@ def test_recorder_keeps_order_and_times_of_groups_and_single_messages(tmp_path):
     assert got == sent
 
 
-def test_recorder_writes_only_inside_the_idle_windows_it_is_given(tmp_path):
-    import time
-
-    from mcap.reader import make_reader
-
-    from fuzzy_hdc_ros.device.recording import BACKLOG, WINDOW_GROUPS, Recorder
-
-    rec = Recorder(str(tmp_path / "r.mcap"), "none", {}, interval=60.0)
-    rec.add_topic("/a", "std_msgs/msg/Float64")
-    starts: list[int] = []
-    write_batch = rec._writer.write_batch
-
-    def timed(*args):
-        starts.append(time.monotonic_ns())
-        return write_batch(*args)
-
-    rec._writer.write_batch = timed
-    msg = struct.pack("<4xd", 1.0)
-    sent = 0
-
-    def queue(n: int) -> None:
-        nonlocal sent
-        for _ in range(n):
-            rec.write_group(["/a", "/a"], [msg, msg], 10 + sent)
-            sent += 1
-
-    def wait_empty() -> bool:
-        end = time.monotonic() + 10
-        while rec.queued and time.monotonic() < end:
-            time.sleep(0.005)
-        return rec.queued == 0
-
-    queue(WINDOW_GROUPS - 1)
-    rec.idle(time.monotonic_ns() + 10**9)  # too little waits: no window opens
-    queue(50)
-    time.sleep(0.1)
-    assert starts == [] and rec.queued == 50 + WINDOW_GROUPS - 1  # no window, no interval yet
-    until = time.monotonic_ns() + 200_000_000
-    rec.idle(until)
-    assert wait_empty()
-    assert starts and all(t < until for t in starts)
-    assert rec.window_writes == len(starts) and rec.drains == 0
-    done = len(starts)
-    queue(20)
-    rec.idle(time.monotonic_ns())  # a window that is already over: nothing is written
-    time.sleep(0.1)
-    assert len(starts) == done and rec.queued == 20
-    queue(BACKLOG)  # more than the windows take: the next one drains it all
-    rec.idle(time.monotonic_ns())
-    assert wait_empty() and rec.drains == 1
-    rec.close()
-    assert rec.written == 2 * sent and rec.dropped == 0
-    with open(tmp_path / "r.mcap", "rb") as fh:
-        times = [m.log_time for _s, _c, m in make_reader(fh).iter_messages(log_time_order=False)]
-    assert times == [10 + i for i in range(sent) for _ in range(2)]
-
-
 def test_recorder_drops_and_counts_beyond_its_queue(tmp_path):
     from fuzzy_hdc_ros.device.recording import Recorder
 

@@ -163,12 +163,6 @@ def run(
         ("messages recorded (last diagnostics)", recorded, ""),
         ("messages in the bag", in_bag, ""),
         ("messages dropped by the recorder", dropped, ""),
-        (
-            "recorder writes in the tick thread's idle windows",
-            last.get("recorder_window_writes"),
-            "",
-        ),
-        ("recorder full drains (no window, a backlog)", last.get("recorder_drains"), ""),
         ("bag size", bag_mib, "MiB"),
         ("exit code after SIGINT", proc.returncode, ""),
         ("machine load, 1 min (smallest to largest)", f"{min(load):.2f} to {max(load):.2f}", ""),

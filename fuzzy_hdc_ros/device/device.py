@@ -361,8 +361,6 @@ class Device:
                 recorded=recorder.written,
                 dropped=recorder.dropped,
                 recording_error=rec_err or "",
-                recorder_window_writes=recorder.window_writes,
-                recorder_drains=recorder.drains,
             )
         level, message = assess(
             self.fault,

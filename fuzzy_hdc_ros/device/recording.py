@@ -94,14 +94,6 @@ RECORDER_THREAD = "hdc_recorder"
 #: holds the GIL between short C calls; a waiting tick gets it within the interpreter's
 #: switch interval
 DRAIN_S, SLICE, YIELD_S = 0.25, 300, 5e-5
-#: idle windows (:meth:`Recorder.idle`): once WINDOW_GROUPS groups wait, the writer thread
-#: writes in the window a tick thread announces, in slices sized by the measured time per
-#: group to end WINDOW_MARGIN_NS before the window does; beyond BACKLOG waiting groups (the
-#: windows are too short for what comes in) it drains as without windows
-WINDOW_GROUPS, WINDOW_MARGIN_NS, BACKLOG = 8, 100_000, 1000
-#: the first estimate of a group's write time (ns), and how far above the estimate a
-#: measurement is taken as an outlier (a chunk's compression, a preemption) and ignored
-GROUP_NS_START, OUTLIER = 50_000.0, 4.0
 
 
 class Recorder:
@@ -116,11 +108,6 @@ class Recorder:
     DRAIN_S). Order is kept (one deque). Beyond ``max_queued`` waiting groups (a disk that
     cannot keep up) new messages are dropped and counted. :meth:`close` writes what is
     queued, then finalizes the bag.
-
-    A tick thread that calls :meth:`idle` after each pass gets the writes moved into its idle
-    time: the writer thread then writes only between the tick thread's passes (see
-    WINDOW_GROUPS), so it does not hold the GIL when a tick wants it back. Without such calls
-    for ``interval`` s it drains every ``interval`` as above.
     """
 
     def __init__(
@@ -143,12 +130,6 @@ class Recorder:
         self._max_queued = max_queued
         self._interval = interval
         self._stop = threading.Event()
-        self._window = threading.Event()  # set by idle(): a window until self._until
-        self._until = 0
-        self._group_ns = GROUP_NS_START
-        #: slices written inside idle windows, and full drains (no windows, a backlog, close)
-        self.window_writes = 0
-        self.drains = 0
         self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(
@@ -209,70 +190,32 @@ class Recorder:
             return
         self._queue.append((topics, data, t_ns))
 
-    def idle(self, until_ns: int) -> None:
-        """The caller (a tick thread) holds no GIL-bound work until ``time.monotonic_ns()``
-        reaches ``until_ns``: the writer thread may write then. Cheap when little waits."""
-        if len(self._queue) >= WINDOW_GROUPS:
-            self._until = until_ns
-            self._window.set()
-
-    def _write(self, n: int) -> None:
-        """Write the first ``n`` queued groups in one batch."""
-        q = self._queue
-        groups = [q.popleft() for _ in range(n)]
-        topics, data, times = zip(*groups, strict=True)
-        sizes = np.fromiter(map(len, topics), np.int64, n)
-        data = list(chain.from_iterable(data))
-        times = np.repeat(np.fromiter(times, np.int64, n), sizes)
-        try:
-            self._writer.write_batch(list(chain.from_iterable(topics)), data, times)
-        except Exception as exc:  # never stop the model for the bag
-            self._dropped += len(data)
-            self.error = self.error or f"recording failed: {exc}"
-
     def _drain(self) -> None:
         """Write what is queued, SLICE groups at a time; the short sleep after each hands
         the GIL to a tick that waits for it (the interpreter would otherwise let this thread
         keep it for up to the switch interval)."""
-        q = self._queue
-        self.drains += 1
+        q, w = self._queue, self._writer
         while q:
-            self._write(min(SLICE, len(q)))
+            groups = [q.popleft() for _ in range(min(SLICE, len(q)))]
+            topics, data, times = zip(*groups, strict=True)
+            sizes = np.fromiter(map(len, topics), np.int64, len(groups))
+            data = list(chain.from_iterable(data))
+            times = np.repeat(np.fromiter(times, np.int64, len(groups)), sizes)
+            try:
+                w.write_batch(list(chain.from_iterable(topics)), data, times)
+            except Exception as exc:  # never stop the model for the bag
+                self._dropped += len(data)
+                self.error = self.error or f"recording failed: {exc}"
             time.sleep(YIELD_S)
-
-    def _drain_window(self, until_ns: int) -> None:
-        """Write queued groups in slices that end (by the estimate of a group's time)
-        WINDOW_MARGIN_NS before ``until_ns``; the estimate follows the slices measured."""
-        q = self._queue
-        while q:
-            start = time.monotonic_ns()
-            n = min(len(q), SLICE, int((until_ns - WINDOW_MARGIN_NS - start) // self._group_ns))
-            if n < 1:
-                return
-            self._write(n)
-            self.window_writes += 1
-            per = (time.monotonic_ns() - start) / n
-            if per < OUTLIER * self._group_ns:
-                self._group_ns = max(0.8 * self._group_ns + 0.2 * per, 1.0)
 
     def _run(self) -> None:
         _name_os_thread(RECORDER_THREAD)
-        while not self._stop.is_set():
-            if not self._window.wait(self._interval):
-                self._drain()  # no windows: every interval
-                continue
-            self._window.clear()
-            if self._stop.is_set():
-                return
-            if len(self._queue) > BACKLOG:
-                self._drain()
-            else:
-                self._drain_window(self._until)
+        while not self._stop.wait(self._interval):
+            self._drain()
 
     def close(self) -> None:
         if self._thread is not None:
             self._stop.set()
-            self._window.set()
             self._thread.join(timeout=30.0)
             self._thread = None
         if self._writer is not None:

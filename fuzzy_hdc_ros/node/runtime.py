@@ -129,16 +129,9 @@ class Runtime:
             self.tick_scheduling = self._ticks.scheduling
 
     def ticked(self) -> Ticked:
-        """This device as a tick thread runs it (its recorder writes while the thread
-        sleeps)."""
-        rec = self.out.recorder if self.out is not None else None
+        """This device as a tick thread runs it."""
         return Ticked(
-            self.device,
-            self.pacing_clock,
-            self.lock,
-            self.intake,
-            self.node.get_logger(),
-            idle=rec.idle if rec is not None and rec.ok else None,
+            self.device, self.pacing_clock, self.lock, self.intake, self.node.get_logger()
         )
 
     def _record(self, topic: str, data: bytes, t_ns: int) -> None:

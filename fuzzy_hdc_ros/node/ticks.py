@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,16 +68,13 @@ class PacingClock:
 @dataclass
 class Ticked:
     """One device as a tick thread runs it: under ``lock``, ``intake.poll(device, now)``
-    then ``device.tick(now)``; ``log.error`` when a fault begins. ``idle(until_ns)``, when
-    given, is told after each pass until when (``time.monotonic_ns``) the thread sleeps:
-    the recorder writes then (:meth:`~fuzzy_hdc_ros.device.recording.Recorder.idle`)."""
+    then ``device.tick(now)``; ``log.error`` when a fault begins."""
 
     device: Device
     clock: PacingClock
     lock: threading.RLock
     intake: Any
     log: Any
-    idle: Callable[[int], None] | None = None
 
 
 class TickThread:
@@ -117,11 +114,6 @@ class TickThread:
             for d in devices:
                 wait = min(wait, self._pass(d))
             rest = realtime.rest_s(wait, time.monotonic() - woke, rt)
-            if rest > 0:
-                until = time.monotonic_ns() + int(rest * 1e9)
-                for d in devices:
-                    if d.idle is not None:
-                        d.idle(until)
             if any(d.clock.sim_active for d in devices):
                 clock.wake.wait(rest)
                 clock.wake.clear()

@@ -67,9 +67,8 @@ def run(
         cmd = [
             sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args",
             "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
-            "-p", f"record_path:={bag if record else ''}", "-p", f"thread_priority:={priority}",
-            "-r", f"__ns:={NS}",
-        ]  # fmt: skip
+            "-p", f"thread_priority:={priority}", "-r", f"__ns:={NS}",
+        ] + (["-p", f"record_path:={bag}"] if record else [])  # fmt: skip
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
         node = rclpy.create_node(f"soak_{random.randrange(1 << 16)}", context=ctx)

@@ -270,6 +270,56 @@ def test_recorder_keeps_order_and_times_of_groups_and_single_messages(tmp_path):
     assert got == sent
 
 
+def test_recorder_drains_with_a_short_switch_interval_and_puts_it_back(tmp_path):
+    import sys
+    import threading
+
+    from fuzzy_hdc_ros.device.recording import DRAIN_SWITCH_S, Recorder
+
+    msg = struct.pack("<4xd", 1.0)
+    seen: list[float] = []
+    both_inside = threading.Barrier(2, timeout=10)
+
+    def recorder(name: str, barrier: threading.Barrier | None) -> Recorder:
+        rec = Recorder(str(tmp_path / name), "none", {}, interval=60.0)  # no drain by itself
+        rec.add_topic("/a", "std_msgs/msg/Float64")
+        write_batch = rec._writer.write_batch
+
+        def observed(*args):
+            seen.append(sys.getswitchinterval())
+            if barrier is not None:
+                barrier.wait()  # the other recorder is inside its drain too
+            return write_batch(*args)
+
+        rec._writer.write_batch = observed
+        rec.write_group(["/a"], [msg], 1)
+        return rec
+
+    before = sys.getswitchinterval()
+    try:
+        sys.setswitchinterval(5e-4)
+        recs = [recorder(f"r{i}.mcap", both_inside) for i in range(2)]
+        threads = [threading.Thread(target=r._drain) for r in recs]  # two devices' recorders
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join(10)
+        assert seen == pytest.approx([DRAIN_SWITCH_S] * 2, abs=2e-6)  # microsecond steps
+        assert sys.getswitchinterval() == pytest.approx(
+            5e-4, abs=1e-6
+        )  # the last one out put it back
+        sys.setswitchinterval(DRAIN_SWITCH_S / 2)  # already shorter: kept as it is
+        low = recorder("low.mcap", None)
+        low._drain()
+        assert seen[-1] == pytest.approx(DRAIN_SWITCH_S / 2, abs=2e-6)
+        assert sys.getswitchinterval() == pytest.approx(DRAIN_SWITCH_S / 2, abs=2e-6)
+        for rec in (*recs, low):
+            rec.close()
+            assert rec.written == 1 and rec.dropped == 0
+    finally:
+        sys.setswitchinterval(before)
+
+
 def test_recorder_drops_and_counts_beyond_its_queue(tmp_path):
     from fuzzy_hdc_ros.device.recording import Recorder
 

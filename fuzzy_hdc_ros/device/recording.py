@@ -15,11 +15,13 @@ the stepper from its initial state at its ``tick`` (tick counter since that rese
 
 from __future__ import annotations
 
+import contextlib
 import json
+import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from itertools import chain
 from typing import Any
 
@@ -94,6 +96,10 @@ RECORDER_THREAD = "hdc_recorder"
 #: holds the GIL between short C calls; a waiting tick gets it within the interpreter's
 #: switch interval
 DRAIN_S, SLICE, YIELD_S = 0.25, 300, 5e-5
+#: the interpreter's switch interval while the writer thread drains (s): a tick that wants
+#: the GIL back after its kernel waits at most about this long for the writer to let go
+#: (docs/NODE.md, Soak); the process's own interval is put back after each drain
+DRAIN_SWITCH_S = 1e-4
 
 
 class Recorder:
@@ -191,9 +197,15 @@ class Recorder:
         self._queue.append((topics, data, t_ns))
 
     def _drain(self) -> None:
-        """Write what is queued, SLICE groups at a time; the short sleep after each hands
-        the GIL to a tick that waits for it (the interpreter would otherwise let this thread
-        keep it for up to the switch interval)."""
+        """Write what is queued, SLICE groups at a time, with the switch interval lowered to
+        DRAIN_SWITCH_S (:func:`_short_switches`); the short sleep after each slice hands the
+        GIL to a tick that waits for it."""
+        if not self._queue:
+            return
+        with _short_switches(DRAIN_SWITCH_S):
+            self._write_queued()
+
+    def _write_queued(self) -> None:
         q, w = self._queue, self._writer
         while q:
             groups = [q.popleft() for _ in range(min(SLICE, len(q)))]
@@ -224,6 +236,31 @@ class Recorder:
                 self._writer.close()
             except Exception as exc:
                 self.error = self.error or f"closing {self.path} failed: {exc}"
+
+
+_switch_lock = threading.Lock()
+_switch_users = 0
+_switch_saved = 0.0
+
+
+@contextlib.contextmanager
+def _short_switches(interval: float) -> Iterator[None]:
+    """``sys.setswitchinterval`` at most ``interval`` while inside (process-wide; nested
+    and concurrent users, such as the recorders of several devices, share one saved value,
+    which the last one out puts back)."""
+    global _switch_users, _switch_saved
+    with _switch_lock:
+        if _switch_users == 0:
+            _switch_saved = sys.getswitchinterval()
+            sys.setswitchinterval(min(_switch_saved, interval))
+        _switch_users += 1
+    try:
+        yield
+    finally:
+        with _switch_lock:
+            _switch_users -= 1
+            if _switch_users == 0:
+                sys.setswitchinterval(_switch_saved)
 
 
 def _name_os_thread(name: str) -> None:

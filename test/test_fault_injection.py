@@ -202,3 +202,12 @@ def test_a_full_disk_stops_the_recording_not_the_device(tmp_path):
             with BagReader(bag) as r:
                 held = sum(1 for _ in r.messages(raw=True))
         assert held == int(last["recorded"]) > 0
+
+
+def test_the_soak_reports_late_ticks_per_minute_of_diagnostics_windows():
+    from fuzzy_hdc_ros.bench.soak import _late_per_minute
+
+    late = [0] + [10] * 60 + [0] * 60 + [20] * 9  # one diagnostics message per second
+    vals = [{"ticks": 1000 * i, "late_ticks_window": n} for i, n in enumerate(late)]
+    # 600 of 60 000, 0 of 60 000, then the last 9 s: 180 of 9 000
+    assert _late_per_minute(vals) == "1.00 0.00 2.00"

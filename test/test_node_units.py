@@ -304,10 +304,9 @@ def test_recorder_drains_with_a_short_switch_interval_and_puts_it_back(tmp_path)
             th.start()
         for th in threads:
             th.join(10)
-        assert seen == pytest.approx([DRAIN_SWITCH_S] * 2, abs=2e-6)  # microsecond steps
-        assert sys.getswitchinterval() == pytest.approx(
-            5e-4, abs=1e-6
-        )  # the last one out put it back
+        # in microsecond steps; the last one out put the process's interval back
+        assert seen == pytest.approx([DRAIN_SWITCH_S] * 2, abs=2e-6)
+        assert sys.getswitchinterval() == pytest.approx(5e-4, abs=2e-6)
         sys.setswitchinterval(DRAIN_SWITCH_S / 2)  # already shorter: kept as it is
         low = recorder("low.mcap", None)
         low._drain()

@@ -115,31 +115,37 @@ def test_flushed_count_is_what_a_reader_finds_after_a_full_disk(tmp_path: Path, 
 
 
 def test_recorder_counts_what_reached_the_file_after_a_write_error(tmp_path: Path):
+    """The writer process under a file size limit of 2 MB (writes beyond it fail with
+    EFBIG, as on a full disk): its counters are what the file holds."""
+    import resource
     import time
 
     from fuzzy_hdc_ros.device.recording import Recorder
 
     path = tmp_path / "rec.mcap"
-    rec = Recorder(str(path), "none", {}, interval=0.01)
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (2_000_000, limit[1]))
+    try:  # the writer process is started here and keeps the limit
+        rec = Recorder(str(path), "none", {}, interval=0.01)
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limit)
     rec.add_topic("/x", "std_msgs/msg/Float64")
-    writer = rec._writer
-    writer.sink.file._raw = _Disk(writer.sink.file._raw, 2_000_000)  # two chunks and a bit
     offered = 0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for i in range(20_000):
-            rec.write_group(
-                ["/x"] * 5, [cdr.encode_float64(5 * i + j) for j in range(5)], T0 + i * 10**6
-            )
-            offered += 5
-            if i % 500 == 0:
-                time.sleep(0.01)
-        rec.close()
-    assert rec.failure() is not None and "No space left" in rec.failure()
+    for i in range(20_000):
+        rec.write_group(
+            ["/x"] * 5, [cdr.encode_float64(5 * i + j) for j in range(5)], T0 + i * 10**6
+        )
+        offered += 5
+        if i % 500 == 0:
+            time.sleep(0.01)
+    rec.close()
+    assert rec.failure() is not None and "File too large" in rec.failure()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with BagReader(path) as r:
             assert r.message_count == rec.written > 0
+            values = [cdr.decode_float64(m.data) for m in r.messages(raw=True)]
+    assert values == [float(i) for i in range(rec.written)]
     assert rec.written + rec.dropped == offered
 
 

@@ -127,23 +127,49 @@ def test_sigkill_while_recording_then_reindex_keeps_what_reached_the_disk(tmp_pa
             node.send_signal(signal.SIGKILL)
             node.wait(30)
             spin_until(ex, lambda: False, 0.5)  # what was on its way
+    assert _wait_for_writer_process(bag, 30)
     seen = [tuple(m.data) for m in live]
+    from mcap.reader import make_reader
+
+    with open(bag, "rb") as fh:  # the writer process finalized the bag after the kill
+        assert make_reader(fh).get_summary() is not None
     res = subprocess.run(
         cli_command("reindex", str(bag), "-o", str(copy)), env=env, capture_output=True, text=True
     )
     assert res.returncode == 0, res.stderr
     kept = _positions_mcap(copy)
     # the bag starts with the node (the probe matched a little later) and ends with the last
-    # chunk that reached the disk: an exact run of what was published, with a short tail lost
+    # drain handed to the writer process: an exact run of what was published, with a short
+    # tail lost
     start = kept.index(seen[0])
     overlap = kept[start:]
     assert overlap and overlap == seen[: len(overlap)]
     lost = len(seen) - len(overlap)
-    assert lost <= 400, lost  # the open chunk (<= 1 s) and the queue (<= 0.25 s) at 100 Hz
+    assert lost <= 40, lost  # the queue (<= 0.25 s) at 100 Hz
     from rosbags.highlevel import AnyReader
 
     with AnyReader([copy]) as reader:  # an independent reader opens the copy
         assert sum(c.msgcount for c in reader.connections if c.topic == "/k/position") == len(kept)
+
+
+def _wait_for_writer_process(bag: Path, limit: float) -> bool:
+    """Wait until no recording writer process of ``bag`` runs (its argument is the path)."""
+    import time
+
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        running = False
+        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+            try:
+                args = cmdline.read_bytes().split(b"\0")
+            except OSError:
+                continue
+            running = running or (b"fuzzy_hdc_ros.device.recorder_process" in args
+                                  and str(bag).encode() in args)  # fmt: skip
+        if not running:
+            return True
+        time.sleep(0.1)
+    return False
 
 
 @contextlib.contextmanager

@@ -73,8 +73,9 @@ def test_start_up_layout_and_nesting(graph):
         "lag_s",
     ):
         assert k in keys
-    # the cuts widen from the fuzzy signum (crisp start, v(0) = 1)
-    assert bounds(vel[-1])[0, 1] > bounds(vel[-1])[0, 0]
+    # the cuts widen from the fuzzy signum once v (crisp start, v(0) = 1) has slowed to near
+    # 0 at about t = 1 s (when that is, against the first diagnostics, is up to the machine)
+    assert graph.spin_until(lambda: bounds(vel[-1])[0, 1] > bounds(vel[-1])[0, 0], 20.0)
 
 
 @pytest.mark.parametrize("graph", [{"initial_velocity": 0.0}], indirect=True)
@@ -246,6 +247,31 @@ def test_unwritable_record_path_keeps_running(tmp_path: Path):
         assert g.node.out.recorder is not None and g.node.out.recorder.error
     finally:
         g.close()
+
+
+def test_an_existing_record_path_is_kept_unless_record_overwrite(tmp_path: Path):
+    from fuzzy_hdc_ros.bag.reader import BagReader
+
+    bag = tmp_path / "old.mcap"
+    bag.write_bytes(b"an earlier run")
+    g = Graph({**LIGHT, "record_path": str(bag)})
+    try:
+        pos = g.listen("position", Float64MultiArray)
+        assert g.spin_until(lambda: len(pos) >= 3)
+        rec = g.node.out.recorder
+        assert "exists already" in rec.error and rec.reported and not rec.ok
+    finally:
+        g.close()
+    assert bag.read_bytes() == b"an earlier run"
+    g = Graph({**LIGHT, "record_path": str(bag), "record_overwrite": True})
+    try:
+        pos = g.listen("position", Float64MultiArray)
+        assert g.spin_until(lambda: len(pos) >= 3)
+        assert g.node.out.recorder.error is None
+    finally:
+        g.close()
+    with BagReader(bag) as r:
+        assert r.topics["/t/position"].message_count >= 3
 
 
 def test_hdc_extends_for_positive_and_retracts_for_negative_voltage():

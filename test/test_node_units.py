@@ -270,53 +270,47 @@ def test_recorder_keeps_order_and_times_of_groups_and_single_messages(tmp_path):
     assert got == sent
 
 
-def test_recorder_drains_with_a_short_switch_interval_and_puts_it_back(tmp_path):
+_KILLED_RECORDER = """
+import os, signal, struct, sys, time
+from fuzzy_hdc_ros.device.recording import Recorder
+rec = Recorder(sys.argv[1], "none", {}, interval=0.01)
+rec.add_topic("/a", "std_msgs/msg/Float64")
+for i in range(2000):
+    rec.write_group(["/a"], [struct.pack("<4xd", i)], 10**9 + i * 10**6)
+while rec.queued:
+    time.sleep(0.01)
+time.sleep(0.1)
+print(rec._proc.pid, flush=True)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_recorder_bag_is_finalized_when_the_node_process_is_killed(tmp_path):
+    """The bag is written by a process of its own: a SIGKILL of the process that records
+    leaves a finalized bag (summary, every message handed over), not one to reindex."""
+    import os
+    import subprocess
     import sys
-    import threading
+    import time
 
-    from fuzzy_hdc_ros.device.recording import DRAIN_SWITCH_S, Recorder
+    from mcap.reader import make_reader
 
-    msg = struct.pack("<4xd", 1.0)
-    seen: list[float] = []
-    both_inside = threading.Barrier(2, timeout=10)
-
-    def recorder(name: str, barrier: threading.Barrier | None) -> Recorder:
-        rec = Recorder(str(tmp_path / name), "none", {}, interval=60.0)  # no drain by itself
-        rec.add_topic("/a", "std_msgs/msg/Float64")
-        write_batch = rec._writer.write_batch
-
-        def observed(*args):
-            seen.append(sys.getswitchinterval())
-            if barrier is not None:
-                barrier.wait()  # the other recorder is inside its drain too
-            return write_batch(*args)
-
-        rec._writer.write_batch = observed
-        rec.write_group(["/a"], [msg], 1)
-        return rec
-
-    before = sys.getswitchinterval()
-    try:
-        sys.setswitchinterval(5e-4)
-        recs = [recorder(f"r{i}.mcap", both_inside) for i in range(2)]
-        threads = [threading.Thread(target=r._drain) for r in recs]  # two devices' recorders
-        for th in threads:
-            th.start()
-        for th in threads:
-            th.join(10)
-        # in microsecond steps; the last one out put the process's interval back
-        assert seen == pytest.approx([DRAIN_SWITCH_S] * 2, abs=2e-6)
-        assert sys.getswitchinterval() == pytest.approx(5e-4, abs=2e-6)
-        sys.setswitchinterval(DRAIN_SWITCH_S / 2)  # already shorter: kept as it is
-        low = recorder("low.mcap", None)
-        low._drain()
-        assert seen[-1] == pytest.approx(DRAIN_SWITCH_S / 2, abs=2e-6)
-        assert sys.getswitchinterval() == pytest.approx(DRAIN_SWITCH_S / 2, abs=2e-6)
-        for rec in (*recs, low):
-            rec.close()
-            assert rec.written == 1 and rec.dropped == 0
-    finally:
-        sys.setswitchinterval(before)
+    bag = tmp_path / "killed.mcap"
+    res = subprocess.run(
+        [sys.executable, "-c", _KILLED_RECORDER, str(bag)], capture_output=True, timeout=120
+    )
+    assert res.returncode == -9, res.stderr.decode()
+    writer_pid = int(res.stdout)
+    assert writer_pid != os.getpid()
+    for _ in range(300):  # the writer process sees the end of its pipe and closes the bag
+        if not Path(f"/proc/{writer_pid}").exists():
+            break
+        time.sleep(0.1)
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh)
+        assert reader.get_summary() is not None
+        got = [struct.unpack("<4xd", m.data)[0] for _s, _c, m in reader.iter_messages()]
+    assert got == [float(i) for i in range(2000)]
 
 
 def test_recorder_drops_and_counts_beyond_its_queue(tmp_path):

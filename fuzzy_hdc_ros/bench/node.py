@@ -6,16 +6,17 @@ late ticks as seen by a subscriber in this process, two ways: by arrival (a ``po
 message arriving more than one period behind the schedule fitted to the median; includes
 the delivery and the subscriber's own delays) and by the ``joint_states`` stamp (the
 node's publication time, same test; what the node did, seen over the wire); the node's own
-late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process / ticks);
+late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process and, with
+recording, of its bag writer process / ticks);
 command-to-publish latency (``valve_voltage`` sent here -> the ``applied_valve_voltage``
 carrying that value received here; median and p99); the 1-minute load average. Each with
 recording off and on, as the median over PAIRS alternating off/on runs (a node's CPU varies
 by several percent between runs on a shared machine). The recording overhead is the ratio
-of the two medians, beside the recorder thread's own CPU (found by its OS name) and the
-per-pair ratios (median, smallest, largest). The subscriber uses raw subscriptions of only
-the topics it needs and rclpy's C++ EventsExecutor when available. Model: ``hdc`` at
-K = 11 (``dry_friction`` if hdc is not registered; said in the rows). docs/NODE.md has
-the runs and how long they take.
+of the two medians, beside the recorder thread's own CPU (found by its OS name), the writer
+process's and the per-pair ratios (median, smallest, largest). The subscriber uses raw
+subscriptions of only the topics it needs and rclpy's C++ EventsExecutor when available.
+Model: ``hdc`` at K = 11 (``dry_friction`` if hdc is not registered; said in the rows).
+docs/NODE.md has the runs and how long they take.
 """
 
 from __future__ import annotations
@@ -66,6 +67,22 @@ def _thread_id(pid: int, name: str) -> int | None:
                 if fh.read().strip() == name:
                     return int(tid)
         except OSError:
+            continue
+    return None
+
+
+def writer_process(pid: int) -> int | None:
+    """The pid of the bag writer process (:mod:`fuzzy_hdc_ros.device.recorder_process`)
+    that process ``pid`` started, None if there is none."""
+    from fuzzy_hdc_ros.device import recorder_process
+
+    name = recorder_process.__name__.encode()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == pid and name in (stat.parent / "cmdline").read_bytes().split(b"\0"):
+                return int(stat.parent.name)
+        except (OSError, ValueError, IndexError):
             continue
     return None
 
@@ -157,6 +174,8 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         stamps.clear()
         diags.clear()
         rec_tid = _thread_id(proc.pid, RECORDER_THREAD) if record else None
+        writer = writer_process(proc.pid) if record else None
+        wcpu0 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         t_end = w0 + seconds
@@ -164,6 +183,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
             ex.spin_once(timeout_sec=0.01)
         cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
+        wcpu1 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         n, n_stamps = len(arrivals), len(stamps)
         late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
         node_late = _diag_value(diags, "late_ticks_window", sum_all=True)
@@ -202,9 +222,10 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
             late_stamp_pct=100.0 * late_stamp / max(n_stamps, 1),
             node_late_pct=100.0 * node_late / max(n, 1) if node_late is not None else math.nan,
             node_dropped=node_dropped if node_dropped is not None else math.nan,
-            cpu_per_tick_us=(cpu1 - cpu0) / max(n, 1) * 1e6,
+            cpu_per_tick_us=(cpu1 - cpu0 + wcpu1 - wcpu0) / max(n, 1) * 1e6,
             recorder_per_tick_us=(rec1 - rec0) / max(n, 1) * 1e6,
-            cpu_pct=100.0 * (cpu1 - cpu0) / (w1 - w0),
+            writer_per_tick_us=(wcpu1 - wcpu0) / max(n, 1) * 1e6,
+            cpu_pct=100.0 * (cpu1 - cpu0 + wcpu1 - wcpu0) / (w1 - w0),
             lat_median_ms=float(np.median(lat)) * 1e3 if lat.size else float("nan"),
             lat_p99_ms=float(np.percentile(lat, 99)) * 1e3 if lat.size else float("nan"),
         )
@@ -312,8 +333,8 @@ def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
         ("late ticks seen by a subscriber, by joint_states stamp", "late_stamp_pct", 2, "%"),
         ("late ticks counted by the node", "node_late_pct", 2, "%"),
         ("dropped ticks", "node_dropped", 0, ""),
-        ("CPU per tick", "cpu_per_tick_us", 1, "us"),
-        ("CPU", "cpu_pct", 1, "% of a core"),
+        ("CPU per tick (node and bag writer processes)", "cpu_per_tick_us", 1, "us"),
+        ("CPU (node and bag writer processes)", "cpu_pct", 1, "% of a core"),
         ("command-to-publish latency median", "lat_median_ms", 2, "ms"),
         ("command-to-publish latency p99", "lat_p99_ms", 2, "ms"),
         ("exit code after SIGINT (largest)", "exit_code", 0, ""),
@@ -328,13 +349,18 @@ def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
                 value = round(_median(runs, field), digits)
             rows.append({"benchmark": f"{label} ({t})", "value": value, "unit": unit})
     on = res["on"]
-    rows.append(
-        {
-            "benchmark": f"CPU per tick of the recorder thread ({tag}, {n})",
-            "value": round(_median(on, "recorder_per_tick_us"), 1),
-            "unit": "us",
-        }
-    )
+    for label, field in (
+        ("the recorder thread", "recorder_per_tick_us"),
+        ("the bag writer process", "writer_per_tick_us"),
+    ):
+        rows.append(
+            {
+                "benchmark": f"CPU per tick of {label} ({tag}, {n})",
+                "value": round(_median(on, field), 1),
+                "unit": "us",
+            }
+        )
+    recording_us = rows[-2]["value"] + rows[-1]["value"]
     off_cpu, on_cpu = _median(res["off"], "cpu_per_tick_us"), _median(on, "cpu_per_tick_us")
     ratios = sorted(
         100 * (b["cpu_per_tick_us"] / a["cpu_per_tick_us"] - 1)
@@ -342,7 +368,7 @@ def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
     )
     for label, value in (
         (f"ratio of the medians of {pairs} runs each", 100 * (on_cpu / off_cpu - 1)),
-        ("recorder thread / median CPU per tick off", 100 * rows[-1]["value"] / off_cpu),
+        ("recorder thread and writer / median CPU per tick off", 100 * recording_us / off_cpu),
         (f"median of {pairs} pair ratios", ratios[len(ratios) // 2]),
         ("smallest pair", ratios[0]),
         ("largest pair", ratios[-1]),

@@ -6,8 +6,9 @@ a 50 Hz sine on ``valve_voltage`` from this process, which also samples the node
 RSS_EVERY_S and collects its ``/diagnostics``. At the end the node gets SIGINT and the bag is
 read back. Checks (PASS/FAIL, exit code 1 on a failure):
 
-- flat RSS: after the first minute (the JIT, DDS and the recorder settle) the RSS grows by at
-  most RSS_GROWTH_MIB (also the slope of a least-squares line, per minute, is printed);
+- flat RSS (the node's and its bag writer process's together): after the first minute (the
+  JIT, DDS and the recorder settle) the RSS grows by at most RSS_GROWTH_MIB (also the slope
+  of a least-squares line, per minute, is printed);
 - late ticks (the node's own count over its diagnostics windows) <= LATE_PCT of the ticks;
 - the recording: no message dropped, the bag holds what the last diagnostics counted as
   recorded, exit code 0.
@@ -33,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from fuzzy_hdc_ros.bench.flood import PRIORITIES, _diag, _env, _rss_kib
-from fuzzy_hdc_ros.bench.node import _cpu_s
+from fuzzy_hdc_ros.bench.node import _cpu_s, writer_process
 
 RATE = 1000.0
 K = 11
@@ -87,7 +88,8 @@ def run(
             if not diags:
                 raise RuntimeError("the node did not start: " + proc.stderr.read1().decode())
             diags.clear()
-            cpu0 = _cpu_s(proc.pid)
+            writer = writer_process(proc.pid) if record else None
+            cpu0, wcpu0 = _cpu_s(proc.pid), _cpu_s(writer) if writer else math.nan
             t0 = time.monotonic()
             next_cmd, next_rss, next_load = t0, t0, t0 + 60
             while (now := time.monotonic()) < t0 + seconds:
@@ -97,14 +99,15 @@ def run(
                     next_cmd += 1.0 / COMMAND_HZ
                 if now >= next_rss:
                     v = _rss_kib(proc.pid)
-                    if v is not None:
-                        rss.append((now - t0, v))
+                    w = _rss_kib(writer) if writer else 0
+                    if v is not None and w is not None:
+                        rss.append((now - t0, v + w))
                     next_rss += RSS_EVERY_S
                 if now >= next_load:
                     load.append(os.getloadavg()[0])
                     next_load += 60
                 ex.spin_once(timeout_sec=0.005)
-            cpu1 = _cpu_s(proc.pid)
+            cpu1, wcpu1 = _cpu_s(proc.pid), _cpu_s(writer) if writer else math.nan
         finally:
             proc.send_signal(signal.SIGINT)
             try:
@@ -157,6 +160,7 @@ def run(
         ("late ticks counted by the node", late_pct, "%"),
         ("late ticks per minute of the run", per_minute, "%"),
         ("node CPU per tick", (cpu1 - cpu0) / max(ticks, 1) * 1e6, "us"),
+        ("bag writer process CPU per tick", (wcpu1 - wcpu0) / max(ticks, 1) * 1e6, "us"),
         ("tick thread SCHED_FIFO priority got (diagnostics)", got[-1] if got else "none", ""),
         ("dropped ticks", float(last.get("dropped_ticks", math.nan)), ""),
         ("messages recorded (last diagnostics)", recorded, ""),

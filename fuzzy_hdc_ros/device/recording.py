@@ -16,17 +16,22 @@ the stepper from its initial state at its ``tick`` (tick counter since that rese
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
+import os
+import pickle
+import subprocess
 import sys
 import threading
-import time
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from itertools import chain
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from fuzzy_hdc_ros.device import recorder_process as process
 from fuzzy_hdc_ros.device.config import Config
 
 #: custom_data keys (strings) for the re-simulation
@@ -88,32 +93,36 @@ def custom_data(cfg: Config) -> dict[str, str]:
     }
 
 
-#: the OS name of the writer thread (``top -H``, /proc/<pid>/task/*/comm)
+#: the OS name of the thread that hands the queue to the writer process (``top -H``)
 RECORDER_THREAD = "hdc_recorder"
-#: the writer thread drains the queue every DRAIN_S, in writes of at most SLICE queued
-#: groups (a tick is one group), sleeping YIELD_S after each. Most of a write's cost is per
-#: call, so fewer, larger writes cost less CPU (docs/NODE.md has the measurements). A slice
-#: holds the GIL between short C calls; a waiting tick gets it within the interpreter's
-#: switch interval
-DRAIN_S, SLICE, YIELD_S = 0.25, 300, 5e-5
-#: the interpreter's switch interval while the writer thread drains (s): a tick that wants
-#: the GIL back after its kernel waits at most about this long for the writer to let go
-#: (docs/NODE.md, Soak); the process's own interval is put back after each drain
-DRAIN_SWITCH_S = 1e-4
+#: that thread drains the queue every DRAIN_S, in frames of at most SLICE queued groups (a
+#: tick is one group)
+DRAIN_S, SLICE = 0.25, 300
+#: how long the writer process may take to open the bag, and to close it (s)
+START_S, CLOSE_S = 30.0, 30.0
+#: the pipe to the writer process is widened to this many bytes where the OS allows it
+PIPE_BYTES = 1 << 20
+_F_SETPIPE_SZ = 1031  # Linux fcntl
 
 
 class Recorder:
-    """A BagWriter fed from a queue by its own thread, and that never raises: an unwritable
-    path or a full disk is reported once (``error``) and later messages are counted in
-    ``dropped``. ``overwrite=False`` refuses an existing file (``error`` names it).
+    """A BagWriter in a process of its own (:mod:`.recorder_process`), fed from a queue, and
+    that never raises: an unwritable path or a full disk is reported once (``error``) and
+    later messages are counted in ``dropped``. ``overwrite=False`` refuses an existing file
+    (``error`` names it).
 
     :meth:`write` and :meth:`write_group` (a tick's messages in one call) only append to a
-    deque (safe from any thread); the writer thread drains it every ``interval`` s with
-    :meth:`BagWriter.write_batch`, so MCAP framing and chunk compression (with the GIL
-    released) never run inside a tick. Large batches keep the cost per message low (see
-    DRAIN_S). Order is kept (one deque). Beyond ``max_queued`` waiting groups (a disk that
-    cannot keep up) new messages are dropped and counted. :meth:`close` writes what is
-    queued, then finalizes the bag.
+    deque (safe from any thread). A thread drains it every ``interval`` s into the pipe to the
+    writer process, which frames the messages, closes chunks and writes the file: that work
+    never holds this process's interpreter lock, so it never holds up a tick. Order is kept
+    (one deque, one pipe). Beyond ``max_queued`` waiting groups (a disk that cannot keep up)
+    new messages are dropped and counted. :meth:`close` hands over what is queued and waits
+    for the writer to finalize the bag. Should this process die (even by SIGKILL), the writer
+    process still finalizes the bag with what it got: all but the last drain's worth.
+
+    The counters come from the writer process's status (a few times a second): ``written``
+    is what is in closed chunks in the file; ``written + dropped`` is every message offered
+    once closed.
     """
 
     def __init__(
@@ -125,65 +134,83 @@ class Recorder:
         max_queued: int = 50_000,
         overwrite: bool = False,
     ) -> None:
-        from fuzzy_hdc_ros.bag.writer import BagWriter
-
         self.path = path
         self.error: str | None = None
         self.reported = False
-        self._dropped = 0
-        self._writer: Any = None
+        self._dropped = 0  # messages never handed over (queue full, no writer)
+        self._sent = 0  # messages handed over
+        self._status: dict[str, Any] = {}
+        self._ended = threading.Event()  # the writer process's stdout ended
+        self._first = threading.Event()
         self._queue: deque[tuple[Sequence[str], Sequence[bytes], int]] = deque()
         self._max_queued = max_queued
         self._interval = interval
+        self._ids: dict[str, int] = {}
+        self._group_ids: dict[tuple[str, ...], bytes] = {}
+        self._send_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        try:
-            self._writer = BagWriter(
-                path,
-                compression=compression,
-                on_error="drop",
-                custom_data=data,
-                overwrite=overwrite,
-            )
-        except Exception as exc:  # BagWriteError (also: the file exists), OSError, a bad path
-            self.error = f"cannot record to {path}: {exc}"
+        self._proc = _start_writer_process(path)
+        if isinstance(self._proc, str):
+            self.error, self._proc = f"cannot record to {path}: {self._proc}", None
+            return
+        self._reader = threading.Thread(target=self._read_status, daemon=True)
+        self._reader.start()
+        _widen(self._proc.stdin)
+        opened = pickle.dumps((path, compression, dict(data), bool(overwrite)))
+        if not self._send(process.OPEN, opened) or not self._first.wait(START_S):
+            self.error = f"cannot record to {path}: the writer process did not start"
+        elif not self._status.get("ok"):
+            self.error = self._status.get("error") or f"cannot record to {path}"
+        if self.error is not None:
+            self._end_process()
             return
         self._thread = threading.Thread(target=self._run, name="hdc_recorder", daemon=True)
         self._thread.start()
 
     @property
     def ok(self) -> bool:
-        return self._writer is not None and not self._writer.failed
+        return self._thread is not None and bool(self._status.get("ok")) and not self._gone
+
+    @property
+    def _gone(self) -> bool:
+        """The writer process ended without its final status (it died)."""
+        return self._ended.is_set() and not self._status.get("final")
 
     @property
     def dropped(self) -> int:
-        """Messages that did not and will not reach the file."""
-        w = self._writer
-        return self._dropped + (w.dropped + w.lost if w is not None else 0)
+        """Messages that did not and will not reach the file (after the writer process died:
+        every message handed over that its last status did not count as in the file)."""
+        st = self._status
+        if self._gone:
+            return self._dropped + self._sent - st.get("flushed", 0)
+        return self._dropped + st.get("dropped", 0) + st.get("lost", 0)
 
     @property
     def written(self) -> int:
-        """Messages in the file (in closed chunks: what a reader finds, also after an error)."""
-        return self._writer.flushed if self._writer is not None else 0
+        """Messages in the file (in closed chunks: what a reader finds, also after an error),
+        as the writer process last reported."""
+        return int(self._status.get("flushed", 0))
 
     @property
     def queued(self) -> int:
-        """Groups waiting for the writer thread."""
+        """Groups waiting to be handed to the writer process."""
         return len(self._queue)
 
     def failure(self) -> str | None:
         """The error text once writing has failed (None while fine)."""
-        if self.error is None and self._writer is not None and self._writer.failed:
-            self.error = f"recording to {self.path} failed: {self._writer.error}"
+        if self.error is None:
+            self.error = self._status.get("error")
+        if self.error is None and self._gone:
+            self.error = f"recording to {self.path} failed: the writer process ended"
         return self.error
 
     def add_topic(self, name: str, type_name: str, qos: Any = None, latched: bool = False) -> None:
-        if self._writer is None:
+        """Register a topic (``qos``: rclpy profiles or :class:`~..bag.qos.QosProfile`)."""
+        if self._thread is None:
             return
-        try:
-            self._writer.add_topic(name, type_name, qos, latched=latched)
-        except Exception as exc:
-            self.error = self.error or f"recording {name} failed: {exc}"
+        self._ids.setdefault(name, len(self._ids))
+        self._send(process.TOPIC, pickle.dumps((name, type_name, _profiles(qos), latched)))
 
     def write(self, topic: str, data: bytes, t_ns: int) -> None:
         """Queue one serialized message (log time = publish time = ``t_ns``)."""
@@ -191,76 +218,132 @@ class Recorder:
 
     def write_group(self, topics: Sequence[str], data: Sequence[bytes], t_ns: int) -> None:
         """Queue serialized messages that share one time (``topics[i]`` for ``data[i]``)."""
-        if self._writer is None or len(self._queue) >= self._max_queued:
+        if not self.ok or len(self._queue) >= self._max_queued:
             self._dropped += len(data)
             return
         self._queue.append((topics, data, t_ns))
 
-    def _drain(self) -> None:
-        """Write what is queued, SLICE groups at a time, with the switch interval lowered to
-        DRAIN_SWITCH_S (:func:`_short_switches`); the short sleep after each slice hands the
-        GIL to a tick that waits for it."""
-        if not self._queue:
-            return
-        with _short_switches(DRAIN_SWITCH_S):
-            self._write_queued()
-
-    def _write_queued(self) -> None:
-        q, w = self._queue, self._writer
-        while q:
-            groups = [q.popleft() for _ in range(min(SLICE, len(q)))]
-            topics, data, times = zip(*groups, strict=True)
-            sizes = np.fromiter(map(len, topics), np.int64, len(groups))
-            data = list(chain.from_iterable(data))
-            times = np.repeat(np.fromiter(times, np.int64, len(groups)), sizes)
-            try:
-                w.write_batch(list(chain.from_iterable(topics)), data, times)
-            except Exception as exc:  # never stop the model for the bag
-                self._dropped += len(data)
-                self.error = self.error or f"recording failed: {exc}"
-            time.sleep(YIELD_S)
-
+    # ------------------------------------------------------------------ the drain thread
     def _run(self) -> None:
         _name_os_thread(RECORDER_THREAD)
         while not self._stop.wait(self._interval):
             self._drain()
+        self._drain()
+        self._end_process()
+
+    def _drain(self) -> None:
+        """Hand what is queued to the writer process, SLICE groups per frame."""
+        q = self._queue
+        while q:
+            groups = [q.popleft() for _ in range(min(SLICE, len(q)))]
+            data = list(chain.from_iterable(g[1] for g in groups))
+            try:
+                ids = b"".join([self._topic_numbers(g[0]) for g in groups])
+            except KeyError as exc:
+                self._dropped += len(data)
+                self.error = self.error or f"recording failed: unknown topic {exc.args[0]}"
+                continue
+            sizes = np.fromiter((len(g[1]) for g in groups), np.int64, len(groups))
+            times = np.repeat(np.fromiter((g[2] for g in groups), np.int64, len(groups)), sizes)
+            if self._send(process.BATCH, process.batch_payload(ids, times, data)):
+                self._sent += len(data)
+            else:
+                self._dropped += len(data)
+
+    def _topic_numbers(self, topics: Sequence[str]) -> bytes:
+        key = tuple(topics)
+        got = self._group_ids.get(key)
+        if got is None:
+            got = np.array([self._ids[t] for t in key], "<u2").tobytes()
+            if len(self._group_ids) > 4096:  # only a caller of many topic mixes gets here
+                self._group_ids.clear()
+            self._group_ids[key] = got
+        return got
+
+    def _send(self, kind: bytes, payload: bytes) -> bool:
+        """Write one frame to the writer process; False when it is gone."""
+        proc = self._proc
+        if proc is None or self._gone:
+            return False
+        with self._send_lock:
+            try:
+                fd = proc.stdin.fileno()
+                _write_all(fd, process.HEAD.pack(kind, len(payload)))
+                _write_all(fd, payload)
+                return True
+            except (OSError, ValueError):  # the process ended, or its pipe was closed
+                return False
+
+    def _read_status(self) -> None:
+        for line in iter(lambda: self._proc.stdout.readline(1 << 16), b""):
+            with contextlib.suppress(ValueError):
+                self._status = json.loads(line)
+                self._first.set()
+        self._ended.set()
+        self._first.set()
+
+    def _end_process(self) -> None:
+        """Close the pipe (the writer finalizes the bag) and wait for the process (killed
+        after CLOSE_S), then for its last status."""
+        proc = self._proc
+        with self._send_lock, contextlib.suppress(OSError):
+            proc.stdin.close()
+        try:
+            proc.wait(CLOSE_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(CLOSE_S)
+        self._ended.wait(CLOSE_S)
 
     def close(self) -> None:
-        if self._thread is not None:
-            self._stop.set()
-            self._thread.join(timeout=30.0)
-            self._thread = None
-        if self._writer is not None:
-            self._drain()
-            try:
-                self._writer.close()
-            except Exception as exc:
-                self.error = self.error or f"closing {self.path} failed: {exc}"
+        """Hand over what is queued, let the writer process finalize the bag, wait for it."""
+        thread, self._thread = self._thread, None
+        if thread is None:
+            return
+        self._stop.set()
+        thread.join(2 * CLOSE_S + 5.0)
+        if thread.is_alive():  # stuck writing to a writer that stopped reading
+            self._proc.kill()
+            thread.join(CLOSE_S)
 
 
-_switch_lock = threading.Lock()
-_switch_users = 0
-_switch_saved = 0.0
-
-
-@contextlib.contextmanager
-def _short_switches(interval: float) -> Iterator[None]:
-    """``sys.setswitchinterval`` at most ``interval`` while inside (process-wide; nested
-    and concurrent users, such as the recorders of several devices, share one saved value,
-    which the last one out puts back)."""
-    global _switch_users, _switch_saved
-    with _switch_lock:
-        if _switch_users == 0:
-            _switch_saved = sys.getswitchinterval()
-            sys.setswitchinterval(min(_switch_saved, interval))
-        _switch_users += 1
+def _start_writer_process(path: str) -> subprocess.Popen | str:
+    """The writer process, running the same package as this one (``path`` is its argument
+    only for ``ps`` to show); a reason when it cannot start."""
+    env = dict(os.environ)
+    root = str(Path(process.__file__).resolve().parents[2])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     try:
-        yield
-    finally:
-        with _switch_lock:
-            _switch_users -= 1
-            if _switch_users == 0:
-                sys.setswitchinterval(_switch_saved)
+        return subprocess.Popen(
+            [sys.executable, "-m", process.__name__, path],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+        )
+    except OSError as exc:
+        return f"cannot start the writer process ({exc})"
+
+
+def _profiles(qos: Any) -> Any:
+    """``qos`` as picklable :class:`QosProfile` values (rclpy profiles converted)."""
+    from fuzzy_hdc_ros.bag.qos import QosProfile
+
+    if qos is None or isinstance(qos, QosProfile):
+        return qos
+    if isinstance(qos, list | tuple):
+        return [_profiles(q) for q in qos]
+    return QosProfile.from_rclpy(qos)
+
+
+def _widen(pipe: Any) -> None:
+    with contextlib.suppress(OSError, AttributeError):
+        fcntl.fcntl(pipe.fileno(), _F_SETPIPE_SZ, PIPE_BYTES)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
 
 
 def _name_os_thread(name: str) -> None:

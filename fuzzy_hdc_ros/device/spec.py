@@ -283,6 +283,14 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
         ),
         ParamSpec("record_path", "", "str", "MCAP file to write (empty: no recording)", RESTART),
         ParamSpec(
+            "record_overwrite",
+            False,
+            "bool",
+            "replace an existing record_path file (false: the node refuses it and runs "
+            "without recording, as ros2 bag record refuses an existing bag)",
+            RESTART,
+        ),
+        ParamSpec(
             "record_compression",
             "none",
             "str",

@@ -75,7 +75,9 @@ def open_recorder(
     path = str(cfg.values["record_path"])
     if not path:
         return None
-    rec = Recorder(path, str(cfg.values["record_compression"]), custom_data(cfg))
+    v = cfg.values
+    compression, overwrite = str(v["record_compression"]), bool(v["record_overwrite"])
+    rec = Recorder(path, compression, custom_data(cfg), overwrite=overwrite)
     if rec.error:
         return rec
     for c in channels:

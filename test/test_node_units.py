@@ -313,6 +313,30 @@ def test_recorder_bag_is_finalized_when_the_node_process_is_killed(tmp_path):
     assert got == [float(i) for i in range(2000)]
 
 
+def test_recorder_reports_an_unknown_topic_and_a_type_conflict(tmp_path):
+    from mcap.reader import make_reader
+
+    from fuzzy_hdc_ros.device.recording import Recorder
+
+    msg = struct.pack("<4xd", 1.0)
+    rec = Recorder(str(tmp_path / "r.mcap"), "none", {}, interval=60.0)
+    rec.add_topic("/a", "std_msgs/msg/Float64")
+    rec.write_group(["/a"], [msg], 1)
+    rec.write_group(["/a", "/nope"], [msg, msg], 2)  # never added: the group is dropped
+    rec.write_group(["/a"], [msg], 3)
+    rec.close()
+    assert rec.written == 2 and rec.dropped == 2 and "unknown topic /nope" in rec.failure()
+    conflict = Recorder(str(tmp_path / "c.mcap"), "none", {}, interval=60.0)
+    conflict.add_topic("/a", "std_msgs/msg/Float64")
+    conflict.add_topic("/a", "std_msgs/msg/String")  # the writer process refuses it
+    conflict.write_group(["/a"], [msg], 1)
+    conflict.close()
+    assert "already has type std_msgs/msg/Float64" in conflict.failure()
+    assert conflict.written == 1 and conflict.dropped == 0
+    with open(tmp_path / "c.mcap", "rb") as fh:
+        assert [c.topic for _s, c, _m in make_reader(fh).iter_messages()] == ["/a"]
+
+
 def test_recorder_drops_and_counts_beyond_its_queue(tmp_path):
     from fuzzy_hdc_ros.device.recording import Recorder
 

@@ -20,6 +20,7 @@ import fcntl
 import json
 import os
 import pickle
+import site
 import subprocess
 import sys
 import threading
@@ -154,12 +155,16 @@ class Recorder:
         if isinstance(self._proc, str):
             self.error, self._proc = f"cannot record to {path}: {self._proc}", None
             return
-        self._reader = threading.Thread(target=self._read_status, daemon=True)
+        self._reader = threading.Thread(
+            target=self._read_status, name="hdc_recorder_status", daemon=True
+        )
         self._reader.start()
         _widen(self._proc.stdin)
         opened = pickle.dumps((path, compression, dict(data), bool(overwrite)))
         if not self._send(process.OPEN, opened) or not self._first.wait(START_S):
             self.error = f"cannot record to {path}: the writer process did not start"
+        elif not self._status:
+            self.error = f"cannot record to {path}: the writer process ended at its start"
         elif not self._status.get("ok"):
             self.error = self._status.get("error") or f"cannot record to {path}"
         if self.error is not None:
@@ -235,14 +240,20 @@ class Recorder:
         """Hand what is queued to the writer process, SLICE groups per frame."""
         q = self._queue
         while q:
-            groups = [q.popleft() for _ in range(min(SLICE, len(q)))]
-            data = list(chain.from_iterable(g[1] for g in groups))
-            try:
-                ids = b"".join([self._topic_numbers(g[0]) for g in groups])
-            except KeyError as exc:
-                self._dropped += len(data)
-                self.error = self.error or f"recording failed: unknown topic {exc.args[0]}"
+            groups, numbers = [], []
+            for _ in range(min(SLICE, len(q))):
+                group = q.popleft()
+                try:
+                    numbers.append(self._topic_numbers(group[0]))
+                except KeyError as exc:  # a topic never added: that group is dropped
+                    self._dropped += len(group[1])
+                    self.error = self.error or f"recording failed: unknown topic {exc.args[0]}"
+                    continue
+                groups.append(group)
+            if not groups:
                 continue
+            data = list(chain.from_iterable(g[1] for g in groups))
+            ids = b"".join(numbers)
             sizes = np.fromiter((len(g[1]) for g in groups), np.int64, len(groups))
             times = np.repeat(np.fromiter((g[2] for g in groups), np.int64, len(groups)), sizes)
             if self._send(process.BATCH, process.batch_payload(ids, times, data)):
@@ -309,10 +320,13 @@ class Recorder:
 
 def _start_writer_process(path: str) -> subprocess.Popen | str:
     """The writer process, running the same package as this one (``path`` is its argument
-    only for ``ps`` to show); a reason when it cannot start."""
+    only for ``ps`` to show); a reason when it cannot start. A package outside the site
+    directories (a source tree) is put on the process's PYTHONPATH."""
     env = dict(os.environ)
-    root = str(Path(process.__file__).resolve().parents[2])
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    root = Path(process.__file__).resolve().parents[2]
+    sites = {Path(p).resolve() for p in (*site.getsitepackages(), site.getusersitepackages())}
+    if root not in sites:
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(root), env.get("PYTHONPATH")) if p)
     try:
         return subprocess.Popen(
             [sys.executable, "-m", process.__name__, path],

@@ -258,6 +258,17 @@ def test_a_scenario_that_kills_every_worker_it_runs_on_is_lost_alone(tmp_path):
     assert res.store.writes == 7 and set(res.lost) == {res.table["key"][1].as_py()}
 
 
+def test_the_local_cluster_leaves_the_dashboard_port_alone(client):
+    """No dashboard; the scheduler's HTTP routes listen on a free port of 127.0.0.1, so a
+    sweep never takes 8787 from a dashboard the user runs (nor warns that it is taken)."""
+    assert client.scheduler_info()["services"]["dashboard"] != 8787
+
+    def dashboards(dask_scheduler) -> int:  # what the dashboard would add to the server
+        return len(dask_scheduler.http_application.applications)
+
+    assert client.run_on_scheduler(dashboards) == 0
+
+
 def test_a_stalled_sweep_gives_up_after_the_stall_timeout(client, tmp_path):
     sw = spec.parse({"base": {"K": 3, "dt": 1e-3, "t_end": 0.2}})
     sw.scenarios[0]["label"] = f"{SLEEP}4"

@@ -148,6 +148,9 @@ def dask_client(
                         processes=True,
                         host="127.0.0.1",
                         dashboard_address=None,
+                        # the scheduler's HTTP routes (health, metrics) listen even without
+                        # the dashboard: on a free port, not on the dashboard's 8787
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                         silence_logs=logging.CRITICAL,
                         env=env,
                     )

@@ -260,6 +260,7 @@ def test_an_existing_record_path_is_kept_unless_record_overwrite(tmp_path: Path)
         assert g.spin_until(lambda: len(pos) >= 3)
         rec = g.node.out.recorder
         assert "exists already" in rec.error and rec.reported and not rec.ok
+        assert "record_overwrite: true replaces it" in rec.error
     finally:
         g.close()
     assert bag.read_bytes() == b"an earlier run"

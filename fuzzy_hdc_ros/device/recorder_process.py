@@ -89,6 +89,7 @@ class _Session:
                 self.status()
 
     def _open(self, path: str, compression: str, data: dict, overwrite: bool) -> None:
+        from fuzzy_hdc_ros.bag.errors import BagExistsError
         from fuzzy_hdc_ros.bag.writer import BagWriter
 
         self.path = path
@@ -100,7 +101,9 @@ class _Session:
                 custom_data=data,
                 overwrite=overwrite,
             )
-        except Exception as exc:  # BagWriteError (also: the file exists), OSError, a bad path
+        except BagExistsError as exc:  # the node's parameter that replaces it
+            self.error = f"cannot record to {path}: {exc} (record_overwrite: true replaces it)"
+        except Exception as exc:  # BagWriteError, OSError, a bad path
             self.error = f"cannot record to {path}: {exc}"
         self.status()
 

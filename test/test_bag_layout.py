@@ -295,4 +295,4 @@ def test_simulate_input_takes_a_directory(tmp_path: Path, capsys):
             dev.tick(now[0])
     assert cli(["simulate", "--input", str(bag), "-o", str(tmp_path / "re.csv")]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
-    assert "re-simulated" in line and "max |difference| = 0" in line, line
+    assert "re-simulated" in line and line.endswith("max |difference| = 0"), line

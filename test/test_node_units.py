@@ -87,6 +87,18 @@ def test_pacer_catches_up_bounded_and_drops_a_long_backlog():
     assert p.plan(501_000_000) == 1
 
 
+def test_pacer_schedules_wall_clock_times_exactly():
+    """At a wall-clock time (ns since 1970, beyond a float's exact integers) the first tick
+    is due exactly one period after the start: a float start rounded 128 ns late put it a
+    whole period later on a clock that steps by periods."""
+    t0 = 1_700_000_000_110_000_000
+    assert float(t0) != t0
+    for slots in (0, 3):
+        p = Pacer(period_ns=1e7, slots=slots)
+        assert p.plan(t0) == 0 and p.start_ns == t0 - slots * 10_000_000
+        assert p.plan(t0 + 10_000_000 - 1) == 0 and p.plan(t0 + 10_000_000) == 1
+
+
 def test_command_rejects_clamps_and_times_out():
     c = CommandInput(limit=1.0, timeout=0.5)
     assert c.current(0) == 0.0  # nothing before the first command

@@ -37,7 +37,7 @@ def test_simulate_input_bag_reproduces_the_recorded_hdc_bounds(tmp_path, capsys)
     out = tmp_path / "re.csv"
     assert main(["simulate", "--input", str(bag), "-o", str(out)]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
-    assert "max |difference| = 0" in line, line
+    assert line.endswith("max |difference| = 0"), line
     header, data = read_csv(out)
     assert header[1] == "position_lower_0" and header[-1] == "pressure_b_upper_3"
     assert len(data) >= 6

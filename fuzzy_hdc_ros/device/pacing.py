@@ -58,7 +58,8 @@ class Pacer:
 
     def rebase(self, now_ns: int) -> None:
         """Keep the ticks done, restart the schedule at ``now_ns`` (start, resume, clock jump)."""
-        self.start_ns = int(now_ns - self.slots * self.period_ns)
+        # in integers: a wall-clock time (about 1.7e18 ns) has no exact float
+        self.start_ns = int(now_ns) - round(self.slots * self.period_ns)
         self.last_now = now_ns
         self.lag_s = 0.0
 

@@ -63,7 +63,8 @@ def resimulate(path: str | Path) -> Resimulation:
                 else:  # live parameter change: same state, same model time
                     st = cfg.continue_stepper(st)
                 substeps, res.levels = cfg.substeps, st.levels
-            elif m.topic == names[VOLTAGE]:
+                continue  # a configuration is no tick
+            if m.topic == names[VOLTAGE]:
                 inputs = [m.msg.data]
             elif m.topic == force:
                 inputs.append(m.msg.data)

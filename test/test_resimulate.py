@@ -112,3 +112,48 @@ def test_demo_runs_end_to_end(tmp_path):
     assert {"viscous_friction", "coulomb_friction", "bulk_modulus", "disturbance_spread"} <= set(
         fuzzy
     )
+
+
+def test_a_tick_that_diverged_is_re_simulated_into_the_same_fault(tmp_path, monkeypatch):
+    """A tick publishes its applied input before its step, so the bag of a device that
+    diverged holds that tick's input and no state. Re-simulation meets the same divergence
+    there, holds like the device until its reset, and still reproduces every recorded state.
+    The divergence is forced by a non-finite command that got past the checks (patched)."""
+    from fuzzy_hdc_ros.bag.writer import BagWriter
+    from fuzzy_hdc_ros.device.device import Device
+    from fuzzy_hdc_ros.interface import topics
+    from fuzzy_hdc_ros.models import registry
+    from fuzzy_hdc_ros.offline.resimulate import resimulate
+
+    model = registry.get("dry_friction")
+    now = [1_700_000_000_000_000_000]
+    bag = tmp_path / "diverged.mcap"
+    dev = Device(model, {"rate_hz": 100.0, "dt": 1e-4, "alpha_levels": 3}, clock=lambda: now[0])
+    with BagWriter(bag) as w:
+        for c in dev.outputs:
+            w.add_topic(f"/{c.topic}", c.type)
+
+        def sink(t_ns, names, msgs):
+            for name, data in zip(names, msgs, strict=True):
+                w.write(f"/{name}", data, t_ns)
+
+        dev.start(sink)
+        dev.command(topics.VALVE_VOLTAGE, 0.7, now[0])
+        dev.tick(now[0])
+        for i in range(16):
+            now[0] += 10_000_000
+            if i == 10:
+                with monkeypatch.context() as m:
+                    m.setattr(dev.u_cmd, "current", lambda t: float("inf"))
+                    assert dev.tick(now[0]) == 0
+                fault = dev.fault
+                assert fault is not None and "not finite" in fault
+                assert dev.reset()[0]
+                dev.tick(now[0])  # the schedule starts again
+            else:
+                assert dev.tick(now[0]) == 1
+    assert dev.ticks == 5  # since the reset; 10 before the fault
+    res = resimulate(bag)
+    assert len(res.faults) == 1 and res.faults[0] in fault  # the same time and state
+    assert res.ticks == 15 and res.compared == 15 * model.n_states
+    assert res.max_abs_diff == 0.0

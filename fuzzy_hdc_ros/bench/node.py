@@ -4,8 +4,8 @@
 Rows: start-up time to the first ``position`` message (JIT cache warmed by a first start);
 late ticks as seen by a subscriber in this process, two ways: by arrival (a ``position``
 message arriving more than one period behind the schedule fitted to the median; includes
-the delivery and the subscriber's own delays) and by the ``joint_states`` stamp (the
-node's publication time, same test; what the node did, seen over the wire); the node's own
+the delivery and the subscriber's own delays) and by the ``joint_states`` stamp (the time
+the node started the tick, same test; what the node did, seen over the wire); the node's own
 late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process and, with
 recording, of its bag writer process / ticks);
 command-to-publish latency (``valve_voltage`` sent here -> the ``applied_valve_voltage``

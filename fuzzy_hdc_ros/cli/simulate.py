@@ -424,5 +424,6 @@ def _resimulate(args: argparse.Namespace) -> int:
     print(
         f"re-simulated {res.ticks} ticks of {args.input}: {res.compared} recorded bounds "
         f"messages, max |difference| = {res.max_abs_diff:.3g}"
+        + "".join(f"; then, as the node: {e}, held until the next reset" for e in res.faults)
     )
     return 0

@@ -6,9 +6,10 @@ of :mod:`fuzzy_hdc_ros.interface.topics`):
 
 - :meth:`Device.command` takes a received command (rejected when not finite, clamped to
   its limit, timed out on the pacing clock; :mod:`.commands`);
-- :meth:`Device.tick` runs the ticks due at a given time (:mod:`.pacing`): each advances
-  the model by one tick period with the inputs held, then emits its messages; a divergence
-  holds the model at its last finite state with a fault until :meth:`Device.reset`;
+- :meth:`Device.tick` runs the ticks due at a given time (:mod:`.pacing`): each emits the
+  inputs it applies, advances the model by one tick period with them held, then emits the
+  state; a divergence holds the model at its last finite state with a fault until
+  :meth:`Device.reset`;
 - :meth:`Device.set_parameters` checks a change against the whole parameter set, tries it
   for one tick on a copy of the state (:func:`.limits.trial`) and applies the live ones at
   once; :meth:`Device.reset` applies the rest (after the same trial from the initial
@@ -226,7 +227,11 @@ class Device:
         return n
 
     def _step(self, now_ns: int, slot: int) -> bool:
-        """One tick ending at schedule ``slot``; False on divergence."""
+        """One tick ending at schedule ``slot``; False on divergence.
+
+        The applied inputs (and ``/clock``) go out as the tick takes them, before the step;
+        the state after it. Both carry the tick's stamp: its ``/clock`` instant when the
+        device is the time source, else the pacing clock as the tick starts."""
         st = self.stepper
         inputs = self._inputs
         if self.loop is not None:  # U from the position the previous tick published
@@ -234,6 +239,13 @@ class Device:
         inputs[0] = self.u_cmd.current(now_ns)
         if self._n_in > 1:
             inputs[1] = self.f_cmd.current(now_ns)
+        if self.own_clock is not None:
+            p = self.pacer
+            t = int(p.start_ns + slot * p.period_ns)
+        else:
+            t = self.now()
+        out = self._messages
+        self._emit(t, out.head_topics, out.head(t, inputs))
         np.copyto(self._last_good, st.x)
         err = st.advance_held(self._substeps, inputs)
         if err is not None:
@@ -241,13 +253,8 @@ class Device:
             return False
         self.ticks += 1
         self.total_ticks += 1
-        if self.own_clock is not None:  # stamped with the tick's /clock instant
-            p = self.pacer
-            t = int(p.start_ns + slot * p.period_ns)
-        else:  # stamped with the publication time
-            t = self.now()
-        names, msgs = self._messages.build(t, st.x, inputs, self.ticks % self._publish_every == 0)
-        self._emit(t, names, msgs)
+        if self.ticks % self._publish_every == 0:
+            self._emit(t, out.state_topics, out.state(t, st.x, inputs))
         return True
 
     def _hold(self, err: DivergenceError) -> None:

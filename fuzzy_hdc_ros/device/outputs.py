@@ -51,9 +51,10 @@ def input_channels(model: ModelSpec) -> tuple[Channel, ...]:
 
 
 class TickMessages:
-    """The messages of one tick, in publication order: ``/clock`` (when the device is the
-    time source), the applied inputs, then (on publishing ticks) the bounds of every state
-    and ``joint_states``. The topics come as one of two tuples built once."""
+    """The messages of one tick, in publication order, in two parts: the head (``/clock``
+    when the device is the time source, then the applied inputs), published as the tick
+    takes its inputs, before the step; then, on publishing ticks, the bounds of every state
+    and ``joint_states``, after the step. Both parts carry the tick's one stamp."""
 
     def __init__(self, cfg: Config, joint_name: str, publish_clock: bool) -> None:
         model = cfg.model
@@ -65,10 +66,9 @@ class TickMessages:
         applied = (topics.APPLIED_VALVE_VOLTAGE,)
         if self._two_inputs:
             applied += (topics.APPLIED_DISTURBANCE_FORCE,)
-        self.inputs_topics: tuple[str, ...] = head + applied
-        self.state_topics: tuple[str, ...] = (
-            self.inputs_topics + topics.bounds_topics(model.state_names) + (topics.JOINT_STATES,)
-        )
+        self.head_topics: tuple[str, ...] = head + applied
+        bounds = topics.bounds_topics(model.state_names)
+        self.state_topics: tuple[str, ...] = (*bounds, topics.JOINT_STATES)
         self._joint = wire.JointStateTemplate(joint_name)
         self.configure(cfg)
 
@@ -77,19 +77,20 @@ class TickMessages:
         self._prefix = wire.bounds_prefix(cfg.k)
         self._effort = effort_function(self._model, cfg.params)
 
-    def build(
-        self, t_ns: int, x: np.ndarray, inputs: np.ndarray, state: bool
-    ) -> tuple[tuple[str, ...], list[bytes]]:
-        """(topics, messages) of a tick stamped ``t_ns``; ``state``: with bounds and joint."""
-        sec, nsec = divmod(t_ns, _NS)
-        msgs = [wire.clock(sec, nsec)] if self._clock else []
+    def head(self, t_ns: int, inputs: np.ndarray) -> list[bytes]:
+        """The messages of :attr:`head_topics` of a tick stamped ``t_ns`` with ``inputs``."""
+        msgs = [wire.clock(*divmod(t_ns, _NS))] if self._clock else []
         msgs.append(wire.float64(inputs[0]))
         if self._two_inputs:
             msgs.append(wire.float64(inputs[1]))
-        if not state:
-            return self.inputs_topics, msgs
+        return msgs
+
+    def state(self, t_ns: int, x: np.ndarray, inputs: np.ndarray) -> list[bytes]:
+        """The messages of :attr:`state_topics`: the state ``x`` after the tick stamped
+        ``t_ns``, which applied ``inputs``."""
+        sec, nsec = divmod(t_ns, _NS)
         prefix = self._prefix
-        msgs += [prefix + x[i].tobytes() for i in range(self._n_states)]
+        msgs = [prefix + x[i].tobytes() for i in range(self._n_states)]
         core = x[:2, -1].tolist()  # [[y_lo, y_up], [v_lo, v_up]] at the core
         msgs.append(
             self._joint.encode(
@@ -100,4 +101,4 @@ class TickMessages:
                 self._effort(x, inputs),
             )
         )
-        return self.state_topics, msgs
+        return msgs

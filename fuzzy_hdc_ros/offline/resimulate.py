@@ -28,6 +28,8 @@ class Resimulation:
     x: list[np.ndarray] = field(default_factory=list)  # (n, K, 2) per compared tick
     ticks: int = 0
     compared: int = 0
+    #: the divergences met, as the node met them (it held its model until the next reset)
+    faults: list[str] = field(default_factory=list)
     max_abs_diff: float = 0.0
 
 
@@ -52,14 +54,14 @@ def resimulate(path: str | Path) -> Resimulation:
         force = names.get(FORCE)
         n_in = len(model.inputs)
         res = Resimulation(model.name, model.state_names, np.array([]))
-        st, inputs, substeps = None, [], 0
+        st, inputs, substeps, held = None, [], 0, False
         wanted = [names[CONFIG], names[VOLTAGE], *bounds, *([force] if force else [])]
         for m in reader.messages(wanted):
             if m.topic == names[CONFIG]:
                 desc = json.loads(m.msg.data)
                 cfg = configs.build(model, specs, desc["parameters"])
                 if desc["event"] in ("start", "reset") or st is None:
-                    st = cfg.make_stepper()
+                    st, held = cfg.make_stepper(), False
                 else:  # live parameter change: same state, same model time
                     st = cfg.continue_stepper(st)
                 substeps, res.levels = cfg.substeps, st.levels
@@ -78,10 +80,14 @@ def resimulate(path: str | Path) -> Resimulation:
                 res.max_abs_diff = max(res.max_abs_diff, float(np.abs(got - st.x[i]).max()))
                 continue
             tick_done = m.topic == force or force is None or n_in == 1
-            if st is not None and tick_done:
+            if st is not None and tick_done and not held:
+                # a tick publishes its inputs before its step: the inputs of a tick that
+                # diverged are recorded, its state is not
                 err = st.advance_held(substeps, inputs + [0.0] * (n_in - len(inputs)))
                 if err is not None:
-                    raise err
+                    res.faults.append(str(err))
+                    held = True
+                    continue
                 res.ticks += 1
     if res.ticks == 0:
         raise InvalidInputError(f"{path}: the recording has no ticks")

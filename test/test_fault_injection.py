@@ -52,7 +52,7 @@ def _process(cmd: list[str], env: dict):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("qos", ["reliable", "best_effort"])
-def test_a_flood_from_another_process_leaves_ticks_diagnostics_and_services(qos):
+def test_a_flood_from_another_process_leaves_ticks_diagnostics_and_services(qos, tmp_path):
     domain = random.randint(1, 200)
     env = ros_env(domain)
     ns = "/flood"
@@ -68,7 +68,7 @@ def test_a_flood_from_another_process_leaves_ticks_diagnostics_and_services(qos)
         flood = [
             sys.executable, "-m", "fuzzy_hdc_ros.bench.flood", "publish",
             "--topic", f"{ns}/valve_voltage", "--rate", "0", "--seconds", "4",
-            "--origin", repr(origin), "--qos", qos,
+            "--origin", repr(origin), "--qos", qos, "--times", str(tmp_path / "sent.npy"),
         ]  # fmt: skip
         flooder = subprocess.Popen(flood, env=env, stdout=subprocess.PIPE, text=True)
         # the flood has begun when a command it sent (its send time, > 0) was applied
@@ -87,6 +87,12 @@ def test_a_flood_from_another_process_leaves_ticks_diagnostics_and_services(qos)
             spin_until(ex, lambda: applied[-1].data == float(last), 5)
             assert float(last) - 0.5 <= applied[-1].data <= float(last)
         assert int(sent) > 10_000
+        # the flooder's record of its send times (the flood benchmark's gaps): every send
+        import numpy as np
+
+        times = np.load(tmp_path / "sent.npy")
+        assert len(times) == int(sent) and times[-1] == float(last)
+        assert np.all(np.diff(times) >= 0) and times[0] > 0
         # the device ticked and reported through the flood (100 Hz, 1 s diagnostics)
         assert during_pos >= 50 and during_diag >= 1, (during_pos, during_diag)
         received = int(_values(diags[-1])["commands_received"])
@@ -237,3 +243,25 @@ def test_the_soak_reports_late_ticks_per_minute_of_diagnostics_windows():
     vals = [{"ticks": 1000 * i, "late_ticks_window": n} for i, n in enumerate(late)]
     # 600 of 60 000, 0 of 60 000, then the last 9 s: 180 of 9 000
     assert _late_per_minute(vals) == "1.00 0.00 2.00"
+
+
+def test_the_flood_benchmark_separates_the_flooders_stalls_from_the_nodes_part():
+    """A flood at 10 kHz that stalls for 5 ms once: the ticks during the stall applied the
+    newest command there was (nothing is behind), the tick after it a command 0.5 ms
+    behind the newest; the gaps are the flooder's own."""
+    import numpy as np
+
+    from fuzzy_hdc_ros.bench.flood import flood_timing
+
+    origin = 1000.0
+    sent = np.concatenate([np.arange(0, 10) * 1e-4, 0.0059 + np.arange(0, 10) * 1e-4])
+    # (published at, applied): in the stall at 2 ms and 4 ms the last command before it;
+    # at 6.55 ms one sent at 6.0 ms while 6.5 ms was the newest sent
+    ticks = [(0.00095, sent[9]), (0.002, sent[9]), (0.004, sent[9]), (0.00655, sent[11])]
+    published = np.array([((origin + t) * 1e9, v) for t, v in ticks])
+    got = flood_timing(sent, published, origin)
+    assert got["flood_gap_max_ms"] == pytest.approx(5.0)
+    assert got["flood_gap_p99_ms"] == pytest.approx(5.0, rel=0.1)  # 1 of 7 gaps
+    assert got["behind_p50_ms"] == pytest.approx(0.0, abs=1e-9)
+    # behind = 0, 0, 0, 0.5 ms; numpy's p99 interpolates 97 % of the way to the largest
+    assert got["behind_p99_ms"] == pytest.approx(0.97 * 0.5)

@@ -19,7 +19,13 @@ with raw subscriptions on rclpy's C++ EventsExecutor:
   tick says which command the tick applied; age = its arrival here - that send time (p50,
   p99, max): the age at the tick plus the delivery back to this process, an upper bound;
   and the age at the tick's publication (the message's source time stamp, taken by the
-  node's tick thread as it publishes - the send time: p50, p99), without the way back;
+  node's tick thread as it publishes, at the start of the tick, before its step - the send
+  time: p50, p99), without the way back;
+- what the flood itself did: the flooder saves its send times (``publish --times``), and
+  the rows give its gaps between sends (p99, max) while the node published, and the age at
+  the tick's publication behind the newest command sent by then (p50, p99;
+  :func:`flood_timing`): a flooder that stalls leaves nothing newer to apply, so this is
+  the node's part of the age (the command's way in and its wait for the tick);
 - the flood rate reached (messages sent / s) and the commands the node took (its
   diagnostics' ``commands_received``: at most one per topic per pass of its tick thread);
 - the node's CPU per tick (utime + stime of its process over the ticks received) and the
@@ -27,7 +33,9 @@ with raw subscriptions on rclpy's C++ EventsExecutor:
 
 Each setting runs once per ``thread_priority`` (default 50, then 0: normal scheduling),
 back to back, so that the ratios priority on / off (the ``ratio`` column) compare runs under
-the same load; ``--switch-intervals`` also varies the node's ``sys.setswitchinterval``.
+the same load; ``--switch-intervals`` also varies the node's ``sys.setswitchinterval``,
+``--flooder-priorities`` the SCHED_FIFO priority of the flooder's sending thread (0: normal
+scheduling; a real-time command source).
 
 The flood is held for ``seconds`` (default FLOOD_S, or ``$FUZZY_HDC_FLOOD_S``); docs/NODE.md
 has the 90 s runs.
@@ -36,6 +44,7 @@ has the 90 s runs.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import random
 import signal
@@ -65,21 +74,35 @@ SWITCH_WRAPPER = (
 SETTLE_S = 3.0
 #: the most seconds a reliable flooder waits for its last messages to be acknowledged
 ACK_WAIT_S = 10.0
+#: the most send times a flooder keeps (8 bytes each)
+MAX_TIMES = 5_000_000
 
 
 # ---------------------------------------------------------------------- the flooder
-def publish(topic: str, rate: float, seconds: float, origin: float, qos: str) -> int:
+def publish(
+    topic: str,
+    rate: float,
+    seconds: float,
+    origin: float,
+    qos: str,
+    times: str = "",
+    priority: int = 0,
+) -> int:
     """Publish std_msgs/Float64 on ``topic`` for ``seconds`` at ``rate`` per second (0: as
     fast as possible), each carrying its send time (``time.time() - origin``); prints the
     messages sent, the seconds taken and the last value sent. A reliable flooder then waits
     (at most ACK_WAIT_S) until its matched readers have acknowledged everything, so that the
-    last message sent is delivered."""
+    last message sent is delivered. ``times``: save the send times there (``.npy``, the
+    first MAX_TIMES); ``priority`` > 0 (with a rate): the sending thread asks for SCHED_FIFO
+    at it, as a real-time command source would run."""
+    import numpy as np
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
     from std_msgs.msg import Float64
 
     from fuzzy_hdc_ros.interface import wire
+    from fuzzy_hdc_ros.node import realtime
     from fuzzy_hdc_ros.node.output import fast_publish
 
     ctx = rclpy.Context()
@@ -91,6 +114,12 @@ def publish(topic: str, rate: float, seconds: float, origin: float, qos: str) ->
     end = time.monotonic() + 30
     while pub.get_subscription_count() < 1 and time.monotonic() < end:
         time.sleep(0.01)
+    if priority > 0 and rate > 0:  # never at the max rate: a busy loop would hog a core
+        got = realtime.configure_sched_fifo(priority)
+        if got.warning:
+            print(got.warning, file=sys.stderr)
+    cap = min(int(rate * seconds * 1.1) + 1000 if rate > 0 else MAX_TIMES, MAX_TIMES)
+    sent = np.empty(cap if times else 0)
     n = 0
     last = 0.0
     t0 = time.monotonic()
@@ -112,9 +141,13 @@ def publish(topic: str, rate: float, seconds: float, origin: float, qos: str) ->
             for _ in range(due):
                 last = wall() - origin
                 send(encode(last))
-            n += due
+                if n < sent.size:
+                    sent[n] = last
+                n += 1
     finally:
         took = clock() - t0
+        if times:
+            np.save(times, sent[: min(n, sent.size)])
         if qos != "best_effort":  # a destroyed writer drops what its readers have not acked
             pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
         print(f"{n} {took:.6f} {last!r}", flush=True)
@@ -175,9 +208,12 @@ def run_once(
     qos: str = "reliable",
     priority: int = PRIORITIES[0],
     switch_interval: float | None = None,
+    flooder_priority: int = 0,
 ) -> dict:
-    """One node (tick thread at SCHED_FIFO ``priority``, 0: normal), one flood; the
-    measurements as a dict."""
+    """One node (tick thread at SCHED_FIFO ``priority``, 0: normal), one flood (its sending
+    thread at ``flooder_priority``); the measurements as a dict."""
+    import tempfile
+
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -241,6 +277,9 @@ def run_once(
     proc = subprocess.Popen(node_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     flooder = None
     out: dict[str, Any] = {"executor": executor, "flood_rate": flood_rate, "seconds": seconds}
+    scratch = tempfile.TemporaryDirectory(prefix="hdc_flood_")
+    times_path = Path(scratch.name) / "sent.npy"
+    pub = np.empty((0, 2))
     from fuzzy_hdc_ros.bench.node import _cpu_s
 
     def spin_for(s: float, rss: list[int] | None = None) -> None:
@@ -277,6 +316,10 @@ def run_once(
                 repr(origin),
                 "--qos",
                 qos,
+                "--times",
+                str(times_path),
+                "--priority",
+                str(flooder_priority),
             ],
             env=env,
             stdout=subprocess.PIPE,
@@ -334,6 +377,9 @@ def run_once(
                 flooder.kill()
                 flooder.communicate()
                 out["flood_sent_hz"] = float("nan")
+            if times_path.exists() and len(pub):
+                out.update(flood_timing(np.load(times_path), pub, origin))
+        scratch.cleanup()
         proc.send_signal(signal.SIGINT)
         try:
             proc.communicate(timeout=30)
@@ -347,6 +393,34 @@ def run_once(
         poller.destroy_node()
         ctx.try_shutdown()
     return out
+
+
+def flood_timing(sent: Any, published: Any, origin: float) -> dict[str, float]:
+    """What the flood itself did while it was measured, and the node's part of the command
+    age. ``sent``: the flooder's send times (s since ``origin``, increasing); ``published``:
+    rows (source time stamp in ns, command value = its send time) of the node's
+    ``applied_valve_voltage``.
+
+    - the flooder's gaps between consecutive sends (p99, max) while the node published: a
+      command source that stalls leaves the node nothing newer to apply;
+    - ``behind``: for each tick, the newest command sent before the tick published minus
+      the one it applied (p50, p99): the age without the flooder's own stalls, i.e. the
+      command's way into the node and its wait for the tick.
+    """
+    import numpy as np
+
+    at = published[:, 0] * 1e-9 - origin
+    newest = np.searchsorted(sent, at, side="right") - 1  # index of the newest sent
+    ok = newest >= 0
+    behind = sent[newest[ok]] - published[ok, 1]
+    # the sends from the newest before the first tick to the newest before the last one
+    gaps = np.diff(sent[newest[ok].min() : newest.max() + 1]) if ok.any() else np.array([])
+    return dict(
+        flood_gap_p99_ms=_pct(gaps, 99),
+        flood_gap_max_ms=float(gaps.max()) * 1e3 if gaps.size else float("nan"),
+        behind_p50_ms=_pct(behind, 50),
+        behind_p99_ms=_pct(behind, 99),
+    )
 
 
 def _pct(a: Any, q: float) -> float:
@@ -377,6 +451,20 @@ ROWS = (
     ("applied-command age max", "age_max_ms", 2, "ms"),
     ("applied-command age at the tick's publication p50", "tick_age_p50_ms", 2, "ms"),
     ("applied-command age at the tick's publication p99", "tick_age_p99_ms", 2, "ms"),
+    ("flooder's gap between sends p99", "flood_gap_p99_ms", 2, "ms"),
+    ("flooder's gap between sends max", "flood_gap_max_ms", 2, "ms"),
+    (
+        "applied command behind the newest sent, at the tick's publication p50",
+        "behind_p50_ms",
+        2,
+        "ms",
+    ),
+    (
+        "applied command behind the newest sent, at the tick's publication p99",
+        "behind_p99_ms",
+        2,
+        "ms",
+    ),
     ("node CPU per tick", "cpu_per_tick_us", 1, "us"),
     ("exit code after SIGINT", "exit_code", 0, ""),
     ("machine load, 1 min", "load", 2, ""),
@@ -400,17 +488,20 @@ def run(
     executors: tuple[str, ...] = EXECUTORS,
     priorities: tuple[int, ...] = PRIORITIES,
     switch_intervals: tuple[float | None, ...] = (None,),
+    flooder_priorities: tuple[int, ...] = (0,),
 ) -> list[dict]:
     """Rows ``{"benchmark", "value", "unit"}`` for every executor, flood rate, switch
-    interval and tick-thread priority (the priorities back to back; the rows of each but
-    the last have the ratio to the last one's, e.g. priority 50 / priority 0)."""
+    interval, flooder priority and tick-thread priority (the tick-thread priorities back to
+    back; the rows of each but the last have the ratio to the last one's, e.g. priority 50
+    / priority 0)."""
     seconds = float(os.environ.get("FUZZY_HDC_FLOOD_S", FLOOD_S)) if seconds is None else seconds
     rows: list[dict] = []
     for executor in executors:
         for rate in rates:
-            for si in switch_intervals:
+            for si, fp in itertools.product(switch_intervals, flooder_priorities):
                 results = [
-                    (p, run_once(executor, rate, seconds, "reliable", p, si)) for p in priorities
+                    (p, run_once(executor, rate, seconds, "reliable", p, si, fp))
+                    for p in priorities
                 ]
                 base = results[-1][1]
                 for priority, res in results:
@@ -421,6 +512,8 @@ def run(
                     )
                     if si is not None:
                         tag += f", switch interval {si * 1e3:g} ms"
+                    if fp > 0:
+                        tag += f", flooder at SCHED_FIFO {fp}"
                     for label, key, digits, unit in ROWS:
                         v = res.get(key, float("nan"))
                         row = {
@@ -444,6 +537,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--origin", type=float, default=0.0)
     p.add_argument("--qos", choices=("reliable", "best_effort"), default="reliable")
+    p.add_argument("--times", default="", help="save the send times to this .npy file")
+    p.add_argument("--priority", type=int, default=0, help="SCHED_FIFO of the sending thread")
     ap.add_argument("--seconds", type=float, default=None, help=f"flood length (default {FLOOD_S})")
     ap.add_argument("--rates", default=",".join(f"{r:g}" for r in RATES))
     ap.add_argument("--executors", default=",".join(EXECUTORS))
@@ -457,9 +552,16 @@ def main(argv: list[str] | None = None) -> int:
         default="",
         help="sys.setswitchinterval values of the node (s; default: the node's own)",
     )
+    ap.add_argument(
+        "--flooder-priorities",
+        default="0",
+        help="SCHED_FIFO priorities of the flooder's sending thread (0: normal scheduling)",
+    )
     args = ap.parse_args(argv)
     if args.cmd == "publish":
-        return publish(args.topic, args.rate, args.seconds, args.origin, args.qos)
+        return publish(
+            args.topic, args.rate, args.seconds, args.origin, args.qos, args.times, args.priority
+        )
     rows = run(
         args.seconds,
         tuple(float(r) for r in args.rates.split(",")),
@@ -468,6 +570,7 @@ def main(argv: list[str] | None = None) -> int:
         tuple(float(v) for v in args.switch_intervals.split(","))
         if args.switch_intervals
         else (None,),
+        tuple(int(p) for p in args.flooder_priorities.split(",")),
     )
     for row in rows:
         print(f"| {row['benchmark']} | {row['value']} | {row['unit']} | {row.get('ratio', '')} |")

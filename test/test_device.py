@@ -109,16 +109,52 @@ def test_ticks_follow_the_clock_and_advance_like_a_plain_stepper():
         ref.advance_held(100, [0.0])
     np.testing.assert_array_equal(dev.stepper.x, ref.x)
     assert dev.stepper.t == pytest.approx(7 * P * 1e-9)
-    # every tick: the applied input, then the bounds and joint_states, stamped at publication
+    # every tick: the applied input, then the bounds and joint_states, stamped as it starts
     pos = sink.on("position")
     assert len(pos) == len(sink.on(topics.APPLIED_VALVE_VOLTAGE)) == 7
     np.testing.assert_array_equal(np.asarray(pos[-1].data), dev.stepper.x[0].ravel())
-    # the clock at publication: one per period, then the catch-up burst at one instant
+    # the clock as each tick starts: one per period, then the catch-up burst at one instant
     assert sink.stamps("position") == [T0 + P, T0 + 2 * P, T0 + 3 * P] + [T0 + 7 * P] * 4
     js = sink.on(topics.JOINT_STATES)[-1]
     core = dev.stepper.x[:2, -1]
     assert js.position[0] == pytest.approx(core[0].mean()) and js.name == ["piston"]
     assert js.velocity[0] == pytest.approx(core[1].mean())
+
+
+def test_a_tick_publishes_its_input_before_its_step_and_a_batch_takes_new_commands():
+    """The applied input goes out before the step (the state after it, same stamp); in a
+    catch-up batch ``take`` runs before each tick after the first, so each applies the
+    latest command, and the model advanced with exactly those inputs."""
+    dev, sink, clock, _steady = _device()
+    order = []
+    inner = dev.stepper.advance_held
+
+    def advance(n, values):
+        order.append(("step", float(values[0])))
+        return inner(n, values)
+
+    dev.stepper.advance_held = advance
+    emit = dev._emit
+    dev._emit = lambda t, names, msgs: (order.append(tuple(names)), emit(t, names, msgs))
+    dev.tick(clock.t)
+    dev.command(topics.VALVE_VOLTAGE, 0.1, clock.t)
+    news = iter([0.2, 0.3, 0.4])
+    clock.t += 4 * P
+    taken = []
+
+    def take():
+        taken.append(clock.t)
+        dev.command(topics.VALVE_VOLTAGE, next(news), clock.t)
+
+    assert dev.tick(clock.t, take) == 4 and len(taken) == 3
+    assert [m.data for m in sink.on(topics.APPLIED_VALVE_VOLTAGE)] == [0.1, 0.2, 0.3, 0.4]
+    head, state = (topics.APPLIED_VALVE_VOLTAGE,), (*DF.state_names, topics.JOINT_STATES)
+    assert order[:3] == [head, ("step", 0.1), state] and order[-3:] == [head, ("step", 0.4), state]
+    assert set(sink.stamps(topics.APPLIED_VALVE_VOLTAGE)) == set(sink.stamps("position"))
+    ref = make_stepper(DF, 5, "friction", 1e-4)
+    for u in (0.1, 0.2, 0.3, 0.4):
+        ref.advance_held(100, [u])
+    np.testing.assert_array_equal(inner.__self__.x, ref.x)
 
 
 def test_stopping_ends_a_catch_up_batch_after_the_current_tick():

@@ -193,18 +193,20 @@ class Device:
         self._clock_changed = True
 
     # ------------------------------------------------------------------ ticks
-    def tick(self, now_ns: int) -> int:
+    def tick(self, now_ns: int, take: Callable[[], object] | None = None) -> int:
         """Run the ticks due at ``now_ns`` (each emits its messages); returns how many ran.
-        Never raises: an error inside a tick holds the model with a fault."""
+        ``take``: called before every tick of a catch-up batch after the first, to take the
+        commands received meanwhile (the caller took them before this call). Never raises:
+        an error inside a tick holds the model with a fault."""
         if self.paused or self.fault is not None or now_ns == 0:
             return 0  # 0: sim time before the first /clock; the schedule starts with it
         try:
-            return self._run_due(now_ns)
+            return self._run_due(now_ns, take)
         except Exception as exc:
             self.fault = f"internal error in a tick: {exc!r}; model held until ~/reset"
             return 0
 
-    def _run_due(self, now_ns: int) -> int:
+    def _run_due(self, now_ns: int, take: Callable[[], object] | None) -> int:
         p = self.pacer
         if self._clock_changed:
             self._clock_changed = False
@@ -222,6 +224,8 @@ class Device:
         n = p.plan(now_ns)
         first = p.slots - n  # schedule slot before the first tick of this batch
         for i in range(n):
+            if i and take is not None:
+                take()
             if self.stopping or not self._step(now_ns, first + i + 1):
                 return i
         return n

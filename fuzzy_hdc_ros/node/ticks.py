@@ -68,7 +68,8 @@ class PacingClock:
 @dataclass
 class Ticked:
     """One device as a tick thread runs it: under ``lock``, ``intake.poll(device, now)``
-    then ``device.tick(now)``; ``log.error`` when a fault begins."""
+    then ``device.tick(now)``, which polls again before each further tick of a catch-up
+    batch (the latest command wins there too); ``log.error`` when a fault begins."""
 
     device: Device
     clock: PacingClock
@@ -128,9 +129,12 @@ class TickThread:
             try:
                 before = dev.fault
                 now = dev.now()
-                if d.intake is not None:
-                    d.intake.poll(dev, now)
-                dev.tick(now)
+                intake = d.intake
+                if intake is None:
+                    dev.tick(now)
+                else:
+                    intake.poll(dev, now)
+                    dev.tick(now, lambda: intake.poll(dev, dev.now()))
                 if dev.fault is not None and before is None:
                     d.log.error(dev.fault)
                 return dev.wait_s(dev.now())

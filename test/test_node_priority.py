@@ -172,3 +172,63 @@ def test_a_real_time_thread_always_rests_between_passes():
     assert realtime.rest_s(0.0007, 0.0003, realtime=True) == 0.0007  # on time: unchanged
     assert realtime.rest_s(0.0, 0.0, realtime=True) >= realtime.MIN_REST_S > 0
     assert realtime.rest_s(0.0, 2.0, realtime=True) >= 0.2
+
+
+def _dds_threads(pid: int) -> dict[str, tuple[int, int]]:
+    """Fast DDS's threads of process ``pid`` by name: (policy, real-time priority)."""
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as fh:
+                name = fh.read().strip()
+            if name.startswith("dds."):
+                out[name] = _policy(int(tid))
+        except OSError:  # the thread ended meanwhile
+            continue
+    return out
+
+
+@needs_fifo
+def test_the_realtime_reception_profile_gives_the_nodes_dds_threads_fifo(tmp_path):
+    """config/fastdds/realtime_reception.xml, given to a node process through Fast DDS's own
+    FASTRTPS_DEFAULT_PROFILES_FILE: its reception threads (dds.shm.<port>, dds.udp.<port>) run
+    at SCHED_FIFO 45 and its timed-events thread (dds.ev.<n>) at 44, as the OS reports them,
+    and the node ticks and exits 0; the process without it keeps normal scheduling."""
+    import signal
+    import subprocess
+    import sys
+
+    from bag_helpers import REPO, probe_graph, ros_env, spin_until
+    from std_msgs.msg import Float64MultiArray
+
+    profile = REPO / "config" / "fastdds" / "realtime_reception.xml"
+    for with_profile in (True, False):
+        domain = random.randint(1, 200)
+        env = ros_env(domain)
+        env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+        if with_profile:
+            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+        cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main", "--ros-args",
+               *(a for k, v in LIGHT.items() for a in ("-p", f"{k}:={v}"))]  # fmt: skip
+        node = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            with probe_graph(domain) as (probe, ex):
+                got: list = []
+                probe.create_subscription(Float64MultiArray, "position", got.append, 10)
+                assert spin_until(ex, lambda got=got: len(got) >= 3, 90), node.stderr.read1()
+                threads = _dds_threads(node.pid)
+            node.send_signal(signal.SIGINT)
+            assert node.wait(30) == 0
+        finally:
+            if node.poll() is None:
+                node.kill()
+            node.communicate(timeout=30)
+        reception = {n: p for n, p in threads.items() if n.startswith(("dds.shm.", "dds.udp."))}
+        reception.pop("dds.shm.wdog", None)  # the watchdog is no reception thread
+        events = {n: p for n, p in threads.items() if n.startswith("dds.ev.")}
+        assert reception and events, threads
+        fifo = (os.SCHED_FIFO, 45), (os.SCHED_FIFO, 44)
+        other = (os.SCHED_OTHER, 0), (os.SCHED_OTHER, 0)
+        want_reception, want_events = fifo if with_profile else other
+        assert set(reception.values()) == {want_reception}, threads
+        assert set(events.values()) == {want_events}, threads

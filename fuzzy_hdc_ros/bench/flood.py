@@ -35,7 +35,8 @@ Each setting runs once per ``thread_priority`` (default 50, then 0: normal sched
 back to back, so that the ratios priority on / off (the ``ratio`` column) compare runs under
 the same load; ``--switch-intervals`` also varies the node's ``sys.setswitchinterval``,
 ``--flooder-priorities`` the SCHED_FIFO priority of the flooder's sending thread (0: normal
-scheduling; a real-time command source).
+scheduling; a real-time command source), ``--dds-profiles`` the Fast DDS profile of the
+node's process (``config/fastdds/realtime_reception.xml``: its DDS threads at SCHED_FIFO).
 
 The flood is held for ``seconds`` (default FLOOD_S, or ``$FUZZY_HDC_FLOOD_S``); docs/NODE.md
 has the 90 s runs.
@@ -209,9 +210,11 @@ def run_once(
     priority: int = PRIORITIES[0],
     switch_interval: float | None = None,
     flooder_priority: int = 0,
+    dds_profile: str = "",
 ) -> dict:
-    """One node (tick thread at SCHED_FIFO ``priority``, 0: normal), one flood (its sending
-    thread at ``flooder_priority``); the measurements as a dict."""
+    """One node (tick thread at SCHED_FIFO ``priority``, 0: normal; ``dds_profile``: its
+    process's FASTRTPS_DEFAULT_PROFILES_FILE), one flood (its sending thread at
+    ``flooder_priority``); the measurements as a dict."""
     import tempfile
 
     import numpy as np
@@ -274,7 +277,13 @@ def run_once(
     ex = make_executor("events", ctx)
     ex.add_node(node)
     load0 = os.getloadavg()[0]
-    proc = subprocess.Popen(node_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    node_env = dict(env)
+    node_env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    if dds_profile:
+        node_env["FASTRTPS_DEFAULT_PROFILES_FILE"] = dds_profile
+    proc = subprocess.Popen(
+        node_cmd, env=node_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
     flooder = None
     out: dict[str, Any] = {"executor": executor, "flood_rate": flood_rate, "seconds": seconds}
     scratch = tempfile.TemporaryDirectory(prefix="hdc_flood_")
@@ -489,18 +498,19 @@ def run(
     priorities: tuple[int, ...] = PRIORITIES,
     switch_intervals: tuple[float | None, ...] = (None,),
     flooder_priorities: tuple[int, ...] = (0,),
+    dds_profiles: tuple[str, ...] = ("",),
 ) -> list[dict]:
     """Rows ``{"benchmark", "value", "unit"}`` for every executor, flood rate, switch
-    interval, flooder priority and tick-thread priority (the tick-thread priorities back to
-    back; the rows of each but the last have the ratio to the last one's, e.g. priority 50
-    / priority 0)."""
+    interval, flooder priority, node DDS profile and tick-thread priority (the tick-thread
+    priorities back to back; the rows of each but the last have the ratio to the last
+    one's, e.g. priority 50 / priority 0)."""
     seconds = float(os.environ.get("FUZZY_HDC_FLOOD_S", FLOOD_S)) if seconds is None else seconds
     rows: list[dict] = []
     for executor in executors:
         for rate in rates:
-            for si, fp in itertools.product(switch_intervals, flooder_priorities):
+            for si, fp, dp in itertools.product(switch_intervals, flooder_priorities, dds_profiles):
                 results = [
-                    (p, run_once(executor, rate, seconds, "reliable", p, si, fp))
+                    (p, run_once(executor, rate, seconds, "reliable", p, si, fp, dp))
                     for p in priorities
                 ]
                 base = results[-1][1]
@@ -514,6 +524,8 @@ def run(
                         tag += f", switch interval {si * 1e3:g} ms"
                     if fp > 0:
                         tag += f", flooder at SCHED_FIFO {fp}"
+                    if dp:
+                        tag += f", node DDS profile {Path(dp).name}"
                     for label, key, digits, unit in ROWS:
                         v = res.get(key, float("nan"))
                         row = {
@@ -557,6 +569,12 @@ def main(argv: list[str] | None = None) -> int:
         default="0",
         help="SCHED_FIFO priorities of the flooder's sending thread (0: normal scheduling)",
     )
+    ap.add_argument(
+        "--dds-profiles",
+        default="",
+        help="Fast DDS XML profiles for the node's process, comma-separated ('' or none: "
+        "without), e.g. none,config/fastdds/realtime_reception.xml",
+    )
     args = ap.parse_args(argv)
     if args.cmd == "publish":
         return publish(
@@ -571,6 +589,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.switch_intervals
         else (None,),
         tuple(int(p) for p in args.flooder_priorities.split(",")),
+        tuple(
+            "" if d in ("", "none") else str(Path(d).resolve())
+            for d in args.dds_profiles.split(",")
+        ),
     )
     for row in rows:
         print(f"| {row['benchmark']} | {row['value']} | {row['unit']} | {row.get('ratio', '')} |")

@@ -78,6 +78,7 @@ setup(
         (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
         (f"share/{PACKAGE}/config/plotjuggler", glob("config/plotjuggler/*.xml")),
         (f"share/{PACKAGE}/config/fastdds", glob("config/fastdds/*.xml")),
+        (f"share/{PACKAGE}/config/sweeps", glob("config/sweeps/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     python_requires=">=3.11",

@@ -55,7 +55,8 @@ def test_colcon_build_installs_scripts_and_share_files(tmp_path):
         assert (prefix / rel).exists(), rel
     share = prefix / "share/fuzzy_hdc_ros"
     for pattern in ("config/*.yaml", "config/foxglove/*.json", "config/plotjuggler/*.xml",
-                    "config/fastdds/*.xml", "launch/*.launch.py"):  # fmt: skip
+                    "config/fastdds/*.xml", "config/sweeps/*.yaml",
+                    "launch/*.launch.py"):  # fmt: skip
         installed = sorted(p.name for p in share.glob(pattern))
         assert installed == sorted(p.name for p in REPO.glob(pattern)), pattern
     assert (share / "launch" / "hdc.launch.py").exists()

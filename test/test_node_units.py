@@ -195,6 +195,12 @@ def test_output_publishes_and_records_in_one_call():
         def write(self, topic, data, t):
             self.single.append((topic, data, t))
 
+        def close(self):
+            self.closed = True
+
+        def failure(self):
+            return None
+
     pubs = {"a": Pub("a"), "b": Pub("b")}
     rec = Rec()
     out = Output(pubs, rec)
@@ -207,6 +213,23 @@ def test_output_publishes_and_records_in_one_call():
         (("/ns/b",), [b"4"], 6),
     ]
     assert rec.single == [("/ns/cmd", b"5", 7)]
+    # a tick's head is published at once and recorded with its state, as one group; a head
+    # without a state (a tick that diverged) is recorded alone before what follows
+    rec.groups.clear()
+    out.send_head(8, ("a",), [b"6"])
+    assert pubs["a"].sent[-1] == b"6" and rec.groups == []
+    out.send(8, ("b", "a"), [b"7", b"8"])
+    out.send_head(9, ("a",), [b"9"])
+    out.record("/ns/cmd", b"10", 10)
+    out.send_head(11, ("b",), [b"11"])
+    out.close()
+    assert pubs["a"].sent[-3:] == [b"6", b"8", b"9"] and pubs["b"].sent[-2:] == [b"7", b"11"]
+    assert rec.groups == [
+        (("/ns/a", "/ns/b", "/ns/a"), [b"6", b"7", b"8"], 8),
+        (("/ns/a",), [b"9"], 9),
+        (("/ns/b",), [b"11"], 11),
+    ]
+    assert rec.single[-1] == ("/ns/cmd", b"10", 10) and rec.closed
 
 
 def test_initial_state_checked_by_the_model():

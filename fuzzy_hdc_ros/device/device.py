@@ -98,6 +98,7 @@ class Device:
         self.now: Callable[[], int] = clock if self.own_clock is None else self.own_clock.now
         self._clock_changed = False
         self._emit: Emit = _discard
+        self._emit_head: Emit = _discard
         self._window = Window(steady())
         self._n_in = len(model.inputs)
         self._messages = TickMessages(self.cfg, str(v["joint_name"]), publish_clock)
@@ -110,9 +111,12 @@ class Device:
         return self.settings.cfg
 
     # ------------------------------------------------------------------ runs
-    def start(self, emit: Emit) -> None:
-        """Hand every later message to ``emit``, starting with the latched ones."""
+    def start(self, emit: Emit, emit_head: Emit | None = None) -> None:
+        """Hand every later message to ``emit``, starting with the latched ones; a tick's
+        head (its applied inputs, before the step) to ``emit_head`` if given (the node's:
+        publish now, record with the tick's state, as one group)."""
         self._emit = emit
+        self._emit_head = emit if emit_head is None else emit_head
         self._announce("start", levels=True)
 
     def _new_run(self) -> None:
@@ -249,7 +253,7 @@ class Device:
         else:
             t = self.now()
         out = self._messages
-        self._emit(t, out.head_topics, out.head(t, inputs))
+        self._emit_head(t, out.head_topics, out.head(t, inputs))
         np.copyto(self._last_good, st.x)
         err = st.advance_held(self._substeps, inputs)
         if err is not None:

@@ -32,20 +32,47 @@ class Output:
         self._publish = {name: fast_publish(p) for name, p in publishers.items()}
         self._resolved = {name: p.topic_name for name, p in publishers.items()}
         self._groups: dict[tuple[str, ...], tuple[str, ...]] = {}
+        #: a tick's head, published and not yet recorded: (t_ns, names, msgs)
+        self._head: tuple[int, tuple[str, ...], list[bytes]] | None = None
 
     def send(self, t_ns: int, names: Sequence[str], msgs: list[bytes]) -> None:
-        """Publish ``msgs[i]`` on ``names[i]`` and record them all, stamped ``t_ns``."""
+        """Publish ``msgs[i]`` on ``names[i]`` and record them all, stamped ``t_ns`` (after
+        a head of the same stamp, as one group with it)."""
         publish = self._publish
         for name, msg in zip(names, msgs, strict=True):
             publish[name](msg)
         rec = self.recorder
-        if rec is not None:
-            rec.write_group(self._resolve(names), msgs, t_ns)
+        if rec is None:
+            return
+        head = self._head
+        if head is not None:
+            self._head = None
+            if head[0] == t_ns:  # the tick's state after its head: one group, as one tick
+                rec.write_group(self._resolve(head[1] + tuple(names)), head[2] + msgs, t_ns)
+                return
+            rec.write_group(self._resolve(head[1]), head[2], head[0])
+        rec.write_group(self._resolve(names), msgs, t_ns)
+
+    def send_head(self, t_ns: int, names: Sequence[str], msgs: list[bytes]) -> None:
+        """Publish a tick's head now; it is recorded with what :meth:`send` gets next (the
+        tick's state; alone when the tick published none)."""
+        publish = self._publish
+        for name, msg in zip(names, msgs, strict=True):
+            publish[name](msg)
+        if self.recorder is not None:
+            self._flush_head()
+            self._head = (t_ns, tuple(names), msgs)
 
     def record(self, topic: str, data: bytes, t_ns: int) -> None:
         """Record a received message (``topic``: its resolved name)."""
         if self.recorder is not None:
+            self._flush_head()
             self.recorder.write(topic, data, t_ns)
+
+    def _flush_head(self) -> None:
+        head, self._head = self._head, None
+        if head is not None and self.recorder is not None:
+            self.recorder.write_group(self._resolve(head[1]), head[2], head[0])
 
     def _resolve(self, names: Sequence[str]) -> tuple[str, ...]:
         key = tuple(names)
@@ -56,6 +83,7 @@ class Output:
 
     def close(self) -> str | None:
         """Finalize the recording (idempotent); its error, if one was not reported yet."""
+        self._flush_head()
         rec, self.recorder = self.recorder, None
         if rec is None:
             return None

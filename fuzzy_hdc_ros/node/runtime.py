@@ -119,7 +119,7 @@ class Runtime:
         ):
             srv = node.create_service(srv_type, name, handler, qos_profile=qos.SERVICE)
             self._keep(node.destroy_service, srv)
-        dev.start(out.send)
+        dev.start(out.send, out.send_head)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = float(dev.cfg.values["diagnostics_period"])
         timer = node.create_timer(period, self._on_diagnostics, clock=steady)

@@ -134,8 +134,11 @@ def test_a_tick_publishes_its_input_before_its_step_and_a_batch_takes_new_comman
         return inner(n, values)
 
     dev.stepper.advance_held = advance
-    emit = dev._emit
-    dev._emit = lambda t, names, msgs: (order.append(tuple(names)), emit(t, names, msgs))
+    emit = dev._emit  # the sink gets the heads too (no emit_head given)
+    dev._emit = dev._emit_head = lambda t, names, msgs: (
+        order.append(tuple(names)),
+        emit(t, names, msgs),
+    )
     dev.tick(clock.t)
     dev.command(topics.VALVE_VOLTAGE, 0.1, clock.t)
     news = iter([0.2, 0.3, 0.4])

@@ -38,30 +38,30 @@ class Output:
     def send(self, t_ns: int, names: Sequence[str], msgs: list[bytes]) -> None:
         """Publish ``msgs[i]`` on ``names[i]`` and record them all, stamped ``t_ns`` (after
         a head of the same stamp, as one group with it)."""
-        publish = self._publish
-        for name, msg in zip(names, msgs, strict=True):
-            publish[name](msg)
+        self._publish_all(names, msgs)
         rec = self.recorder
         if rec is None:
             return
         head = self._head
-        if head is not None:
+        if head is not None and head[0] == t_ns:  # the tick's state after its head
             self._head = None
-            if head[0] == t_ns:  # the tick's state after its head: one group, as one tick
-                rec.write_group(self._resolve(head[1] + tuple(names)), head[2] + msgs, t_ns)
-                return
-            rec.write_group(self._resolve(head[1]), head[2], head[0])
+            rec.write_group(self._resolve(head[1] + tuple(names)), head[2] + msgs, t_ns)
+            return
+        self._flush_head()
         rec.write_group(self._resolve(names), msgs, t_ns)
 
     def send_head(self, t_ns: int, names: Sequence[str], msgs: list[bytes]) -> None:
         """Publish a tick's head now; it is recorded with what :meth:`send` gets next (the
         tick's state; alone when the tick published none)."""
-        publish = self._publish
-        for name, msg in zip(names, msgs, strict=True):
-            publish[name](msg)
+        self._publish_all(names, msgs)
         if self.recorder is not None:
             self._flush_head()
             self._head = (t_ns, tuple(names), msgs)
+
+    def _publish_all(self, names: Sequence[str], msgs: list[bytes]) -> None:
+        publish = self._publish
+        for name, msg in zip(names, msgs, strict=True):
+            publish[name](msg)
 
     def record(self, topic: str, data: bytes, t_ns: int) -> None:
         """Record a received message (``topic``: its resolved name)."""

@@ -178,3 +178,49 @@ def test_a_global_rate_hz_sets_the_tick_rate_not_the_controllers_period():
         ctx.try_shutdown()
     assert tick == pytest.approx(1 / 200.0)
     assert ctl.period == pytest.approx(2 / 200.0)
+
+
+def test_the_multi_benchmark_judges_a_setting_by_the_stamps_a_real_serializer_wrote():
+    """The benchmark reads ``header.stamp`` from raw ``joint_states`` bytes (rclpy's own
+    serializer writes them here), and a setting is sustained only when every cylinder kept
+    the tick rate and at most 1 % of its ticks started late, by stamp and by the devices'
+    own count."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from fuzzy_hdc_ros.bench.multi import _stamp_ns, sustained
+    from fuzzy_hdc_ros.bench.node import _late
+
+    msg = JointState(name=["piston"], position=[0.1], velocity=[0.0], effort=[1.0])
+    msg.header.stamp = Time(sec=1_700_000_123, nanosec=456_789)
+    assert _stamp_ns(serialize_message(msg)) == 1_700_000_123_000_456_789
+    # 1000 ticks at 1 kHz; ticks 500 and 501 started 1.5 ms late (one catch-up batch)
+    t = [1_000_000 * i for i in range(1000)]
+    t[500] += 1_500_000
+    t[501] += 500_001
+    assert _late(t, 1e-3) == 1
+    ok = {"slowest_rate": 1000.0, "worst_stamp_late_pct": 0.1, "node_late_pct": 0.2}
+    assert sustained(ok)
+    assert not sustained({**ok, "worst_stamp_late_pct": 1.5})
+    assert not sustained({**ok, "node_late_pct": 1.5})  # late ticks that published nothing
+    assert not sustained({**ok, "slowest_rate": 700.0})  # ticks dropped, whatever the stamps
+    assert not sustained({})
+
+
+def test_the_multi_benchmark_deepens_the_joint_states_history_of_each_device_by_name():
+    """The params file the benchmark gives each process names every device's node and the
+    qos_overrides parameter rclpy declares for its joint_states publisher."""
+    import yaml
+
+    from fuzzy_hdc_ros.bench.multi import HISTORY_S, RATE, _history_params
+    from fuzzy_hdc_ros.node import qos
+
+    doc = yaml.safe_load(_history_params(["/b0_1", "/b0_2"], 10))
+    assert sorted(doc) == ["/b0_1/fuzzy_hdc", "/b0_2/fuzzy_hdc"]
+    for ns in ("/b0_1", "/b0_2"):
+        over = doc[f"{ns}/fuzzy_hdc"]["ros__parameters"]["qos_overrides"]
+        (topic,) = over
+        name = f"qos_overrides.{topic}.publisher.depth"
+        assert name in qos.override_names(f"{ns}/joint_states", "publisher")
+        assert over[topic]["publisher"]["depth"] == HISTORY_S * RATE / 10

@@ -5,20 +5,30 @@
 setting, N cylinders (model ``hdc``, K = 11, 1 kHz, dt = 1e-5 s: 100 substeps per tick)
 run in ``processes`` processes of ``hdc_multi`` (N split as evenly as possible, one tick
 thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
-cylinder's ``applied_valve_voltage``, which is published every tick whatever
-``publish_every``, and counts a tick as late when its message arrives more than one period
-behind the schedule fitted to the median offset (as the node benchmark does, per cylinder:
-message i is due at t0 + i/1 kHz, so once ticks go missing, dropped by the device's
-catch-up limit, the later half of the run counts as late and the figure sits near 50 %; the
-received rate tells that case apart). Each publish_every starts with a baseline: one plain
-``hdc_node``, measured the same way.
-Rows per setting: late ticks by arrival (all cylinders, and the worst one), late ticks the
-nodes counted (diagnostics), received rate per cylinder, CPU per tick (utime+stime of the
-``hdc_multi`` processes over the ticks received) and the CPU in cores, and the 1-minute
-load. A setting "sustains" N cylinders when late ticks by arrival are <= 1 % on every
-cylinder. Each setting runs once per ``--priorities`` value (the nodes' ``thread_priority``,
-default 50 then 0: normal scheduling), back to back, with the ratio on / off in the
-``ratio`` column. docs/CONTROL.md has the runs.
+cylinder's ``joint_states`` (published every ``publish_every`` ticks; the devices'
+publishers get a history of HISTORY_S seconds through a params file, so that this process
+loses no message when it lags behind) and counts late ticks two ways, as the node
+benchmark does, per cylinder: by arrival (a message more than one publishing period behind
+the schedule fitted to the median offset: message i is due at t0 + i periods, so once
+ticks go missing, dropped by the device's catch-up limit, the later half of the run counts
+as late and the figure sits near 50 %; the received rate tells that case apart), which
+includes the delivery and this process's own scheduling; and by the message's stamp (the
+time the device started the tick, same test): what the device did, seen over the wire.
+Each publish_every starts with a baseline: one plain ``hdc_node``, measured the same way.
+Rows per setting: late ticks by arrival and by stamp (all cylinders, and the worst one),
+late ticks the nodes counted (diagnostics), received rate per cylinder (messages per
+second times publish_every: the tick rate they cover), CPU per tick
+(utime+stime of the ``hdc_multi`` processes over the ticks received) and the CPU in cores,
+and the 1-minute load. A setting "sustains" N cylinders when every cylinder's messages
+arrive at the tick rate (at least RATE_SHARE of it) and its late ticks by stamp are <= 1 %,
+and so are the late ticks the devices counted (which see every tick, also the ones that
+publish nothing).
+This process runs with normal scheduling beside real-time tick threads, so from about 1.4
+busy cores on it is the one that falls behind, and late ticks by arrival then say more
+about it than about the devices (docs/CONTROL.md).
+Each setting runs once per ``--priorities`` value (the nodes' ``thread_priority``, default
+50 then 0: normal scheduling), back to back, with the ratio on / off in the ``ratio``
+column. docs/CONTROL.md has the runs.
 """
 
 from __future__ import annotations
@@ -28,8 +38,10 @@ import math
 import os
 import random
 import signal
+import struct
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -42,6 +54,10 @@ K = 11
 PREFIX = "/bench_cyl"
 #: a setting sustains its cylinders when every cylinder has at most this many late ticks (%)
 LATE_LIMIT = 1.0
+#: ... and its messages arrive at no less than this share of the tick rate (no dropped ticks)
+RATE_SHARE = 0.99
+#: seconds of ``joint_states`` the devices' publishers and this process's subscriptions keep
+HISTORY_S = 2
 
 
 def _split(count: int, processes: int) -> list[int]:
@@ -66,7 +82,7 @@ def run_setting(
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from std_msgs.msg import Float64
+    from sensor_msgs.msg import JointState
 
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.executors import make_executor
@@ -75,14 +91,18 @@ def run_setting(
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
     node = rclpy.create_node(f"bench_multi_{random.randrange(1 << 16)}", context=ctx)
     arrivals: dict[str, list[int]] = {}
+    stamps: dict[str, list[int]] = {}
     diags: list[Any] = []
     mono = time.monotonic_ns
     procs: list[subprocess.Popen] = []
     names: list[str] = []
-    offset = 0
+    tmp = tempfile.TemporaryDirectory(prefix="bench_multi_")
     for i, n in enumerate(_split(count, processes)):
         prefix = f"{PREFIX}{i}_"
-        names += [f"{prefix}{j}" for j in range(1, n + 1)]  # as hdc_multi numbers them
+        mine = [f"{prefix}{j}" for j in range(1, n + 1)]  # as hdc_multi numbers them
+        names += mine
+        params = Path(tmp.name) / f"depth{i}.yaml"
+        params.write_text(_history_params(mine, publish_every))
         start = (
             ["fuzzy_hdc_ros.node.main", "--ros-args", "-r", f"__ns:=/{prefix.strip('/')}1"]
             if baseline
@@ -92,21 +112,22 @@ def run_setting(
             sys.executable, "-m", *start,
             "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
             "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
-            "-p", f"thread_priority:={priority}",
+            "-p", f"thread_priority:={priority}", "--params-file", str(params),
         ]  # fmt: skip
         procs.append(
             subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         )
-        offset += n
     for ns in names:
         box: list[int] = []
-        arrivals[ns] = box
+        got: list[int] = []
+        arrivals[ns], stamps[ns] = box, got
+
+        def on_joint(d: bytes, box: list[int] = box, got: list[int] = got) -> None:
+            box.append(mono())
+            got.append(_stamp_ns(d))
+
         node.create_subscription(
-            Float64,
-            f"/{ns.strip('/')}/{topics.APPLIED_VALVE_VOLTAGE}",
-            lambda d, box=box: box.append(mono()),
-            1000,
-            raw=True,
+            JointState, f"{ns}/{topics.JOINT_STATES}", on_joint, HISTORY_S * 1000, raw=True
         )
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 100)
     ex = make_executor("events", ctx)
@@ -120,7 +141,7 @@ def run_setting(
         warm = time.monotonic() + 2.0
         while time.monotonic() < warm:
             ex.spin_once(timeout_sec=0.01)
-        for box in arrivals.values():
+        for box in (*arrivals.values(), *stamps.values()):
             box.clear()
         diags.clear()
         cpu0, w0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
@@ -128,17 +149,24 @@ def run_setting(
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.01)
         cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
-        per = {ns: (len(a), _late(a, 1.0 / RATE)) for ns, a in arrivals.items()}
+        period = publish_every / RATE
+        per = {ns: (len(a), _late(a, period)) for ns, a in arrivals.items()}
         n_total = sum(n for n, _ in per.values())
         late_total = sum(late for _, late in per.values())
         worst = max(100.0 * late / max(n, 1) for n, late in per.values())
+        by_stamp = [(len(s), _late(s, period)) for s in stamps.values()]
         node_late = _node_late(diags)
         out.update(
-            rate=float(np.median([n / (w1 - w0) for n, _ in per.values()])),
+            rate=float(np.median([n / (w1 - w0) for n, _ in per.values()])) * publish_every,
             late_pct=100.0 * late_total / max(n_total, 1),
             worst_late_pct=worst,
-            node_late_pct=100.0 * node_late / max(n_total, 1),
-            cpu_per_tick_us=(cpu1 - cpu0) / max(n_total, 1) * 1e6,
+            stamp_late_pct=100.0
+            * sum(x for _, x in by_stamp)
+            / max(sum(n for n, _ in by_stamp), 1),
+            worst_stamp_late_pct=max(100.0 * x / max(n, 1) for n, x in by_stamp),
+            slowest_rate=min(n / (w1 - w0) for n, _ in per.values()) * publish_every,
+            node_late_pct=100.0 * node_late / max(n_total * publish_every, 1),
+            cpu_per_tick_us=(cpu1 - cpu0) / max(n_total * publish_every, 1) * 1e6,
             cores=(cpu1 - cpu0) / (w1 - w0),
         )
     finally:
@@ -157,6 +185,7 @@ def run_setting(
         ex.shutdown()
         node.destroy_node()
         ctx.try_shutdown()
+        tmp.cleanup()
     return out
 
 
@@ -194,6 +223,36 @@ def gil_release(seconds: float = 1.0) -> float:
     finally:
         sys.setswitchinterval(old)
     return beside / alone
+
+
+def _history_params(namespaces: list[str], publish_every: int) -> str:
+    """A params file that gives each device's ``joint_states`` publisher a history of
+    HISTORY_S seconds (its qos_overrides depth), so that a measuring process that lags
+    behind loses no message and the stamps keep their tick index."""
+    from fuzzy_hdc_ros.interface import topics
+    from fuzzy_hdc_ros.node.node import NODE_NAME
+
+    depth = max(10, int(HISTORY_S * RATE / publish_every))
+    return "".join(
+        f"{ns}/{NODE_NAME}:\n  ros__parameters:\n    qos_overrides:\n"
+        f"      {ns}/{topics.JOINT_STATES}:\n        publisher:\n          depth: {depth}\n"
+        for ns in namespaces
+    )
+
+
+def _stamp_ns(data: bytes) -> int:
+    """header.stamp of a serialized JointState: int32 sec, uint32 nanosec after the CDR
+    encapsulation header."""
+    sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def sustained(result: dict[str, Any]) -> bool:
+    """Whether a setting kept every cylinder at the tick rate with <= LATE_LIMIT % late
+    ticks by stamp (publishing ticks) and counted by the devices (every tick)."""
+    rate_ok = result.get("slowest_rate", 0.0) >= RATE_SHARE * RATE
+    late = (result.get(k, math.inf) for k in ("worst_stamp_late_pct", "node_late_pct"))
+    return rate_ok and all(v <= LATE_LIMIT for v in late)
 
 
 def _node_late(diags: list[Any]) -> float:
@@ -251,7 +310,7 @@ def run(
                 tag = (
                     f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {what}, thread_priority {priority}"
                 )
-                ok = r.get("worst_late_pct", math.inf) <= LATE_LIMIT
+                ok = sustained(r)
                 for label, key, digits, unit in ROWS:
                     v = r.get(key, math.nan)
                     row = {
@@ -264,7 +323,8 @@ def run(
                         row["ratio"] = round(v / b, 3)
                     rows.append(row)
                 rows.append(
-                    {"benchmark": f"sustained, <= {LATE_LIMIT:g} % late ({tag})",
+                    {"benchmark": f"sustained: every cylinder at >= {RATE_SHARE * RATE:g} Hz "
+                     f"and <= {LATE_LIMIT:g} % late by stamp and by the nodes ({tag})",
                      "value": "yes" if ok else "no", "unit": ""}
                 )  # fmt: skip
     return rows
@@ -273,15 +333,26 @@ def run(
 ROWS = (
     ("late ticks by arrival, all cylinders", "late_pct", 2, "%"),
     ("late ticks by arrival, worst cylinder", "worst_late_pct", 2, "%"),
+    ("late ticks by joint_states stamp, all cylinders", "stamp_late_pct", 2, "%"),
+    ("late ticks by joint_states stamp, worst cylinder", "worst_stamp_late_pct", 2, "%"),
     ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
     ("received rate per cylinder (median)", "rate", 1, "Hz"),
+    ("received rate, slowest cylinder", "slowest_rate", 1, "Hz"),
     ("CPU per tick", "cpu_per_tick_us", 1, "us"),
     ("CPU", "cores", 2, "cores"),
     ("exit code after SIGINT (largest)", "exit_code", 0, ""),
     ("machine load, 1 min", "load", 2, ""),
 )
 #: the rows that also get the ratio priority on / priority off (same run)
-RATIO_KEYS = ("late_pct", "worst_late_pct", "node_late_pct", "rate", "cpu_per_tick_us")
+RATIO_KEYS = (
+    "late_pct",
+    "worst_late_pct",
+    "stamp_late_pct",
+    "worst_stamp_late_pct",
+    "node_late_pct",
+    "rate",
+    "cpu_per_tick_us",
+)
 
 
 def _ints(text: str) -> tuple[int, ...]:

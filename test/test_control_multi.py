@@ -189,13 +189,14 @@ def test_the_multi_benchmark_judges_a_setting_by_the_stamps_a_real_serializer_wr
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from fuzzy_hdc_ros.bench.multi import _stamp_ns, sustained
-    from fuzzy_hdc_ros.bench.node import _late
+    from fuzzy_hdc_ros.bench.multi import sustained
+    from fuzzy_hdc_ros.bench.node import _late, stamp_ns
 
     msg = JointState(name=["piston"], position=[0.1], velocity=[0.0], effort=[1.0])
     msg.header.stamp = Time(sec=1_700_000_123, nanosec=456_789)
-    assert _stamp_ns(serialize_message(msg)) == 1_700_000_123_000_456_789
-    # 1000 ticks at 1 kHz; ticks 500 and 501 started 1.5 ms late (one catch-up batch)
+    assert stamp_ns(serialize_message(msg)) == 1_700_000_123_000_456_789
+    # 1000 ticks at 1 kHz; tick 500 started 1.5 ms late and 501 right after it (a catch-up
+    # batch): one late tick
     t = [1_000_000 * i for i in range(1000)]
     t[500] += 1_500_000
     t[501] += 500_001

@@ -38,7 +38,6 @@ import math
 import os
 import random
 import signal
-import struct
 import subprocess
 import sys
 import tempfile
@@ -47,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from fuzzy_hdc_ros.bench.flood import PRIORITIES
-from fuzzy_hdc_ros.bench.node import _cpu_s, _late
+from fuzzy_hdc_ros.bench.node import _cpu_s, _late, stamp_ns
 
 RATE = 1000.0
 K = 11
@@ -124,10 +123,10 @@ def run_setting(
 
         def on_joint(d: bytes, box: list[int] = box, got: list[int] = got) -> None:
             box.append(mono())
-            got.append(_stamp_ns(d))
+            got.append(stamp_ns(d))
 
         node.create_subscription(
-            JointState, f"{ns}/{topics.JOINT_STATES}", on_joint, HISTORY_S * 1000, raw=True
+            JointState, f"{ns}/{topics.JOINT_STATES}", on_joint, int(HISTORY_S * RATE), raw=True
         )
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 100)
     ex = make_executor("events", ctx)
@@ -238,13 +237,6 @@ def _history_params(namespaces: list[str], publish_every: int) -> str:
         f"      {ns}/{topics.JOINT_STATES}:\n        publisher:\n          depth: {depth}\n"
         for ns in namespaces
     )
-
-
-def _stamp_ns(data: bytes) -> int:
-    """header.stamp of a serialized JointState: int32 sec, uint32 nanosec after the CDR
-    encapsulation header."""
-    sec, nsec = struct.unpack_from("<iI", data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def sustained(result: dict[str, Any]) -> bool:

@@ -87,6 +87,13 @@ def writer_process(pid: int) -> int | None:
     return None
 
 
+def stamp_ns(data: bytes) -> int:
+    """``header.stamp`` of a serialized message that starts with a Header (JointState):
+    int32 sec, uint32 nanosec after the CDR encapsulation header."""
+    sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def _late(times_ns: list[int], period: float) -> int:
     """Ticks more than one period behind the schedule fitted to the median offset."""
     import numpy as np
@@ -138,9 +145,8 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     diags: list[Any] = []
     mono = time.monotonic_ns
 
-    def on_joint(d: bytes) -> None:  # header.stamp: int32 sec, uint32 nanosec after the CDR header
-        sec, nsec = struct.unpack_from("<iI", d, 4)
-        stamps.append(sec * 1_000_000_000 + nsec)
+    def on_joint(d: bytes) -> None:
+        stamps.append(stamp_ns(d))
 
     pos_sub = node.create_subscription(
         Float64MultiArray,

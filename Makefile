@@ -22,10 +22,11 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m fuzzy_hdc_ros.bench
 
-# hdc_node for SOAK_MINUTES at 1 kHz with recording: flat RSS, <= 1 % late ticks (PASS/FAIL)
+# hdc_node for SOAK_MINUTES at 1 kHz with recording: flat RSS, <= 1 % late ticks (PASS/FAIL);
+# the tick thread at thread_priority 50 (--priorities 50,0 adds a run with normal scheduling)
 SOAK_MINUTES ?= 10
 soak: $(STAMP)
-	$(PY) -m fuzzy_hdc_ros.bench.soak --minutes $(SOAK_MINUTES)
+	$(PY) -m fuzzy_hdc_ros.bench.soak --minutes $(SOAK_MINUTES) --priorities 50
 
 figures: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc figures -o docs/figures

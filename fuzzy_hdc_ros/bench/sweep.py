@@ -5,9 +5,9 @@ Each run computes everything (a fresh store). The kernels are loaded before the 
 starts everywhere (in this process by one warm-up scenario, on the workers by the sweep's
 worker plugin), and the cluster's start-up is a row of its own.
 
-The machine is shared, and what else runs on it changes within seconds. So the 200
-scenarios run in 4 blocks of 50, and each block runs four ways one after the other: in
-this process (``run_sweep(..., sequential=True)``), on the cluster (``run_sweep(...,
+The machine is shared, and what else runs on it changes within seconds. So the
+200-scenario sweep runs ROUNDS times, and each round runs it four ways one after the
+other: in this process (``run_sweep(..., sequential=True)``), on the cluster (``run_sweep(...,
 client=...)``, scenarios batched), on the cluster with one scenario per task
 (``max_batch=1``), and in a pool of 2 plain processes (``ProcessPoolExecutor.map`` of the
 scenario function, results returned, no store): the machine's own ceiling for two processes
@@ -27,7 +27,6 @@ import os
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -38,7 +37,10 @@ from fuzzy_hdc_ros.offline.sweep.scenario import run as run_one
 from fuzzy_hdc_ros.offline.sweep.table import same_table
 
 WORKERS = 2
-BLOCKS = 4
+#: rounds of the whole sweep, each run four ways one after the other (until 2026-12-22: 4
+#: blocks of 50 scenarios, each a sweep of its own, which charged the fixed cost of a sweep,
+#: its store checks and table, four times; docs/SWEEPS.md, Speed)
+ROUNDS = 2
 IDLE_S = 3.0
 #: 5 rules x 5 eps x 8 delta = 200 runs of the paper's experiment to T = 15 s at
 #: dt = 1e-4 s: 150 000 steps each at K = 11
@@ -94,16 +96,7 @@ def run() -> list[dict]:
     load0 = os.getloadavg()[0]
     work = spec.parse(SWEEP, "bench")
     empty = spec.parse(EMPTY, "bench_empty")
-    n, n_empty, size = len(work.scenarios), len(empty.scenarios), len(work.scenarios) // BLOCKS
-    blocks = [
-        replace(
-            work,
-            scenarios=work.scenarios[i : i + size],
-            references=work.references[i : i + size],
-            extensions=work.extensions[i : i + size],
-        )
-        for i in range(0, n, size)
-    ]
+    n, n_empty = len(work.scenarios), len(empty.scenarios)
     _warm()
     t_seq = t_dask = t_single = t_pool = 0.0
     same = True
@@ -116,17 +109,17 @@ def run() -> list[dict]:
         t = time.perf_counter()
         with dask_client(workers=WORKERS, models=["dry_friction"]) as client:
             t_start = time.perf_counter() - t
-            for i, block in enumerate(blocks):
-                dt, seq = _sweep(block, root, f"seq{i}", sequential=True)
+            for i in range(ROUNDS):
+                dt, seq = _sweep(work, root, f"seq{i}", sequential=True)
                 t_seq += dt
-                dt, par = _sweep(block, root, f"dask{i}", client=client)
+                dt, par = _sweep(work, root, f"dask{i}", client=client)
                 t_dask += dt
                 same = same and same_table(seq.table, par.table)
-                dt, one = _sweep(block, root, f"single{i}", client=client, max_batch=1)
+                dt, one = _sweep(work, root, f"single{i}", client=client, max_batch=1)
                 t_single += dt
                 same = same and same_table(seq.table, one.table)
                 t = time.perf_counter()
-                list(pool.map(run_one, block.scenarios))
+                list(pool.map(run_one, work.scenarios))
                 t_pool += time.perf_counter() - t
             t_seq_empty, _ = _sweep(empty, root, "seq_empty", sequential=True)
             t_dask_empty, _ = _sweep(empty, root, "dask_empty", client=client)
@@ -136,7 +129,8 @@ def run() -> list[dict]:
             t_plain_empty, _ = _sweep(empty, root, "plain_empty", client=client, max_batch=1)
             idle_plain = _idle_cpu(client)
     load1 = os.getloadavg()[0]
-    rate_seq, rate_dask = n / t_seq, n / t_dask
+    runs = n * ROUNDS
+    rate_seq, rate_dask = runs / t_seq, runs / t_dask
     return [
         {
             "benchmark": f"{n} dry-friction scenarios (150k steps, K=11), sequential",
@@ -151,13 +145,13 @@ def run() -> list[dict]:
         },
         {
             "benchmark": f"same, local cluster, {WORKERS} workers, one scenario per task",
-            "value": round(n / t_single, 2),
+            "value": round(runs / t_single, 2),
             "unit": "scenarios/s",
             "ratio": f"{t_seq / t_single:.2f} x sequential",
         },
         {
             "benchmark": f"same scenarios in {WORKERS} plain processes (no Dask, no store)",
-            "value": round(n / t_pool, 2),
+            "value": round(runs / t_pool, 2),
             "unit": "scenarios/s",
             "ratio": f"{t_seq / t_pool:.2f} x sequential: the machine's ceiling meanwhile",
         },

@@ -16,9 +16,9 @@ levels = st.integers(2, 12)
 
 
 @st.composite
-def fuzzy(draw, k=None):
+def fuzzy(draw, k=None, values=finite):
     kk = draw(levels) if k is None else k
-    a, b, c, d = sorted(draw(st.lists(finite, min_size=4, max_size=4)))
+    a, b, c, d = sorted(draw(st.lists(values, min_size=4, max_size=4)))
     return FuzzyNumber.trapezoid(a, b, c, d, kk)
 
 
@@ -132,9 +132,10 @@ def test_product_is_the_interval_product(xy):
 
 
 @PROPERTY
-@given(fuzzy())
+@given(fuzzy(values=st.floats(-99, 99, allow_nan=False, allow_infinity=False)))
 def test_monotone_maps(x):
-    assume(np.abs(x.cuts).max() < 100)
+    # drawn inside +-99, not filtered to it: exp stays finite (an assume() over the whole
+    # range of `finite` discarded most draws and failed Hypothesis's health check at times)
     e = x.map(np.exp)
     np.testing.assert_array_equal(e.lower, np.exp(x.lower))
     n = x.map(np.negative, increasing=False)

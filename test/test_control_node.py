@@ -102,6 +102,9 @@ class Loop:
             self._t = 1_000 * 1_000_000_000
             self._publish_clock(self._t)  # the schedule starts here: no tick
             assert self.spin_until(lambda: self.device.get_clock().now().nanoseconds > 0)
+            # ... once the tick thread has seen this instant: a pass that first reads the
+            # clock after the next /clock starts the schedule there, a period later
+            assert self.spin_until(lambda: dev.pacer.start_ns == self._t)
         period = round(dev.cfg.period * 1e9)
         end = time.monotonic() + LOCK_STEP_S + ticks * LOCK_STEP_PER_TICK_S
         for _ in range(ticks):

@@ -149,21 +149,18 @@ def run_setting(
             ex.spin_once(timeout_sec=0.01)
         cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
         period = publish_every / RATE
-        per = {ns: (len(a), _late(a, period)) for ns, a in arrivals.items()}
-        n_total = sum(n for n, _ in per.values())
-        late_total = sum(late for _, late in per.values())
-        worst = max(100.0 * late / max(n, 1) for n, late in per.values())
-        by_stamp = [(len(s), _late(s, period)) for s in stamps.values()]
+        late_pct, worst_late_pct = _late_shares(arrivals.values(), period)
+        stamp_late_pct, worst_stamp_late_pct = _late_shares(stamps.values(), period)
+        counts = [len(a) for a in arrivals.values()]
+        n_total = sum(counts)
         node_late = _node_late(diags)
         out.update(
-            rate=float(np.median([n / (w1 - w0) for n, _ in per.values()])) * publish_every,
-            late_pct=100.0 * late_total / max(n_total, 1),
-            worst_late_pct=worst,
-            stamp_late_pct=100.0
-            * sum(x for _, x in by_stamp)
-            / max(sum(n for n, _ in by_stamp), 1),
-            worst_stamp_late_pct=max(100.0 * x / max(n, 1) for n, x in by_stamp),
-            slowest_rate=min(n / (w1 - w0) for n, _ in per.values()) * publish_every,
+            rate=float(np.median(counts)) / (w1 - w0) * publish_every,
+            late_pct=late_pct,
+            worst_late_pct=worst_late_pct,
+            stamp_late_pct=stamp_late_pct,
+            worst_stamp_late_pct=worst_stamp_late_pct,
+            slowest_rate=min(counts) / (w1 - w0) * publish_every,
             node_late_pct=100.0 * node_late / max(n_total * publish_every, 1),
             cpu_per_tick_us=(cpu1 - cpu0) / max(n_total * publish_every, 1) * 1e6,
             cores=(cpu1 - cpu0) / (w1 - w0),
@@ -224,19 +221,30 @@ def gil_release(seconds: float = 1.0) -> float:
     return beside / alone
 
 
+def _late_shares(series: Any, period: float) -> tuple[float, float]:
+    """Late ticks (:func:`~.node._late`) of each cylinder's time series, in % of all their
+    messages together and of the worst cylinder's."""
+    counted = [(len(t), _late(t, period)) for t in series]
+    total = 100.0 * sum(late for _, late in counted) / max(sum(n for n, _ in counted), 1)
+    return total, max(100.0 * late / max(n, 1) for n, late in counted)
+
+
 def _history_params(namespaces: list[str], publish_every: int) -> str:
     """A params file that gives each device's ``joint_states`` publisher a history of
     HISTORY_S seconds (its qos_overrides depth), so that a measuring process that lags
     behind loses no message and the stamps keep their tick index."""
+    import yaml
+
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.node import NODE_NAME
 
     depth = max(10, int(HISTORY_S * RATE / publish_every))
-    return "".join(
-        f"{ns}/{NODE_NAME}:\n  ros__parameters:\n    qos_overrides:\n"
-        f"      {ns}/{topics.JOINT_STATES}:\n        publisher:\n          depth: {depth}\n"
-        for ns in namespaces
-    )
+
+    def node(ns: str) -> dict:  # a dict of its own per node: no YAML anchors for rcl's parser
+        topic = f"{ns}/{topics.JOINT_STATES}"
+        return {"ros__parameters": {"qos_overrides": {topic: {"publisher": {"depth": depth}}}}}
+
+    return yaml.safe_dump({f"{ns}/{NODE_NAME}": node(ns) for ns in namespaces})
 
 
 def sustained(result: dict[str, Any]) -> bool:

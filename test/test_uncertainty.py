@@ -32,84 +32,74 @@ def nested(x: np.ndarray) -> bool:
     )
 
 
-def test_decay_with_a_fuzzy_rate_is_the_exact_euler_envelope():
-    """y' = -k y, k = (0.5, 0.8, 1.0, 1.5), y0 = 1: every crisp Euler trajectory is
-    (1 - k h)^n, monotone in k, so the attainable cut at level r is reached at the ends of
-    k's r-cut (box vertices, always sampled): the envelope is that, to round-off, and close
-    to the analytic exp(-k t)."""
+def test_decay_with_a_fuzzy_rate_is_the_analytic_envelope():
+    """y' = -k y, k = (0.5, 0.8, 1.0, 1.5), y0 = 1: y = exp(-k t) is monotone in k, so the
+    attainable cut at level r is reached at the ends of k's r-cut (box vertices, always
+    sampled): the envelope is exp(-k t) at those ends, to the second-order error of the
+    samples' step (k^3 t h^2 / 12 < 1e-6 here; a first-order step would miss by 2e-3)."""
     trap, h, n = (0.5, 0.8, 1.0, 1.5), 1e-3, 2000
     ext = ExtensionStepper(DECAY, DecayParams(k=trap), {"position": 1.0}, h, K, samples=16)
     assert ext.advance(n, [parse("const:0")]) is None
     kc = cuts_at(*trap, alpha_levels(K))
-    ref = np.stack([(1 - kc[:, 1] * h) ** n, (1 - kc[:, 0] * h) ** n], axis=1)
-    np.testing.assert_allclose(ext.x[0], ref, rtol=1e-12)
     exact = np.stack([np.exp(-kc[:, 1] * n * h), np.exp(-kc[:, 0] * n * h)], axis=1)
-    np.testing.assert_allclose(ext.x[0], exact, rtol=3e-3)  # Euler: k^2 t h / 2 = 2.25e-3
+    np.testing.assert_allclose(ext.x[0], exact, rtol=2e-6)
     assert nested(ext.x)
 
 
 def test_decay_of_a_fuzzy_initial_value_branch_ii_equals_the_attainable_set():
     """y' = -y with fuzzy y0: the (ii)-differentiable solution (Bede and Gal) is y0 e^{-t},
-    the set of all crisp solutions. The gH method with branch (ii) at every step (rule
-    certain) gives bit for bit the extension envelope, and both the analytic one to O(h)."""
+    the set of all crisp solutions. The extension envelope is that to the step's second-order
+    error, the gH method with branch (ii) at every step (rule certain) to its first-order
+    one, and branch (i) (the Hukuhara solution) grows the support instead."""
     y0, h, n = (0.5, 1.0, 1.2, 2.0), 1e-3, 1500
     p = DecayParams(k=1.0)
     ext = ExtensionStepper(DECAY, p, {"position": y0}, h, K, samples=8)
     ext.advance(n, [parse("const:0")])
+    exact = cuts_at(*y0, alpha_levels(K)) * math.exp(-n * h)
+    np.testing.assert_allclose(ext.x[0], exact, rtol=1e-6)
     x = initial_state(DECAY, K, {"position": y0})
     gh = Stepper(DECAY, p, x, h, choice.get("certain"), choice.pack_params(("position",)))
     gh.advance(n, [parse("const:0")])
     assert gh.counts[0, 1] == n and gh.counts[0, 2] == 0  # (ii) existed at every step
-    np.testing.assert_array_equal(gh.x, ext.x)
-    exact = cuts_at(*y0, alpha_levels(K)) * math.exp(-n * h)
-    np.testing.assert_allclose(ext.x[0], exact, rtol=1e-3)
-    # branch (i) (the Hukuhara solution) instead grows the support: not the attainable set
+    np.testing.assert_allclose(gh.x[0], exact, rtol=1e-3)
     hk = Stepper(DECAY, p, initial_state(DECAY, K, {"position": y0}), h, choice.get("hukuhara"),
                  choice.pack_params(("position",)))  # fmt: skip
     hk.advance(n, [parse("const:0")])
     assert hk.x[0, 0, 1] - hk.x[0, 0, 0] > 5 * (ext.x[0, 0, 1] - ext.x[0, 0, 0])
 
 
-def test_oscillator_with_a_fuzzy_initial_position_matches_the_discrete_solution():
-    """x'' = -w^2 x, x0 fuzzy, v0 = 0, semi-implicit Euler: x_n is linear in x0 (the n-th
-    power of the step matrix), so the envelope is x0's cut times that factor, exactly; and
-    x0 cos(w t) to O(h)."""
+def test_oscillator_with_a_fuzzy_initial_position_matches_the_analytic_solution():
+    """x'' = -w^2 x, x0 fuzzy, v0 = 0: x = x0 cos(w t) is linear in x0, so the envelope is
+    x0's cut times cos(w t), to the step's second-order phase error (w^3 t h^2 / 24)."""
     w2, h, n = 4.0, 1e-3, 1200
     x0 = (0.8, 0.9, 1.0, 1.3)
     ext = ExtensionStepper(OSCILLATOR, OscillatorParams(w2=w2), {"position": x0, "velocity": 0.0},
-                           h, K, "semi-implicit", samples=8)  # fmt: skip
+                           h, K, samples=8)  # fmt: skip
     ext.advance(n, [parse("const:0")])
-    step = np.array([[1 - h * h * w2, h], [-h * w2, 1.0]])  # v first, then x with the new v
-    f = np.linalg.matrix_power(step, n)[0, 0]
     cut = cuts_at(*x0, alpha_levels(K))
-    ref = np.sort(cut * f, axis=1)
-    np.testing.assert_allclose(ext.x[0], ref, rtol=1e-9)
     exact = np.sort(cut * math.cos(math.sqrt(w2) * n * h), axis=1)
-    np.testing.assert_allclose(ext.x[0], exact, atol=3e-3)
+    np.testing.assert_allclose(ext.x[0], exact, atol=2e-6)
 
 
 def test_oscillator_with_a_fuzzy_stiffness_matches_the_dense_envelope():
-    """x'' = -w2 x with fuzzy w2, x0 = 1, v0 = 0: x_n(w2) is the (0, 0) entry of the n-th
-    power of the semi-implicit step matrix, not monotone in w2 at t = 3 s, so the cut's ends
-    are not enough. The reference is x_n over a dense grid of every cut (closed form, no
-    integration); the sampled envelope lies inside it (an inner approximation) and within
-    the sampling tolerance of it (64 samples: 1.3e-7; the vertices alone miss by 5.7e-5)."""
+    """x'' = -w2 x with fuzzy w2, x0 = 1, v0 = 0: x(t) = cos(sqrt(w2) t) is not monotone in
+    w2 at t = 3 s, so the cut's ends are not enough. The reference is the closed form over a
+    dense grid of every cut; the envelope lies inside it (an inner approximation, up to the
+    step's error) and within 1e-5 of it, while the vertices alone miss by more."""
     trap, h, n = (3.0, 4.0, 4.0, 6.0), 1e-3, 3000
     init = {"position": 1.0, "velocity": 0.0}
-    ext = ExtensionStepper(OSCILLATOR, OscillatorParams(w2=trap), init, h, K, "semi-implicit",
-                           samples=64, seed=3)  # fmt: skip
-    ext.advance(n, [parse("const:0")])
     cuts = cuts_at(*trap, alpha_levels(K))
-    ref = np.empty((K, 2))
-    for k, (lo, hi) in enumerate(cuts):
-        xs = []
-        for w2 in np.linspace(lo, hi, 2001):
-            step = np.array([[1 - h * h * w2, h], [-h * w2, 1.0]])
-            xs.append(np.linalg.matrix_power(step, n)[0, 0])
-        ref[k] = min(xs), max(xs)
-    assert np.all(ext.x[0, :, 0] >= ref[:, 0] - 1e-6) and np.all(ext.x[0, :, 1] <= ref[:, 1] + 1e-6)
+    ref = np.array([[f(np.cos(np.sqrt(np.linspace(lo, hi, 4001)) * n * h)) for f in (min, max)]
+                    for lo, hi in cuts])  # fmt: skip
+    ext = ExtensionStepper(OSCILLATOR, OscillatorParams(w2=trap), init, h, K, samples=64, seed=3)
+    ext.advance(n, [parse("const:0")])
+    assert np.all(ext.x[0, :, 0] >= ref[:, 0] - 1e-5) and np.all(ext.x[0, :, 1] <= ref[:, 1] + 1e-5)
     np.testing.assert_allclose(ext.x[0], ref, atol=1e-5)
     assert nested(ext.x)
+    corners = ExtensionStepper(OSCILLATOR, OscillatorParams(w2=trap), init, h, K, samples=0,
+                               edge_points=0)  # fmt: skip
+    corners.advance(n, [parse("const:0")])
+    assert np.abs(corners.x[0] - ref).max() > 3e-5
 
 
 def test_fuzzy_stiffness_envelope_converges_from_inside_as_n_grows():
@@ -120,7 +110,7 @@ def test_fuzzy_stiffness_envelope_converges_from_inside_as_n_grows():
     prev = None
     for n in (0, 4, 16, 64):
         ext = ExtensionStepper(OSCILLATOR, p, {"position": 1.0, "velocity": 0.0}, 1e-3, K,
-                               samples=n, seed=7)  # fmt: skip
+                               samples=n, seed=7, edge_points=0)  # fmt: skip
         ext.advance(3000, [parse("const:0")])
         if prev is not None:
             assert np.all(ext.x[..., 0] <= prev[..., 0] + 1e-15)
@@ -139,28 +129,6 @@ def test_crisp_values_as_lists_reproduce_the_crisp_parameters_bit_for_bit():
     for st in (a, b):
         assert st.advance_held(3000, [0.4, 100.0]) is None
     np.testing.assert_array_equal(a.x, b.x)
-
-
-@pytest.mark.parametrize("model", ["hdc", "dry_friction"])
-def test_the_kernels_crisp_mode_equals_its_level_wise_path_on_the_samples(model):
-    """The extension stepper's blocks run in the kernel's crisp mode (branch (i) without the
-    rule, lower ends only). The general path (existence test, rule, both ends) on the same
-    degenerate samples gives the same numbers: both branches coincide there. Also after a
-    divergence, which restores the last finite state."""
-    fuzzy = {"hdc": {"viscous_friction": (120.0, 175.0, 175.0, 230.0)},
-             "dry_friction": {"mu": (0.5, 1.0, 1.0, 1.5)}}[model]  # fmt: skip
-    ext = make_stepper(model, 5, params=fuzzy, solution="extension", samples=16, threads=1)
-    crisp = ext._blocks[0]
-    level = Stepper(crisp.model, crisp.params, crisp.x.copy(), crisp.dt, crisp.rule,
-                    crisp.cparams.copy(), crisp.method, packed=crisp.packed)  # fmt: skip
-    assert crisp.crisp and not level.crisp
-    rest = [0.0] * (len(crisp.model.inputs) - 1)
-    for st in (crisp, level):
-        assert st.advance_held(2000, [0.5, *rest]) is None
-        assert st.advance_held(5, [float("nan"), *rest]) is not None  # diverges: restored
-    np.testing.assert_array_equal(crisp.x, level.x)
-    assert np.all(crisp.x[..., 0] == crisp.x[..., 1])  # still degenerate
-    assert crisp.step_index == level.step_index == 2000
 
 
 def test_fuzzy_friction_widens_the_gh_bands_and_the_attainable_set():
@@ -189,7 +157,7 @@ def test_disturbance_spread_is_an_unknown_load():
     spread = (-300.0, 0.0, 0.0, 300.0)
     ext = make_stepper("hdc", 3, params={"disturbance_spread": spread}, solution="extension",
                        samples=0)  # fmt: skip
-    ext.advance_held(20000, [0.5, 0.0])
+    ext.advance_held(round(0.2 / ext.dt), [0.5, 0.0])  # 0.2 s, as the gH runs below
     v = ext.x[1]
     ends = []
     for load in (-300.0, 300.0):

@@ -31,6 +31,30 @@ def sgn_cut(vbar: float, eps: float, delta: float, r: float) -> tuple[float, flo
     return -1.0 + w, 1.0 + 2.0 * s - w
 
 
+@njit(cache=True, inline="always")
+def sgn_pick(
+    x: float, eps: float, inv_eps: float, delta: float, r: float, pick: float
+) -> tuple[float, float]:
+    """The point ``lo + pick (hi - lo)`` of the r-cut of Sgn at the crisp x, and its slope in x.
+
+    The crisp counterpart of :func:`sgn_cut` for one crisp trajectory that keeps the position
+    ``pick`` in [0, 1] inside the cut (the attainable set's samples): a continuous, piecewise
+    linear, non-decreasing function of x, for loops over samples that compile to vector code
+    (``inv_eps = 1 / eps``: a multiplication instead of two divisions). ``eps == 0``: the
+    crisp sign (-1 at 0), slope 0.
+    """
+    if eps == 0.0:
+        return (1.0 if x > 0.0 else -1.0), 0.0
+    s = min(max(x * inv_eps, -1.0), 1.0)
+    q = 1.0 - 2.0 * pick
+    dr = delta * r
+    pos = s >= 0.0
+    # s >= 0: lo = -1 + 2s + w, hi = 1 - w, w = delta r (1 - s); s < 0: w = delta r (1 + s)
+    value = -q + (2.0 * s * (1.0 - pick) if pos else 2.0 * s * pick) + dr * (1.0 - abs(s)) * q
+    slope = ((2.0 * (1.0 - pick) - dr * q) if pos else (2.0 * pick + dr * q)) * inv_eps
+    return value, (slope if abs(x) < eps else 0.0)
+
+
 @njit(cache=True)
 def sgn(v: np.ndarray, eps: float, delta: float, r: np.ndarray, out: np.ndarray) -> None:
     """out = Sgn_{eps,delta}(v) for a fuzzy v, evaluated at the midpoint of v's core."""

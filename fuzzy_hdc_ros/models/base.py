@@ -10,7 +10,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from fuzzy_hdc_ros.errors import InvalidInputError, unknown_names
-from fuzzy_hdc_ros.models.params import Samples, param
+from fuzzy_hdc_ros.models.params import param
 from fuzzy_hdc_ros.models.signatures import no_input_dynamics
 
 __all__ = ["ModelParams", "ModelSpec", "StateInfo", "param"]
@@ -29,14 +29,13 @@ class ModelParams(Protocol):
     :class:`~fuzzy_hdc_ros.models.params.FuzzyParams` (validated on construction,
     InvalidInputError with the reason), packed for the kernel.
 
-    ``pack(levels, dt, samples=None)`` is the float64 vector the compiled hooks read: the
-    model's crisp values (and whatever it derives from them, e.g. exact discretizations for
-    the step dt), the K alpha levels and the per-level cuts of its fuzzy-capable parameters;
-    with ``samples`` the K slots are crisp samples (the extension method). The layout is the
-    model's own, documented in its module.
+    ``pack(levels, dt)`` is the float64 vector the compiled hooks read: the model's crisp
+    values (and whatever it derives from them, e.g. exact discretizations for the step dt),
+    the K alpha levels and the per-level cuts of its fuzzy-capable parameters. The layout is
+    the model's own, documented in its module.
     """
 
-    def pack(self, levels: np.ndarray, dt: float, samples: Samples | None = None) -> np.ndarray: ...
+    def pack(self, levels: np.ndarray, dt: float) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -52,8 +51,10 @@ class ModelSpec:
     ``input_dynamics`` advances (not published, start at 0); ``aux_active(params)`` says
     whether those dynamics run for a parameter set (None: whenever there are aux states;
     inactive dynamics cost no call). ``picks`` names the model's fuzzy signum terms: in the
-    extension method each crisp sample takes one point of each of their cuts. By convention
-    state 0 is the position and state 1 the velocity.
+    attainable set each crisp sample takes one point of each of their cuts. ``crisp`` is
+    the model's crisp right-hand side for those samples (:mod:`.crisp`; None: the model has
+    no attainable-set solution). By convention state 0 is the position and state 1 the
+    velocity.
     ``check_initial(params, values)`` (optional) rejects an initial state outside the
     model's domain with InvalidInputError; ``values`` maps state names to a crisp value or
     a trapezoid [a, b, c, d].
@@ -78,6 +79,9 @@ class ModelSpec:
     aux_active: Callable[[Any], bool] | None = None
     post_after: tuple[int, ...] | None = None
     picks: tuple[str, ...] = ()
+    #: the crisp right-hand side for the attainable set (models/crisp.py); None: no
+    #: ``solution: extension`` for this model
+    crisp: Any = None
 
     def post_mask(self) -> np.ndarray:
         """int64 (n,): 1 where the semi-implicit kernel calls ``post`` after a component."""

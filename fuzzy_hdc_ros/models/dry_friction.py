@@ -6,11 +6,9 @@ equation (1) evaluated at the core midpoint of v, and ``d`` an unknown constant 
 be fuzzy; every operation is level-wise interval arithmetic. Defaults are the paper's
 Section 4 values.
 
-Packed parameters (:meth:`DryFrictionParams.pack`): ``[eps, delta, sample]``, the K levels
-(or sample levels), the cut blocks of ``a``, ``mu``, ``d`` (K pairs each), then the K picks
-of the signum (used with ``sample = 1``: the extension method, where each level is a crisp
-sample whose friction sign is the point ``lo + pick (hi - lo)`` of the signum's cut at the
-sample's own velocity).
+Packed parameters (:meth:`DryFrictionParams.pack`): ``[eps, delta]``, the K levels, the cut
+blocks of ``a``, ``mu``, ``d`` (K pairs each). The crisp right-hand side of the same equation,
+for the attainable set's samples, is :mod:`.dry_friction_crisp`.
 """
 
 from __future__ import annotations
@@ -22,11 +20,12 @@ from numba import njit
 
 from fuzzy_hdc_ros.fuzzy import interval as iv
 from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_cut
+from fuzzy_hdc_ros.models import dry_friction_crisp
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
-from fuzzy_hdc_ros.models.params import FuzzyParams, Samples, Value, cut_blocks, param
+from fuzzy_hdc_ros.models.params import FuzzyParams, Value, cut_blocks, param
 from fuzzy_hdc_ros.models.signatures import RHS, no_post
 
-_EPS, _DELTA, _SAMPLE, _LEVELS = 0, 1, 2, 3
+_EPS, _DELTA, _LEVELS = 0, 1, 2
 #: the fuzzy-capable parameters, in the order of their cut blocks
 CUT_NAMES = ("a", "mu", "disturbance_spread")
 _A, _MU, _D = range(3)
@@ -47,14 +46,11 @@ class DryFrictionParams(FuzzyParams):
     def _check(self) -> None:
         check_signum(self.eps, self.delta, allow_crisp=True)
 
-    def pack(self, levels: np.ndarray, dt: float, samples: Samples | None = None) -> np.ndarray:
+    def pack(self, levels: np.ndarray, dt: float) -> np.ndarray:
         """The kernel's vector (layout: module docstring; nothing depends on dt)."""
         levels = np.asarray(levels, dtype=float)
-        head = [self.eps, self.delta, 0.0 if samples is None else 1.0]
-        picks = np.zeros(len(levels)) if samples is None else samples.picks[:, 0]
-        r = levels if samples is None else samples.r
-        blocks = cut_blocks(self, CUT_NAMES, levels, samples)
-        return np.concatenate([head, r, blocks, picks]).astype(float)
+        head = [self.eps, self.delta]
+        return np.concatenate([head, levels, cut_blocks(self, CUT_NAMES, levels)]).astype(float)
 
 
 @njit(cache=True, inline="always")
@@ -79,16 +75,10 @@ def rhs(t, x, inputs, params, comp, out):
             out[0, j, 1] = x[1, j, 1]
     if comp != 0:
         eps, delta = params[_EPS], params[_DELTA]
-        sample = params[_SAMPLE] != 0.0
-        picks = _LEVELS + k + 2 * len(CUT_NAMES) * k
         u = inputs[0]
         vbar = 0.5 * (x[1, k - 1, 0] + x[1, k - 1, 1])
         for j in range(k):
-            if sample:  # a crisp sample: its own velocity, one point of the signum's cut
-                vbar = x[1, j, 0]
             s_lo, s_hi = sgn_cut(vbar, eps, delta, params[np.uint64(_LEVELS + j)])
-            if sample:
-                s_lo = s_hi = s_lo + params[np.uint64(picks + j)] * (s_hi - s_lo)
             a_lo, a_hi = _cut(params, _A, j, k)
             mu_lo, mu_hi = _cut(params, _MU, j, k)
             d_lo, d_hi = _cut(params, _D, j, k)
@@ -116,6 +106,7 @@ MODEL = ModelSpec(
     default_choice="friction",
     default_dt=1e-5,
     picks=("friction_sign",),
+    crisp=dry_friction_crisp.CRISP,
 )
 
 

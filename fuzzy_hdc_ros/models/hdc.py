@@ -27,10 +27,9 @@ one value.
 Packed parameters (:meth:`HdcParams.pack`, one float64 vector): the head indexed by the
 ``_NAME`` constants below (crisp values, the exact zero-order-hold discretization of the
 valve for the step dt, flags), the K levels from ``_LEVELS``, then one block of K cut pairs
-per name in :data:`CUT_NAMES` (``A_B = A_A / phi`` and ``1/m`` derived cut by cut), then the
-picks of the two signum terms (K each; used in sample mode, the extension method, where
-every level is a crisp sample that takes the point ``lo + pick (hi - lo)`` of each signum
-cut at its own velocity and voltage).
+per name in :data:`CUT_NAMES` (``A_B = A_A / phi`` and ``1/m`` derived cut by cut).
+The crisp right-hand side of the same equations, for the attainable set's samples, is
+:mod:`.hdc_crisp`.
 """
 
 from __future__ import annotations
@@ -45,10 +44,10 @@ from numba import njit
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy import interval as iv
 from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_cut
+from fuzzy_hdc_ros.models import hdc_crisp
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import (
     FuzzyParams,
-    Samples,
     Value,
     check_positive_gap,
     cut_blocks,
@@ -61,12 +60,12 @@ Y, V, PA, PB = 0, 1, 2, 3
 SPOOL, SPOOL_RATE = 0, 1
 VALVE_ORDERS = (0, 1, 2)
 #: packed head: _INV_DT = 1/dt; _VORDER = valve_order; _F11.._F22, _G1, _G2: the valve's
-#: exact ZOH step ``aux <- F aux + G u``; _LEAKY: a leakage term is nonzero; _SAMPLE: the
-#: levels are crisp samples (extension method); then the K levels from _LEVELS
+#: exact ZOH step ``aux <- F aux + G u``; _LEAKY: a leakage term is nonzero; then the K
+#: levels from _LEVELS
 (
     _H, _DPLIN, _INV_SQRT_DP, _PMIN, _EPS, _VEPS, _DELTA, _INV_DT, _VORDER,
-    _F11, _F12, _F21, _F22, _G1, _G2, _LEAKY, _SAMPLE, _LEVELS,
-) = range(18)  # fmt: skip
+    _F11, _F12, _F21, _F22, _G1, _G2, _LEAKY, _LEVELS,
+) = range(17)  # fmt: skip
 #: the cut blocks after the levels: fields of HdcParams, and the derived A_B and 1/m
 CUT_NAMES = (
     "piston_area_a", "piston_area_b", "inverse_mass", "bulk_modulus", "pipe_volume",
@@ -78,9 +77,8 @@ CUT_NAMES = (
     _AA, _AB, _IM, _E, _VP, _P0, _PT, _G, _MU, _FC, _FS, _ALPHA, _CV, _CI, _FD,
 ) = range(len(CUT_NAMES))  # fmt: skip
 _N_CUTS = len(CUT_NAMES)
-#: the signum terms a crisp sample picks a point of
+#: the signum terms a crisp sample of the attainable set picks a point of
 PICKS = ("friction_sign", "valve_sign")
-_PICK_V, _PICK_U = 0, 1
 
 
 @dataclass(frozen=True)
@@ -167,7 +165,7 @@ class HdcParams(FuzzyParams):
             "inverse_mass": np.stack([1.0 / m[:, 1], 1.0 / m[:, 0]], axis=1),
         }
 
-    def pack(self, levels: np.ndarray, dt: float, samples: Samples | None = None) -> np.ndarray:
+    def pack(self, levels: np.ndarray, dt: float) -> np.ndarray:
         """The kernel's vector for the levels and the step dt (layout: module docstring)."""
         levels = np.asarray(levels, dtype=float)
         dp = self.sqrt_regularization
@@ -176,29 +174,17 @@ class HdcParams(FuzzyParams):
         head = [
             self.stroke, dp, 1.0 / math.sqrt(dp) if dp > 0 else 0.0, self.cavitation_pressure,
             self.eps, self.valve_eps, self.delta, 1.0 / dt, self.valve_order, *zoh,
-            1.0 if leaky else 0.0, 0.0 if samples is None else 1.0,
+            1.0 if leaky else 0.0,
         ]  # fmt: skip
         assert len(head) == _LEVELS
-        if samples is None:
-            r, picks = levels, np.zeros((len(levels), len(PICKS)))
-            derived = self._derived_cuts(levels)
-        else:
-            r, picks = samples.r, samples.picks
-            vals = samples.values
-            aa = vals.get("piston_area_a", np.full(len(r), self.nominal("piston_area_a")))
-            phi = vals.get("area_ratio", np.full(len(r), self.nominal("area_ratio")))
-            m = vals.get("mass", np.full(len(r), self.nominal("mass")))
-            derived = {
-                "piston_area_b": np.stack([aa / phi, aa / phi], axis=1),
-                "inverse_mass": np.stack([1.0 / m, 1.0 / m], axis=1),
-            }
+        derived = self._derived_cuts(levels)
         blocks = []
         for name in CUT_NAMES:
             if name in derived:
                 blocks.append(derived[name].ravel())
             else:
-                blocks.append(cut_blocks(self, (name,), levels, samples))
-        return np.concatenate([head, r, *blocks, picks.T.ravel()]).astype(float)
+                blocks.append(cut_blocks(self, (name,), levels))
+        return np.concatenate([head, levels, *blocks]).astype(float)
 
 
 def hydraulic_force(params: HdcParams, x: np.ndarray) -> float:
@@ -281,49 +267,37 @@ def check_initial(params: HdcParams, values: Mapping[str, float | Sequence[float
 
 
 @njit(cache=True, inline="always")
-def _cut(params, block, j, k, sample):
+def _cut(params, block, j, k):
     """The (lo, hi) cut of the parameter block ``block`` (index in CUT_NAMES) at level j.
 
-    In sample mode the cut is degenerate and read once: both ends are the same value, so
-    the compiler merges the two ends' arithmetic. The index is unsigned: numba compiles a
-    signed index with a negative-index wrap-around per read (likewise :func:`_pick`,
-    :func:`_level`).
+    The index is unsigned: numba compiles a signed index with a negative-index wrap-around
+    per read (likewise :func:`_level`).
     """
     i = np.uint64(_LEVELS + k + 2 * (block * k + j))
-    if sample:
-        v = params[i]
-        return v, v
     return params[i], params[i + np.uint64(1)]
 
 
 @njit(cache=True, inline="always")
-def _ends(x, i, j, sample):
-    """The cut of state i at level j; in sample mode the degenerate cut, read once."""
-    lo = x[i, j, 0]
-    return (lo, lo) if sample else (lo, x[i, j, 1])
-
-
-@njit(cache=True, inline="always")
-def _pick(params, m, j, k):
-    """The point in [0, 1] crisp sample j takes inside the cut of signum term m."""
-    return params[np.uint64(_LEVELS + k + 2 * _N_CUTS * k + m * k + j)]
+def _ends(x, i, j):
+    """The cut of state i at level j."""
+    return x[i, j, 0], x[i, j, 1]
 
 
 @njit(cache=True, inline="always")
 def _level(params, j):
-    """The alpha level of level j (in sample mode: of sample j)."""
+    """The alpha level of level j."""
     return params[np.uint64(_LEVELS + j)]
 
 
 @njit(cache=True, inline="always")
-def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params, sample):
+def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params):
     """Cut of ``G a(p, u) u`` for the crisp (saturated) voltage u: interval arithmetic.
 
     ``crisp`` is Sgn(u) when it is crisp (+1 or -1), 0 when it is fuzzy (|u| < valve_eps);
-    then ``[sgn_lo, sgn_hi]`` is its cut at this level (a point in sample mode).
+    then ``[sgn_lo, sgn_hi]`` is its cut at this level.
     """
-    p0_lo, p0_hi = _cut(params, _P0, j, k, sample)
-    pt_lo, pt_hi = _cut(params, _PT, j, k, sample)
+    p0_lo, p0_hi = _cut(params, _P0, j, k)
+    pt_lo, pt_hi = _cut(params, _PT, j, k)
     if crisp > 0:  # (p0 + pt - 2p)/2 + (p0 - pt)/2 = p0 - p, decreasing in p
         x_lo, x_hi = p0_lo - phi, p0_hi - plo
     elif crisp < 0:  # -(p0 + pt - 2p)/2 + (p0 - pt)/2 = p - pt
@@ -337,7 +311,7 @@ def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params, sample):
     dp, inv_sqrt_dp = params[_DPLIN], params[_INV_SQRT_DP]
     a_lo = iv.signed_sqrt(x_lo, dp, inv_sqrt_dp)
     a_hi = a_lo if x_hi == x_lo else iv.signed_sqrt(x_hi, dp, inv_sqrt_dp)
-    g_lo, g_hi = _cut(params, _G, j, k, sample)
+    g_lo, g_hi = _cut(params, _G, j, k)
     c_lo, c_hi = iv.scale(u, g_lo, g_hi)  # G u, G >= 0
     return iv.mul(c_lo, c_hi, a_lo, a_hi)
 
@@ -353,13 +327,12 @@ def _crisp_sign(v, eps):
 
 
 @njit(cache=True, inline="always")
-def _rhs_levels(t, x, inputs, params, comp, out, sample):
-    """The body of :func:`rhs`; ``sample``: every level is a crisp sample (degenerate cuts
-    of the state and the parameters, each read once)."""
+def _rhs_levels(t, x, inputs, params, comp, out):
+    """The body of :func:`rhs`."""
     k = x.shape[1]
     if comp < 0 or comp == Y:
         for j in range(k):
-            out[Y, j, 0], out[Y, j, 1] = _ends(x, V, j, sample)
+            out[Y, j, 0], out[Y, j, 1] = _ends(x, V, j)
     delta = params[_DELTA]
     if comp < 0 or comp == V:
         eps = params[_EPS]
@@ -369,18 +342,15 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
         # the Stribeck factor exp(-|v| / alpha) first, into out[V]: the loop below then has
         # no function call (around which every live float would be spilled)
         for j in range(k):
-            vlo, vhi = _ends(x, V, j, sample)
+            vlo, vhi = _ends(x, V, j)
             m_lo, m_hi = iv.iabs(vlo, vhi)
-            al_lo, al_hi = _cut(params, _ALPHA, j, k, sample)
+            al_lo, al_hi = _cut(params, _ALPHA, j, k)
             out[V, j, 0], out[V, j, 1] = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
         for j in range(k):
-            vlo, vhi = _ends(x, V, j, sample)
-            if sample:  # a crisp sample: the signum at its own velocity
-                vbar = vlo
-                sv = _crisp_sign(vbar, eps)
-            e_lo, e_hi = _ends(out, V, j, sample)
-            fc_lo, fc_hi = _cut(params, _FC, j, k, sample)
-            fs_lo, fs_hi = _cut(params, _FS, j, k, sample)
+            vlo, vhi = _ends(x, V, j)
+            e_lo, e_hi = _ends(out, V, j)
+            fc_lo, fc_hi = _cut(params, _FC, j, k)
+            fs_lo, fs_hi = _cut(params, _FS, j, k)
             g_lo = fc_lo + fs_lo * e_lo  # F_c, F_s >= 0 and 0 < e <= 1
             g_hi = fc_hi + fs_hi * e_hi
             if sv > 0:
@@ -389,25 +359,23 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
                 f_lo, f_hi = -g_hi, -g_lo
             else:
                 s_lo, s_hi = sgn_cut(vbar, eps, delta, _level(params, j))
-                if sample:
-                    s_lo = s_hi = s_lo + _pick(params, _PICK_V, j, k) * (s_hi - s_lo)
                 f_lo, f_hi = iv.mul(s_lo, s_hi, g_lo, g_hi)
             # F_f = mu v + Sgn(v) (F_c + F_s e); hydraulic force A_A pA - A_B pB
-            mu_lo, mu_hi = _cut(params, _MU, j, k, sample)
+            mu_lo, mu_hi = _cut(params, _MU, j, k)
             mv_lo, mv_hi = iv.mul(mu_lo, mu_hi, vlo, vhi)
             ff_lo = mv_lo + f_lo
             ff_hi = mv_hi + f_hi
-            aa_lo, aa_hi = _cut(params, _AA, j, k, sample)
-            ab_lo, ab_hi = _cut(params, _AB, j, k, sample)
-            pa_lo, pa_hi = _ends(x, PA, j, sample)
-            pb_lo, pb_hi = _ends(x, PB, j, sample)
+            aa_lo, aa_hi = _cut(params, _AA, j, k)
+            ab_lo, ab_hi = _cut(params, _AB, j, k)
+            pa_lo, pa_hi = _ends(x, PA, j)
+            pb_lo, pb_hi = _ends(x, PB, j)
             fh_lo = aa_lo * pa_lo - ab_hi * pb_hi  # areas and pressures >= 0
             fh_hi = aa_hi * pa_hi - ab_lo * pb_lo
-            d_lo, d_hi = _cut(params, _FD, j, k, sample)
+            d_lo, d_hi = _cut(params, _FD, j, k)
             # F_d plus the fuzzy spread; skipped when exactly 0 (bit for bit the crisp load)
             fd_lo = fd if d_lo == 0.0 else fd + d_lo
             fd_hi = fd if d_hi == 0.0 else fd + d_hi
-            im_lo, im_hi = _cut(params, _IM, j, k, sample)
+            im_lo, im_hi = _cut(params, _IM, j, k)
             out[V, j, 0], out[V, j, 1] = iv.mul(
                 fh_lo - ff_hi - fd_hi, fh_hi - ff_lo - fd_lo, im_lo, im_hi
             )
@@ -422,28 +390,26 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
             sg_lo = sg_hi = 0.0
             if su == 0:
                 sg_lo, sg_hi = sgn_cut(u, ueps, delta, r)
-                if sample:
-                    sg_lo = sg_hi = sg_lo + _pick(params, _PICK_U, j, k) * (sg_hi - sg_lo)
-            vlo, vhi = _ends(x, V, j, sample)
-            y_lo, y_hi = _ends(x, Y, j, sample)
+            vlo, vhi = _ends(x, V, j)
+            y_lo, y_hi = _ends(x, Y, j)
             # volumes at y clamped to the stroke: always >= V_pipe > 0
             ylo = min(max(y_lo, 0.0), h)
             yhi = min(max(y_hi, 0.0), h)
-            palo, pahi = _ends(x, PA, j, sample)
-            pblo, pbhi = _ends(x, PB, j, sample)
-            e_lo, e_hi = _cut(params, _E, j, k, sample)
-            vp_lo, vp_hi = _cut(params, _VP, j, k, sample)
+            palo, pahi = _ends(x, PA, j)
+            pblo, pbhi = _ends(x, PB, j)
+            e_lo, e_hi = _cut(params, _E, j, k)
+            vp_lo, vp_hi = _cut(params, _VP, j, k)
             if leaky:
-                cv_lo, cv_hi = _cut(params, _CV, j, k, sample)
-                ci_lo, ci_hi = _cut(params, _CI, j, k, sample)
-                p0_lo, p0_hi = _cut(params, _P0, j, k, sample)
-                pt_lo, pt_hi = _cut(params, _PT, j, k, sample)
+                cv_lo, cv_hi = _cut(params, _CV, j, k)
+                ci_lo, ci_hi = _cut(params, _CI, j, k)
+                p0_lo, p0_hi = _cut(params, _P0, j, k)
+                pt_lo, pt_hi = _cut(params, _PT, j, k)
                 ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
                 # C_i (pA - pB), the internal leak from A to B
                 i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
             if comp < 0 or comp == PA:
-                aa_lo, aa_hi = _cut(params, _AA, j, k, sample)
-                q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params, sample)
+                aa_lo, aa_hi = _cut(params, _AA, j, k)
+                q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params)
                 if leaky:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
                     c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
                     l_lo = c_lo - i_hi
@@ -457,8 +423,8 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
                 )
                 out[PA, j, 0], out[PA, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
             if comp < 0 or comp == PB:
-                ab_lo, ab_hi = _cut(params, _AB, j, k, sample)
-                q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params, sample)
+                ab_lo, ab_hi = _cut(params, _AB, j, k)
+                q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params)
                 # flow into B: A_B v + G a(pB, -U) (-U) + C_v (p0 + pt - 2 pB) + C_i (pA - pB)
                 if leaky:
                     c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
@@ -478,44 +444,10 @@ def _rhs_levels(t, x, inputs, params, comp, out, sample):
 def rhs(t, x, inputs, params, comp, out):
     """Level-wise right-hand side of the cylinder (all components if comp < 0).
 
-    Every parameter is its cut at the level (crisp: a degenerate cut); in sample mode each
-    level is a crisp sample. Scalar indexing only: no array views or temporaries
-    (reference-count atomics per step). One body (:func:`_rhs_levels`), compiled for each
-    mode.
+    Every parameter is its cut at the level (crisp: a degenerate cut). Scalar indexing
+    only: no array views or temporaries (reference-count atomics per step).
     """
-    if params[_SAMPLE] != 0.0:
-        _rhs_levels(t, x, inputs, params, comp, out, True)
-    else:
-        _rhs_levels(t, x, inputs, params, comp, out, False)
-
-
-@njit(cache=True)
-def _post_samples(x, params, comp):
-    """:func:`post` for crisp samples: the same constraints, each level on its own."""
-    k = x.shape[1]
-    h = params[_H]
-    inv_dt = params[_INV_DT]
-    pmin = params[_PMIN]
-    end = comp <= Y
-    n = 0
-    for j in range(k):  # the cuts of a sample are degenerate: lo == hi
-        if end:
-            y = x[Y, j, 0]
-            if y < 0.0 or y > h:
-                x[Y, j, 0] = x[Y, j, 1] = min(max(y, 0.0), h)
-                n += 1
-        if end or comp == V:
-            v = x[V, j, 0]
-            v_min = -x[Y, j, 0] * inv_dt
-            v_max = (h - x[Y, j, 0]) * inv_dt
-            if v < v_min or v > v_max:
-                x[V, j, 0] = x[V, j, 1] = min(max(v, v_min), v_max)
-                n += 1
-        for i in range(PA, PB + 1):
-            if (end or comp == i) and x[i, j, 0] < pmin:
-                x[i, j, 0] = x[i, j, 1] = pmin
-                n += 1
-    return n
+    _rhs_levels(t, x, inputs, params, comp, out)
 
 
 @njit(POST, cache=True)
@@ -540,11 +472,7 @@ def post(x, params, comp):
     All maps are monotone and applied to every level with bounds taken from the core, so
     ordered nested cuts stay ordered and nested. Cuts are nested (the solver's invariant), so
     when the support (level 0) satisfies a bound every cut does, and the levels are skipped.
-    In sample mode every level is a crisp trajectory with its own stops
-    (:func:`_post_samples`).
     """
-    if params[_SAMPLE] != 0.0:
-        return _post_samples(x, params, comp)
     k = x.shape[1]
     h = params[_H]
     n = 0
@@ -639,4 +567,5 @@ MODEL = ModelSpec(
     aux_names=("spool_position", "spool_rate"),
     aux_active=_valve_dynamics_on,
     picks=PICKS,
+    crisp=hdc_crisp.CRISP,
 )

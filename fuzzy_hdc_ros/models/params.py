@@ -12,16 +12,16 @@ the state: at level r_k they see the parameter's r_k-cut. A crisp parameter is t
 degenerate cut ``[p, p]`` at every level, and the interval operations on it reduce to the
 same floating-point operations as with a plain number (bit for bit).
 
-For the extension method (:mod:`fuzzy_hdc_ros.solver.extension`) the K "levels" of a packed
-vector are crisp samples instead: every cut is ``[p_s, p_s]`` with the sample's value, and
-:class:`Samples` carries those values and the positions picked inside the fuzzy signum's cuts.
+The attainable set (:mod:`fuzzy_hdc_ros.solver.extension`) runs crisp samples instead, with
+each model's crisp right-hand side (:mod:`.crisp`) and one value per sample of every
+uncertain parameter.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterable
+from dataclasses import field
 from typing import Any
 
 import numpy as np
@@ -56,17 +56,6 @@ def param(
         "source": source,
     }
     return field(default=default, metadata=meta)
-
-
-@dataclass(frozen=True)
-class Samples:
-    """Crisp samples packed as the levels of a state: ``r[s]`` the alpha level of sample s,
-    ``values[name][s]`` the value of each sampled (fuzzy) parameter, ``picks[s, m]`` the
-    position in [0, 1] inside the cut of the model's m-th fuzzy signum."""
-
-    r: np.ndarray
-    values: Mapping[str, np.ndarray]
-    picks: np.ndarray
 
 
 def _allowed(lo: float | None, hi: float | None, lo_open: bool) -> str:
@@ -196,24 +185,9 @@ def fuzzy_fields(params_type: type) -> list[str]:
     return [f.name for f in dataclasses.fields(params_type) if f.metadata.get("fuzzy")]
 
 
-def cut_blocks(
-    params: FuzzyParams, names: Iterable[str], levels: np.ndarray, samples: Samples | None
-) -> np.ndarray:
-    """The packed cuts of ``names``: for each, K pairs ``[lo, hi]`` (level-major), flattened.
-
-    With ``samples`` every pair is ``[v_s, v_s]``: the sample's value of a sampled parameter,
-    else the parameter's nominal value (a crisp one: its value).
-    """
-    blocks = []
-    for name in names:
-        if samples is not None:
-            if name in samples.values:
-                v = np.asarray(samples.values[name], dtype=float)
-            else:
-                v = np.full(len(levels), params.nominal(name))
-            blocks.append(np.stack([v, v], axis=1))
-        else:
-            blocks.append(params.cut(name, levels))
+def cut_blocks(params: FuzzyParams, names: Iterable[str], levels: np.ndarray) -> np.ndarray:
+    """The packed cuts of ``names``: for each, K pairs ``[lo, hi]`` (level-major), flattened."""
+    blocks = [params.cut(name, levels) for name in names]
     return np.concatenate([b.ravel() for b in blocks]) if blocks else np.zeros(0)
 
 

@@ -16,8 +16,9 @@ from fuzzy_hdc_ros.solver.integrate import Initial, Stepper, initial_state
 
 #: the two kinds of solution: the fuzzy Euler (gH) method, the sampled attainable set
 SOLUTIONS = ("gh", "extension")
-#: the extension method's Sobol samples per level and scrambling seed unless given
-DEFAULT_SAMPLES, DEFAULT_SEED = 64, 0
+#: the extension method's Sobol samples per level and scrambling seed unless given (the
+#: vertices and edge points carry the design: docs/UNCERTAINTY.md)
+DEFAULT_SAMPLES, DEFAULT_SEED = 0, 0
 
 
 def default_initial(model: ModelSpec, params: Any) -> dict[str, Initial]:
@@ -41,12 +42,17 @@ def make_stepper(
     samples: int = DEFAULT_SAMPLES,
     seed: int = DEFAULT_SEED,
     threads: int | None = None,
+    extension_dt: float | None = None,
+    edge_points: int = 1,
+    track: bool = False,
 ) -> Stepper | ExtensionStepper:
     """A stepper at t = 0 with the model's defaults for everything not given.
 
     ``solution``: ``gh`` (the fuzzy Euler method with the choice rule: a :class:`Stepper`)
-    or ``extension`` (the attainable set: an :class:`ExtensionStepper` with ``samples``
-    Sobol points per level, ``seed``, ``threads`` blocks; the choice arguments are unused).
+    or ``extension`` (the attainable set: an :class:`ExtensionStepper` with ``edge_points``
+    per box edge, ``samples`` Sobol points per level, ``seed``, ``threads``, its own step
+    ``extension_dt`` (None: the model's); the choice arguments, ``dt`` and ``method`` are
+    the gH solution's).
     """
     if solution not in SOLUTIONS:
         raise InvalidInputError(f"unknown solution {solution!r}; known: {', '.join(SOLUTIONS)}")
@@ -66,7 +72,10 @@ def make_stepper(
     dt = spec.default_dt if dt is None else dt
     method = spec.default_method if method is None else method
     if solution == "extension":
-        return ExtensionStepper(spec, p, init, dt, k, method, samples, seed, threads)
+        return ExtensionStepper(
+            spec, p, init, extension_dt, k, samples=samples, seed=seed, threads=threads,
+            edge_points=edge_points, track=track,
+        )  # fmt: skip
     return Stepper(
         spec,
         p,

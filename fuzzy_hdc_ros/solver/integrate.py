@@ -109,12 +109,6 @@ class Stepper:
     fallback: str | None = None  # None: the model's default_fallback
     step_index: int = 0
     t0: float = 0.0
-    #: the model's packed vector, when the levels of x are not the standard alpha levels
-    #: (the extension method's crisp samples); None: ``params.pack(levels, dt)``
-    packed: np.ndarray | None = None
-    #: every level of x is a crisp sample with degenerate cuts (the extension method): the
-    #: kernel takes branch (i) without asking the rule and computes each cut once
-    crisp: bool = False
     counts: np.ndarray = field(init=False)
     aux: np.ndarray = field(init=False)
 
@@ -129,8 +123,7 @@ class Stepper:
         self._fallback = FALLBACKS[self.fallback]
         self.x = np.ascontiguousarray(self.x, dtype=np.float64)
         self.levels = alpha_levels(self.x.shape[1])
-        packed = self.params.pack(self.levels, self.dt) if self.packed is None else self.packed
-        self._packed = np.ascontiguousarray(packed, dtype=float)
+        self._packed = np.ascontiguousarray(self.params.pack(self.levels, self.dt), dtype=float)
         self._order = np.array(self.model.update_order, dtype=np.int64)
         self.aux = np.zeros(len(self.model.aux_names))
         self._aux_on = self.model.aux_on(self.params)
@@ -225,7 +218,7 @@ class Stepper:
         status, done, bad = call(
             rhs, self.rule.code, choose, post, dyn,
             self.x, float(self.t), self.dt, int(n_steps), kinds, spar, self._packed, self.cparams,
-            self._method, self._fallback, int(self.crisp), self._order, self._post_mask,
+            self._method, self._fallback, self._order, self._post_mask,
             int(sample_every),
             self._none_s if samples is None else samples,
             self._none_b if branches is None else branches,

@@ -57,7 +57,6 @@ _SIG = types.Tuple((types.int64, types.int64, types.int64))(
     VECTOR,  # choice parameters
     types.int64,  # method
     types.int64,  # fallback
-    types.int64,  # crisp: every level is a crisp sample (degenerate cuts, see integrate)
     types.int64[::1],  # update order (semi-implicit)
     types.int64[::1],  # post_mask: call post after component i (semi-implicit)
     types.int64,  # sample_every (0: no samples)
@@ -112,35 +111,6 @@ def _copy(src, dst):
         for k in range(src.shape[1]):
             dst[i, k, 0] = src[i, k, 0]
             dst[i, k, 1] = src[i, k, 1]
-
-
-@njit(cache=True, inline="always")
-def _apply_crisp(x, f, i, h):
-    """Branch (i) ``x_i + h f_i`` of component i on crisp samples (degenerate cuts, so both
-    branches coincide): computed on the lower ends, copied to the upper ones; False if
-    non-finite."""
-    ok = True
-    for k in range(x.shape[1]):
-        v = x[i, k, 0] + f[i, k, 0] * h
-        x[i, k, 0] = v
-        x[i, k, 1] = v
-        ok &= math.isfinite(v)
-    return ok
-
-
-@njit(cache=True, inline="always")
-def _copy_lower(src, dst):
-    for i in range(src.shape[0]):
-        for k in range(src.shape[1]):
-            dst[i, k, 0] = src[i, k, 0]
-
-
-@njit(cache=True, inline="always")
-def _restore_lower(src, dst):
-    """Both ends of dst from the lower ends of src (crisp samples)."""
-    for i in range(src.shape[0]):
-        for k in range(src.shape[1]):
-            dst[i, k, 0] = dst[i, k, 1] = src[i, k, 0]
 
 
 @njit(cache=True, inline="always")
@@ -222,7 +192,6 @@ def integrate(
     cparams,
     method,
     fallback,
-    crisp,
     order,
     post_mask,
     sample_every,
@@ -240,11 +209,6 @@ def integrate(
     the state and the branches of that step are stored. ``status`` is OK or DIVERGED (then
     x and aux hold the last finite state and ``failed_state`` the first non-finite
     component).
-
-    ``crisp`` != 0: every level of x is a crisp sample, its cuts degenerate (``lo == hi``,
-    the extension method). Branches (i) and (ii) coincide there, so no rule is asked and
-    branch (i) is taken and counted; the kernel computes and backs up the lower ends only
-    and copies them to the upper ends (the same numbers as the level-wise update).
     """
     n = x.shape[0]
     # borrowed views: no reference-count atomics in the loop (see numba_internals.py)
@@ -262,17 +226,14 @@ def integrate(
     n_aux = aux.shape[0]
     taken = np.zeros(n, dtype=np.int8)
     aux_backup = np.empty(aux.shape[0])
-    probing = rule == LINEAR_WIDTH and crisp == 0
+    probing = rule == LINEAR_WIDTH
     f2 = borrowed(work[2]) if probing else f
     row = np.empty((x.shape[1], 2))
     for k in range(n_steps):
         t = t0 + k * h
         for j in range(sig_kind.shape[0]):
             inputs[j] = value(sig_kind[j], sig_par, j, t)
-        if crisp:
-            _copy_lower(x, backup)
-        else:
-            _copy(x, backup)
+        _copy(x, backup)
         if n_aux > 0:
             for j in range(n_aux):
                 aux_backup[j] = aux[j]
@@ -284,22 +245,15 @@ def integrate(
                 for i in range(n):
                     _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams)
             rhs(t, x, inputs, params, -1, f)
-            if crisp:
-                for i in range(n):
-                    counts[i, COUNT_I] += 1
-                    taken[i] = BRANCH_I
-                    if not _apply_crisp(x, f, i, h) and bad < 0:
-                        bad = i
-            else:
-                for i in range(n):
-                    for kk in range(x.shape[1]):
-                        f[i, kk, 0] *= h
-                        f[i, kk, 1] *= h
-                for i in range(n):
-                    b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
-                    taken[i] = b
-                    if not fin and bad < 0:
-                        bad = i
+            for i in range(n):
+                for kk in range(x.shape[1]):
+                    f[i, kk, 0] *= h
+                    f[i, kk, 1] *= h
+            for i in range(n):
+                b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
+                taken[i] = b
+                if not fin and bad < 0:
+                    bad = i
             fixed += post(x, params, -1)
         else:
             for oi in range(order.shape[0]):
@@ -307,14 +261,10 @@ def integrate(
                 if probing:
                     _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams)
                 rhs(t, x, inputs, params, i, f)
-                if crisp:
-                    counts[i, COUNT_I] += 1
-                    b, fin = BRANCH_I, _apply_crisp(x, f, i, h)
-                else:
-                    for kk in range(x.shape[1]):
-                        f[i, kk, 0] *= h
-                        f[i, kk, 1] *= h
-                    b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
+                for kk in range(x.shape[1]):
+                    f[i, kk, 0] *= h
+                    f[i, kk, 1] *= h
+                b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i
@@ -326,10 +276,7 @@ def integrate(
                     if not (math.isfinite(x[i, kk, 0]) and math.isfinite(x[i, kk, 1])):
                         bad = i
         if bad >= 0:
-            if crisp:
-                _restore_lower(backup, x)
-            else:
-                _copy(backup, x)
+            _copy(backup, x)
             for j in range(n_aux):
                 aux[j] = aux_backup[j]
             return DIVERGED, k, bad

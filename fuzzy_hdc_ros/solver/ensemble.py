@@ -1,0 +1,223 @@
+"""An ensemble of crisp trajectories of one model, advanced together (the attainable set).
+
+Holds the samples of a :class:`~.sampling.Design` as a structure of arrays (states ``(n, S)``,
+per-sample parameter rows, the model's shared constants), turns the inputs of a run into the
+per-step crisp inputs (the command through the model's input dynamics, such as the valve
+spool, which every sample shares), and runs the compiled step of
+:mod:`.ensemble_kernels` over the samples, split into contiguous ranges on ``threads``
+threads where the call is large enough to pay for them. Returns per output time the nested
+envelope of all samples, that of the half design, and which sample holds each bound.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, types
+
+from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.models.signatures import (
+    INPUT_DYNAMICS_T,
+    MATRIX,
+    VECTOR,
+    no_input_dynamics,
+)
+from fuzzy_hdc_ros.solver import ensemble_kernels as kernels
+from fuzzy_hdc_ros.solver import sampling
+from fuzzy_hdc_ros.solver.signals import Signal, pack, value
+
+#: a call of fewer sample-steps than this runs on one thread (a thread hand-off costs about
+#: as much as this many sample-steps)
+MIN_THREADED = 200_000
+
+
+def default_threads() -> int:
+    """One range of samples per core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+_INPUTS_SIG = types.void(
+    INPUT_DYNAMICS_T,
+    types.int64[::1],
+    MATRIX,
+    VECTOR,
+    types.float64,
+    types.float64,
+    VECTOR,
+    VECTOR,
+    MATRIX,
+)
+
+
+@njit(_INPUTS_SIG, cache=True)
+def _crisp_inputs(dyn, kinds, spar, held, t0, dt, aux, packed, out):
+    """out[step] = the inputs of each step (signals at the step's start, or ``held`` where
+    ``kinds`` is empty) after the model's input dynamics, which advance ``aux``."""
+    n_in = out.shape[1]
+    tmp = np.empty(n_in)
+    for step in range(out.shape[0]):
+        for m in range(n_in):
+            tmp[m] = held[m] if kinds.shape[0] == 0 else value(kinds[m], spar, m, t0 + step * dt)
+        dyn(tmp, aux, packed)
+        out[step] = tmp
+
+
+@dataclass
+class Result:
+    """Envelopes ``(n_out, n, K, 2)`` (nested) of the whole design and of the half design,
+    the holder sample of each bound (``(n_out, n, K, 2)`` int64, or None), and the first
+    sample whose state became non-finite (-1: none)."""
+
+    full: np.ndarray
+    half: np.ndarray
+    hold: np.ndarray | None
+    bad: int
+
+
+class Ensemble:
+    """The samples of ``design`` for ``model`` with ``params``, started at ``x0`` (n, S)."""
+
+    def __init__(
+        self,
+        model: ModelSpec,
+        params: object,
+        design: sampling.Design,
+        values: dict[str, np.ndarray],
+        x0: np.ndarray,
+        dt: float,
+        threads: int | None = None,
+    ) -> None:
+        if model.crisp is None:
+            raise ValueError(f"model {model.name} has no crisp right-hand side")
+        self.model, self.params, self.design, self.dt = model, params, design, float(dt)
+        self.k = len(design.levels)
+        p, c = model.crisp.pack(params, values, design.r(), design.picks, self.dt)
+        x = np.ascontiguousarray(x0, dtype=float)
+        half = (design.tier == 0).astype(np.uint8)
+        self.problem = kernels.Problem(x, p, c, design.level.astype(np.int64), half)
+        self._run = kernels.entry(model.crisp)
+        self.aux = np.zeros(len(model.aux_names))
+        self._aux_on = model.aux_on(params)
+        self._packed = np.ascontiguousarray(params.pack(design.levels, self.dt), dtype=float)
+        n = int(threads) if threads is not None else default_threads()
+        s = design.size
+        self._ranges = [
+            (int(a), int(b))
+            for a, b in zip(
+                np.linspace(0, s, max(1, min(n, s)) + 1).round().astype(int)[:-1],
+                np.linspace(0, s, max(1, min(n, s)) + 1).round().astype(int)[1:],
+                strict=True,
+            )
+        ]
+        self._pool = ThreadPoolExecutor(len(self._ranges)) if len(self._ranges) > 1 else None
+
+    @property
+    def x(self) -> np.ndarray:
+        """(n, S) the crisp state of every sample."""
+        return self.problem.x
+
+    @property
+    def threads(self) -> int:
+        return len(self._ranges)
+
+    def inputs(
+        self, n_steps: int, t0: float, held: Sequence[float] | None = None,
+        signals: Sequence[Signal] | None = None,
+    ) -> np.ndarray:  # fmt: skip
+        """(n_steps, n_in) crisp inputs of the next steps, from held values or signals,
+        through the model's input dynamics (advancing ``aux``)."""
+        n_in = len(self.model.inputs)
+        out = np.empty((int(n_steps), n_in))
+        if signals is not None:
+            kinds, spar = pack(list(signals))
+            hv = np.zeros(n_in)
+        else:
+            kinds, spar = np.zeros(0, np.int64), np.zeros((0, 1))
+            hv = np.asarray(held, dtype=float)
+        if not self._aux_on and kinds.shape[0] == 0:
+            out[:] = hv
+            return out
+        dyn = self.model.input_dynamics if self._aux_on else no_input_dynamics
+        _crisp_inputs(dyn, kinds, np.ascontiguousarray(spar, dtype=float), hv,
+                           float(t0), self.dt, self.aux, self._packed, out)  # fmt: skip
+        return out
+
+    def run(self, inputs: np.ndarray, every: int, track: bool = False) -> Result:
+        """Advance every sample by len(inputs) steps; envelopes every ``every`` steps."""
+        n_out = inputs.shape[0] // every if every > 0 else 0
+        n, k = self.problem.x.shape[0], self.k
+        inputs = np.ascontiguousarray(inputs, dtype=float)
+        envs = [self._empty(n_out, n, k, track) for _ in self._ranges]
+        threaded = self._pool is not None and self.design.size * len(inputs) >= MIN_THREADED
+        if threaded:
+            futures = [
+                self._pool.submit(self._run, self.problem, inputs, self.dt, a, b, every, e)
+                for (a, b), e in zip(self._ranges, envs, strict=True)
+            ]
+            bads = [f.result() for f in futures]
+        else:
+            bads = [self._run(self.problem, inputs, self.dt, a, b, every, e)
+                    for (a, b), e in zip(self._ranges, envs, strict=True)]  # fmt: skip
+        bad = next((b for b in bads if b >= 0), -1)
+        return self._merge(envs, track, bad)
+
+    @staticmethod
+    def _empty(n_out: int, n: int, k: int, track: bool) -> kernels.Envelope:
+        lo_hi = np.empty((n_out, n, k, 2))
+        lo_hi[..., 0], lo_hi[..., 1] = np.inf, -np.inf
+        hold = np.full((n_out if track else 0, n, k, 2), -1, dtype=np.int64)
+        return kernels.Envelope(lo_hi, lo_hi.copy(), hold)
+
+    def _merge(self, envs: list[kernels.Envelope], track: bool, bad: int) -> Result:
+        full = envs[0].lo_hi
+        half = envs[0].half
+        hold = envs[0].hold if track else None
+        for e in envs[1:]:
+            if track:
+                lower, upper = e.lo_hi[..., 0] < full[..., 0], e.lo_hi[..., 1] > full[..., 1]
+                hold[..., 0] = np.where(lower, e.hold[..., 0], hold[..., 0])
+                hold[..., 1] = np.where(upper, e.hold[..., 1], hold[..., 1])
+            full = np.stack([np.minimum(full[..., 0], e.lo_hi[..., 0]),
+                             np.maximum(full[..., 1], e.lo_hi[..., 1])], axis=-1)  # fmt: skip
+            half = np.stack([np.minimum(half[..., 0], e.half[..., 0]),
+                             np.maximum(half[..., 1], e.half[..., 1])], axis=-1)  # fmt: skip
+        if track:
+            hold = _nest_holders(full, hold)
+        return Result(sampling.nest(full), sampling.nest(half), hold, bad)
+
+    def envelope(self) -> tuple[np.ndarray, np.ndarray]:
+        """The nested envelopes (n, K, 2) of the current states: all samples, half design."""
+        x, level, tier = self.problem.x, self.design.level, self.design.tier
+        full = sampling.envelope(x, level, self.k)
+        keep = tier == 0
+        half = sampling.envelope(x[:, keep], level[keep], self.k)
+        return full, half
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __del__(self) -> None:  # the pool's threads end with the ensemble
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False)
+
+
+def _nest_holders(own: np.ndarray, hold: np.ndarray) -> np.ndarray:
+    """The holder of each nested bound: level k's bound is that of the level >= k whose own
+    bound is extreme (``own``: the envelopes per own level, before nesting)."""
+    k = own.shape[-2]
+    out = hold.copy()
+    for side, pick in ((0, np.argmin), (1, np.argmax)):
+        for j in range(k):
+            best = pick(own[..., j:, side], axis=-1) + j
+            out[..., j, side] = np.take_along_axis(hold[..., side], best[..., None], -1)[..., 0]
+    return out

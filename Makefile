@@ -19,14 +19,17 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# every workload of tools/bench, then docs/BENCHMARKS.md; WORKLOAD=NAME re-runs one (or a
+# space-separated list) and replaces its table in the page
+WORKLOAD ?=
 bench: $(STAMP)
-	$(PY) -m fuzzy_hdc_ros.bench
+	$(PY) -m tools.bench $(WORKLOAD)
 
 # hdc_node for SOAK_MINUTES at 1 kHz with recording: flat RSS, <= 1 % late ticks (PASS/FAIL);
 # the tick thread at thread_priority 50 (--priorities 50,0 adds a run with normal scheduling)
 SOAK_MINUTES ?= 10
 soak: $(STAMP)
-	$(PY) -m fuzzy_hdc_ros.bench.soak --minutes $(SOAK_MINUTES) --priorities 50
+	$(PY) -m tools.bench.soak --minutes $(SOAK_MINUTES) --priorities 50
 
 figures: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc figures -o docs/figures

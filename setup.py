@@ -70,7 +70,9 @@ setup(
     name=PACKAGE,
     cmdclass={"build_py": BuildPyWithJitCache},
     version="0.1.0",
-    packages=find_packages(exclude=["test"]),
+    # the product only: tools/ (benchmarks, investigation harnesses) and test/ stay in the
+    # repository (test/test_package_build.py checks the wheel)
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -189,8 +189,8 @@ def test_the_multi_benchmark_judges_a_setting_by_the_stamps_a_real_serializer_wr
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from fuzzy_hdc_ros.bench.multi import sustained
-    from fuzzy_hdc_ros.bench.node import _late, stamp_ns
+    from tools.bench.multi import sustained
+    from tools.bench.node import _late, stamp_ns
 
     msg = JointState(name=["piston"], position=[0.1], velocity=[0.0], effort=[1.0])
     msg.header.stamp = Time(sec=1_700_000_123, nanosec=456_789)
@@ -214,8 +214,8 @@ def test_the_multi_benchmark_deepens_the_joint_states_history_of_each_device_by_
     qos_overrides parameter rclpy declares for its joint_states publisher."""
     import yaml
 
-    from fuzzy_hdc_ros.bench.multi import HISTORY_S, RATE, _history_params
     from fuzzy_hdc_ros.node import qos
+    from tools.bench.multi import HISTORY_S, RATE, _history_params
 
     doc = yaml.safe_load(_history_params(["/b0_1", "/b0_2"], 10))
     assert sorted(doc) == ["/b0_1/fuzzy_hdc", "/b0_2/fuzzy_hdc"]

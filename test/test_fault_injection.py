@@ -66,7 +66,7 @@ def test_a_flood_from_another_process_leaves_ticks_diagnostics_and_services(qos,
         assert spin_until(ex, lambda: len(pos) >= 3, 90), node.stderr.read1()
         origin = float(int(time.time()) - 1)
         flood = [
-            sys.executable, "-m", "fuzzy_hdc_ros.bench.flood", "publish",
+            sys.executable, "-m", "tools.bench.flood", "publish",
             "--topic", f"{ns}/valve_voltage", "--rate", "0", "--seconds", "4",
             "--origin", repr(origin), "--qos", qos, "--times", str(tmp_path / "sent.npy"),
         ]  # fmt: skip
@@ -237,7 +237,7 @@ def test_a_full_disk_stops_the_recording_not_the_device(tmp_path):
 
 
 def test_the_soak_reports_late_ticks_per_minute_of_diagnostics_windows():
-    from fuzzy_hdc_ros.bench.soak import _late_per_minute
+    from tools.bench.soak import _late_per_minute
 
     late = [0] + [10] * 60 + [0] * 60 + [20] * 9  # one diagnostics message per second
     vals = [{"ticks": 1000 * i, "late_ticks_window": n} for i, n in enumerate(late)]
@@ -251,7 +251,7 @@ def test_the_flood_benchmark_separates_the_flooders_stalls_from_the_nodes_part()
     behind the newest; the gaps are the flooder's own."""
     import numpy as np
 
-    from fuzzy_hdc_ros.bench.flood import flood_timing
+    from tools.bench.flood import flood_timing
 
     origin = 1000.0
     sent = np.concatenate([np.arange(0, 10) * 1e-4, 0.0059 + np.arange(0, 10) * 1e-4])

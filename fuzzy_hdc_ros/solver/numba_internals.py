@@ -20,7 +20,8 @@ A third, :func:`kernel_cached`, reads numba's cache index before the kernel is i
 that a first start can say it is compiling): under the same conditions, else None. A fourth,
 :func:`load_target`, imports numba's array implementations with ``scipy.linalg`` hidden, so
 that a start does not import scipy.linalg for nothing (the entry points call it first).
-What the fast paths gain is measured by ``python -m fuzzy_hdc_ros.bench hdc`` (docs/NODE.md).
+What the fast paths gain is measured by ``make bench WORKLOAD=hdc`` (docs/BENCHMARKS.md, rows
+``hdc.call.*``).
 """
 
 from __future__ import annotations

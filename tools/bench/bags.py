@@ -1,6 +1,6 @@
 """Bag benchmarks: writer throughput, ``info`` and ``plot`` times, verification, recovery.
 
-``run()`` writes a 10-minute, 1 kHz bag with the four bounds topics at K = 11 (2.4 million
+:func:`rows` writes a 10-minute, 1 kHz bag with the four bounds topics at K = 11 (2.4 million
 messages) to a temporary directory with :class:`BagWriter` (default, uncompressed chunks as
 rosbag2's Jazzy plugin; the same bag with zstd beside it for its throughput and size), then
 times ``info`` (summary only), the plot (load + render) and ``info --verify`` (every CRC and
@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from tools.bench.registry import Row, Workload
 
 
 def _writer_rate(path: Path, batch: int, n: int = 100_000) -> float:
@@ -44,8 +46,7 @@ def _writer_rate(path: Path, batch: int, n: int = 100_000) -> float:
         return n / (time.perf_counter() - t)
 
 
-def run(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit"}``."""
+def rows(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[Row]:
     from fuzzy_hdc_ros.bag.bands import load_bands
     from fuzzy_hdc_ros.bag.info import format_info
     from fuzzy_hdc_ros.bag.plotting import plot_bands
@@ -53,7 +54,7 @@ def run(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[d
     from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
     from fuzzy_hdc_ros.bag.writer import DEFAULT_COMPRESSION
 
-    rows: list[dict] = []
+    out: list[Row] = []
     tag = f"{duration:g} s, {rate_hz:g} Hz, 4 topics, K={k}"
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_") as tmp:
         for compression in ("zstd", DEFAULT_COMPRESSION):  # the default bag is kept
@@ -65,79 +66,69 @@ def run(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[d
             )  # fmt: skip
             dt = time.perf_counter() - t
             size = os.path.getsize(bag)
-            rows.append(
-                {
-                    "benchmark": f"bag writer throughput ({tag}, {compression})",
-                    "value": round(n / dt),
-                    "unit": "messages/s",
-                }
+            out.append(
+                Row(
+                    f"bags.write.{compression}",
+                    f"writer throughput ({tag}, {compression})",
+                    n / dt,
+                    "messages/s",
+                )
             )
-            rows.append(
-                {
-                    "benchmark": f"bag size ({compression})",
-                    "value": round(size / 2**20, 1),
-                    "unit": "MiB",
-                }
+            out.append(
+                Row(f"bags.size.{compression}", f"bag size ({compression})", size / 2**20, "MiB")
             )
             if compression != DEFAULT_COMPRESSION:
                 bag.unlink()
         single = _writer_rate(Path(tmp) / "single.mcap", 0)
         batched = _writer_rate(Path(tmp) / "batch.mcap", 700)
-        for label, rate in (("write, one message per call", single),
-                            ("write_batch, 700 messages per call", batched)):  # fmt: skip
-            rows.append(
-                {
-                    "benchmark": f"bag writer alone, prebuilt messages, {label}",
-                    "value": round(rate),
-                    "unit": "messages/s",
-                }
+        for key, label, rate in (
+            ("write", "write, one message per call", single),
+            ("write_batch", "write_batch, 700 messages per call", batched),
+        ):
+            out.append(
+                Row(
+                    f"bags.alone.{key}",
+                    f"writer alone, prebuilt messages, {label}",
+                    rate,
+                    "messages/s",
+                )
             )
-        rows.append(
-            {
-                "benchmark": "bag writer alone: write_batch / write",
-                "value": round(batched / single, 1),
-                "unit": "x",
-            }
+        out.append(
+            Row("bags.alone.ratio", "writer alone: write_batch over write", batched / single, "x")
         )
         t = time.perf_counter()
         with BagReader(bag) as r:
             format_info(r, str(bag))
-        rows.append(
-            {
-                "benchmark": f"info on a {size / 2**20:.0f} MiB bag (summary only)",
-                "value": round((time.perf_counter() - t) * 1e3, 1),
-                "unit": "ms",
-            }
+        out.append(
+            Row(
+                "bags.info",
+                f"`info` on the {size / 2**20:.0f} MiB bag (summary only)",
+                (time.perf_counter() - t) * 1e3,
+                "ms",
+            )
         )
         t = time.perf_counter()
         data = load_bands(str(bag), max_points=2000)
         t_load = time.perf_counter() - t
         plot_bands(data, Path(tmp) / "bench.png")
-        rows.append(
-            {"benchmark": f"plot load+decode ({tag})", "value": round(t_load, 2), "unit": "s"}
-        )
-        rows.append(
-            {
-                "benchmark": f"plot total ({tag})",
-                "value": round(time.perf_counter() - t, 2),
-                "unit": "s",
-            }
-        )
+        out.append(Row("bags.plot.load", f"plot: load and decode ({tag})", t_load, "s"))
+        out.append(Row("bags.plot.total", f"plot: total ({tag})", time.perf_counter() - t, "s"))
         t = time.perf_counter()
         with BagReader(bag) as r:
             r.verify()
-        rows.append(
-            {
-                "benchmark": f"verify every CRC and index of the {size / 2**20:.0f} MiB bag",
-                "value": round(time.perf_counter() - t, 2),
-                "unit": "s",
-            }
+        out.append(
+            Row(
+                "bags.verify",
+                f"verify every CRC and index of the {size / 2**20:.0f} MiB bag",
+                time.perf_counter() - t,
+                "s",
+            )
         )
-        rows += _killed(Path(tmp), rate_hz, k)
-    return rows
+        out += _killed(Path(tmp), rate_hz, k)
+    return out
 
 
-def _killed(tmp: Path, rate_hz: float, k: int) -> list[dict]:
+def _killed(tmp: Path, rate_hz: float, k: int) -> list[Row]:
     """A 60 s bag cut at 80 % (a killed recording): open (scan) and reindex times."""
     import warnings
 
@@ -160,19 +151,29 @@ def _killed(tmp: Path, rate_hz: float, k: int) -> list[dict]:
         t_reindex = time.perf_counter() - t
     mib = len(data) * 4 // 5 / 2**20
     return [
-        {
-            "benchmark": f"open a {mib:.0f} MiB bag without summary (recovery scan, {n} messages)",
-            "value": round(n / t_scan),
-            "unit": "messages/s",
-        },
-        {
-            "benchmark": "reindex that bag (scan, read, write the finalized copy)",
-            "value": round(n / t_reindex),
-            "unit": "messages/s",
-        },
+        Row(
+            "bags.killed.open",
+            f"open a {mib:.0f} MiB bag without summary (recovery scan, {n} messages)",
+            n / t_scan,
+            "messages/s",
+        ),
+        Row(
+            "bags.killed.reindex",
+            "reindex that bag (scan, read, write the finalized copy)",
+            n / t_reindex,
+            "messages/s",
+        ),
     ]
 
 
-if __name__ == "__main__":
-    for row in run():
-        print(f"{row['benchmark']}: {row['value']} {row['unit']}")
+WORKLOAD = Workload(
+    name="bags",
+    title="Bags",
+    about="A synthetic 10-minute, 1 kHz bag of the four bounds topics at K = 11 (2.4 million "
+    "messages) written with `BagWriter` (uncompressed chunks as rosbag2's Jazzy plugin "
+    "writes them, and zstd beside it), then `info` (summary only), the plot (load, decode, "
+    "render) and `info --verify` (every CRC and message index) on it; a 1-minute bag cut "
+    "at 80 % like a killed recording, opened (the recovery scan) and reindexed; and the "
+    "writer alone on the same prebuilt messages, one message per call against batches.",
+    rows=rows,
+)

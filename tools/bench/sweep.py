@@ -17,8 +17,7 @@ integrated, the result is stored), divided by 200, batched and one per task, bes
 same in this process. Then the CPU time the idle cluster's processes (this one, with the
 scheduler, and the workers) take per second of doing nothing, over 3 s. Last, the same
 two measures (one scenario per task) on a second local cluster with Dask's default
-settings instead of the sweep's (``LOCAL_CLUSTER_CONFIG``): the cluster as it was before
-either change.
+settings instead of the sweep's (``LOCAL_CLUSTER_CONFIG``), for comparison.
 """
 
 from __future__ import annotations
@@ -35,11 +34,11 @@ from fuzzy_hdc_ros.offline.sweep.keys import normalize
 from fuzzy_hdc_ros.offline.sweep.run import dask_client, run_sweep
 from fuzzy_hdc_ros.offline.sweep.scenario import run as run_one
 from fuzzy_hdc_ros.offline.sweep.table import same_table
+from tools.bench.registry import Row, Target, Workload, at_least, at_most
 
 WORKERS = 2
-#: rounds of the whole sweep, each run four ways one after the other (until 2026-12-22: 4
-#: blocks of 50 scenarios, each a sweep of its own, which charged the fixed cost of a sweep,
-#: its store checks and table, four times; docs/SWEEPS.md, Speed)
+#: rounds of the whole sweep, each run four ways one after the other (one sweep of all
+#: scenarios per way: the fixed cost of a sweep, its store checks and table, is paid once)
 ROUNDS = 2
 IDLE_S = 3.0
 #: 5 rules x 5 eps x 8 delta = 200 runs of the paper's experiment to T = 15 s at
@@ -92,8 +91,7 @@ def _idle_cpu(client) -> float:
     return (_cpu_seconds(procs) - c) / (time.perf_counter() - t)
 
 
-def run() -> list[dict]:
-    load0 = os.getloadavg()[0]
+def rows() -> list[Row]:
     work = spec.parse(SWEEP, "bench")
     empty = spec.parse(EMPTY, "bench_empty")
     n, n_empty = len(work.scenarios), len(empty.scenarios)
@@ -128,70 +126,100 @@ def run() -> list[dict]:
         with dask_client(workers=WORKERS, models=["dry_friction"], local_config={}) as client:
             t_plain_empty, _ = _sweep(empty, root, "plain_empty", client=client, max_batch=1)
             idle_plain = _idle_cpu(client)
-    load1 = os.getloadavg()[0]
     runs = n * ROUNDS
     rate_seq, rate_dask = runs / t_seq, runs / t_dask
+    what = f"{n} dry-friction scenarios (150k steps, K = 11)"
     return [
-        {
-            "benchmark": f"{n} dry-friction scenarios (150k steps, K=11), sequential",
-            "value": round(rate_seq, 2),
-            "unit": "scenarios/s",
-        },
-        {
-            "benchmark": f"same, local cluster, {WORKERS} workers",
-            "value": round(rate_dask, 2),
-            "unit": "scenarios/s",
-            "ratio": f"{rate_dask / rate_seq:.2f} x sequential (target 1.7)",
-        },
-        {
-            "benchmark": f"same, local cluster, {WORKERS} workers, one scenario per task",
-            "value": round(runs / t_single, 2),
-            "unit": "scenarios/s",
-            "ratio": f"{t_seq / t_single:.2f} x sequential",
-        },
-        {
-            "benchmark": f"same scenarios in {WORKERS} plain processes (no Dask, no store)",
-            "value": round(runs / t_pool, 2),
-            "unit": "scenarios/s",
-            "ratio": f"{t_seq / t_pool:.2f} x sequential: the machine's ceiling meanwhile",
-        },
-        {
-            "benchmark": "tables of the cluster runs equal the sequential one (wall time aside)",
-            "value": "yes" if same else "NO",
-        },
-        {
-            "benchmark": f"local cluster start-up ({WORKERS} workers, kernels loaded)",
-            "value": round(t_start, 2),
-            "unit": "s",
-        },
-        {
-            "benchmark": f"cluster time per near-empty scenario ({n_empty} scenarios)",
-            "value": round(1e3 * t_dask_empty / n_empty, 2),
-            "unit": "ms",
-            "ratio": f"in-process: {1e3 * t_seq_empty / n_empty:.2f} ms (target < 10 ms)",
-        },
-        {
-            "benchmark": "same, one scenario per task",
-            "value": round(1e3 * t_single_empty / n_empty, 2),
-            "unit": "ms",
-        },
-        {
-            "benchmark": f"idle cluster's CPU time (this process and {WORKERS} workers)",
-            "value": round(1e3 * idle, 1),
-            "unit": "ms/s",
-        },
-        {
-            "benchmark": "Dask's default settings: near-empty scenario, one per task",
-            "value": round(1e3 * t_plain_empty / n_empty, 2),
-            "unit": "ms",
-        },
-        {
-            "benchmark": "Dask's default settings: idle cluster's CPU time",
-            "value": round(1e3 * idle_plain, 1),
-            "unit": "ms/s",
-        },
-        {
-            "benchmark": f"machine load (1-min load average, {os.cpu_count()} cores), start / end",
-            "value": f"{load0:.1f} / {load1:.1f}",
-        },
+        Row("sweep.sequential", f"{what}, sequential", rate_seq, "scenarios/s"),
+        Row(
+            "sweep.cluster",
+            f"the same on a local cluster of {WORKERS} workers",
+            rate_dask,
+            "scenarios/s",
+        ),
+        Row(
+            "sweep.cluster.speedup",
+            "the cluster over sequential",
+            rate_dask / rate_seq,
+            "x",
+            at_least(1.7, 15),
+        ),
+        Row(
+            "sweep.cluster.single",
+            "the cluster, one scenario per task",
+            runs / t_single,
+            "scenarios/s",
+        ),
+        Row(
+            "sweep.pool",
+            f"the same scenarios in {WORKERS} plain processes (no Dask, no "
+            "store): the machine's ceiling meanwhile",
+            runs / t_pool,
+            "scenarios/s",
+        ),
+        Row(
+            "sweep.same_tables",
+            "tables of the cluster runs equal the sequential one (wall time aside)",
+            "yes" if same else "no",
+            "",
+            Target("==", "yes", 15),
+        ),
+        Row(
+            "sweep.cluster.start",
+            f"local cluster start-up ({WORKERS} workers, kernels loaded)",
+            t_start,
+            "s",
+        ),
+        Row(
+            "sweep.overhead",
+            f"cluster time per near-empty scenario ({n_empty} scenarios)",
+            1e3 * t_dask_empty / n_empty,
+            "ms",
+            at_most(10.0, 15),
+        ),
+        Row(
+            "sweep.overhead.single",
+            "the same, one scenario per task",
+            1e3 * t_single_empty / n_empty,
+            "ms",
+        ),
+        Row(
+            "sweep.overhead.sequential",
+            "the same in this process",
+            1e3 * t_seq_empty / n_empty,
+            "ms",
+        ),
+        Row(
+            "sweep.idle_cpu",
+            f"idle cluster's CPU time (this process and {WORKERS} workers)",
+            1e3 * idle,
+            "ms/s",
+        ),
+        Row(
+            "sweep.dask_defaults.overhead",
+            "with Dask's default settings: near-empty scenario, one per task",
+            1e3 * t_plain_empty / n_empty,
+            "ms",
+        ),
+        Row(
+            "sweep.dask_defaults.idle_cpu",
+            "with Dask's default settings: idle cluster's CPU time",
+            1e3 * idle_plain,
+            "ms/s",
+        ),
     ]
+
+
+WORKLOAD = Workload(
+    name="sweep",
+    title="Sweeps on Dask",
+    about="A 200-scenario dry-friction sweep (5 rules x 5 eps x 8 delta, T = 15 s at "
+    "dt = 1e-4 s, K = 11) run "
+    f"{ROUNDS} times four ways one after the other: in this process, on a local Dask "
+    f"cluster of {WORKERS} workers (scenarios batched, and one per task) and in "
+    f"{WORKERS} plain processes (the machine's own ceiling at that moment); ratios are of "
+    "the summed times. Then the cluster's cost per scenario (200 scenarios that build a "
+    "stepper and integrate nothing), its idle CPU, and the same two with Dask's default "
+    "settings instead of the sweep's.",
+    rows=rows,
+)

@@ -1,12 +1,12 @@
-"""Flood benchmark: ``hdc_node`` at 1 kHz while another process floods ``valve_voltage``.
+"""Flood harness: ``hdc_node`` at 1 kHz while another process floods ``valve_voltage``.
 
-``python -m fuzzy_hdc_ros.bench flood`` (part of ``make bench``), or
-``python -m fuzzy_hdc_ros.bench.flood --seconds 90 --rates 10000,0 --executors events``.
-Three processes: the node (model ``hdc``, K = 11, 1 kHz, ``command_timeout`` 0,
-``max_valve_voltage`` 1e6 so that no command is clamped), the flooder (``python -m
-fuzzy_hdc_ros.bench.flood publish``: a reliable, keep-last 10 publisher like ``ros2 topic
-pub``, at a fixed rate or, with rate 0, as fast as it can) and this process, which measures
-with raw subscriptions on rclpy's C++ EventsExecutor:
+``make bench WORKLOAD=flood`` puts the product's default settings on the page (:func:`rows`);
+``python -m tools.bench.flood --seconds 90 --rates 10000,0 --executors events`` prints the
+rows of any matrix of settings (an investigation tool). Three processes: the node (model
+``hdc``, K = 11, 1 kHz, ``command_timeout`` 0, ``max_valve_voltage`` 1e6 so that no command
+is clamped), the flooder (``python -m tools.bench.flood publish``: a reliable, keep-last 10
+publisher like ``ros2 topic pub``, at a fixed rate or, with rate 0, as fast as it can) and
+this process, which measures with raw subscriptions on rclpy's C++ EventsExecutor:
 
 - late ticks: the node's own count (diagnostics ``late_ticks_window``, summed) and by the
   ``joint_states`` stamps (a tick more than one period behind the schedule fitted to the
@@ -38,8 +38,7 @@ the same load; ``--switch-intervals`` also varies the node's ``sys.setswitchinte
 scheduling; a real-time command source), ``--dds-profiles`` the Fast DDS profile of the
 node's process (``config/fastdds/realtime_reception.xml``: its DDS threads at SCHED_FIFO).
 
-The flood is held for ``seconds`` (default FLOOD_S, or ``$FUZZY_HDC_FLOOD_S``); docs/NODE.md
-has the 90 s runs.
+The flood is held for ``seconds`` (default FLOOD_S, or ``$FUZZY_HDC_FLOOD_S``).
 """
 
 from __future__ import annotations
@@ -56,15 +55,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns
+from tools.bench.registry import Row, Workload, at_most
+
 RATE = 1000.0
 K = 11
 NS = "/flood"
-#: flood duration of ``make bench`` (s); the issue's target is measured with 90
+#: flood duration of the command line (s)
 FLOOD_S = 20.0
-#: flood rates of ``make bench`` (messages/s; 0: as fast as the flooder can)
+#: flood rates of the command line (messages/s; 0: as fast as the flooder can)
 RATES = (10_000.0, 0.0)
 EXECUTORS = ("events", "single_threaded")
-#: the tick thread's priorities of ``make bench`` (run back to back: on, then off)
+#: the tick thread's priorities of the command line (run back to back: on, then off)
 PRIORITIES = (50, 0)
 #: runs the node with the switch interval given as its first argument
 SWITCH_WRAPPER = (
@@ -169,28 +171,8 @@ def _rss_kib(pid: int) -> int | None:
     return None
 
 
-def _late(stamps_ns: list[int], period: float) -> int:
-    import numpy as np
-
-    if not stamps_ns:
-        return 0
-    a = np.array(stamps_ns, dtype=float) * 1e-9
-    offs = a - np.arange(len(a)) * period
-    return int(np.sum(offs - np.median(offs) > period))
-
-
 def _diag(msg: Any) -> dict[str, str]:
     return {kv.key: kv.value for st in msg.status for kv in st.values}
-
-
-def _env() -> dict[str, str]:
-    root = str(Path(__file__).resolve().parents[2])
-    return dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(random.randint(1, 200)),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-        PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""),
-    )
 
 
 def node_command(params: list[str], switch_interval: float | None = None) -> list[str]:
@@ -226,7 +208,7 @@ def run_once(
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.executors import make_executor
 
-    env = _env()
+    env = bench_env()
     origin = float(int(time.time()) - 1)
     params = [
         "model:=hdc",
@@ -246,8 +228,7 @@ def run_once(
     diags: list[tuple[float, Any]] = []
 
     def on_joint(d: bytes) -> None:
-        sec, nsec = struct.unpack_from("<iI", d, 4)
-        stamps.append(sec * 1_000_000_000 + nsec)
+        stamps.append(stamp_ns(d))
 
     def on_applied(d: bytes) -> None:
         applied.append((time.time_ns(), struct.unpack_from("<d", d, 4)[0]))
@@ -289,7 +270,6 @@ def run_once(
     scratch = tempfile.TemporaryDirectory(prefix="hdc_flood_")
     times_path = Path(scratch.name) / "sent.npy"
     pub = np.empty((0, 2))
-    from fuzzy_hdc_ros.bench.node import _cpu_s
 
     def spin_for(s: float, rss: list[int] | None = None) -> None:
         end = time.monotonic() + s
@@ -313,7 +293,7 @@ def run_once(
             [
                 sys.executable,
                 "-m",
-                "fuzzy_hdc_ros.bench.flood",
+                "tools.bench.flood",
                 "publish",
                 "--topic",
                 f"{NS}/{topics.VALVE_VOLTAGE}",
@@ -538,6 +518,85 @@ def run(
                             row["ratio"] = round(v / b, 3)
                         rows.append(row)
     return rows
+
+
+#: the page's floods: (rate, seconds); 10 kHz for 90 s is the setting of issue #12's targets
+PAGE_FLOODS = ((10_000.0, 90.0), (0.0, 20.0))
+#: (id, what, field, unit, target at 10 kHz) of the page's rows
+PAGE_ROWS = (
+    ("sent", "flood rate sent", "flood_sent_hz", "msg/s", None),
+    ("taken", "commands taken by the node (latest wins)", "intake_hz", "msg/s", None),
+    ("late_node", "late ticks counted by the node", "late_node_pct", "%", at_most(2.0, 12)),
+    ("late_stamp", "late ticks by `joint_states` stamp", "late_stamp_pct", "%", None),
+    (
+        "diag_gap",
+        "largest gap between `/diagnostics` messages",
+        "diag_gap_max_s",
+        "s",
+        at_most(1.5, 12),
+    ),
+    ("rss_growth", "RSS growth over the flood", "rss_growth_mb", "MB", at_most(5.0, 12)),
+    (
+        "age_tick_p99",
+        "applied-command age at the tick's publication, p99",
+        "tick_age_p99_ms",
+        "ms",
+        at_most(2.0, 12),
+    ),
+    ("age_p99", "applied-command age on arrival here, p99", "age_p99_ms", "ms", None),
+    (
+        "behind_p99",
+        "applied command behind the newest sent, at the tick's publication, p99",
+        "behind_p99_ms",
+        "ms",
+        None,
+    ),
+    ("flooder_gap_p99", "the flooder's gap between sends, p99", "flood_gap_p99_ms", "ms", None),
+    ("cpu_tick", "node CPU per tick", "cpu_per_tick_us", "us", None),
+    ("priority", "tick thread SCHED_FIFO priority got", "priority_got", "", None),
+    ("exit_code", "exit code after SIGINT", "exit_code", "", None),
+)
+
+
+def rows() -> list[Row]:
+    """The product's defaults (events executor, thread_priority 50) under each flood."""
+    out = []
+    for rate, seconds in PAGE_FLOODS:
+        res = run_once("events", rate, seconds, "reliable", PRIORITIES[0])
+        res["rss_growth_mb"] = res.get("rss_growth_mib", float("nan")) * 2**20 / 1e6
+        key = f"{rate / 1000:g}k" if rate else "max"
+        flood = (
+            f"{rate:g}/s flood for {seconds:g} s" if rate else f"max-rate flood for {seconds:g} s"
+        )
+        command = (
+            f"python -m tools.bench.flood --seconds {seconds:g} --rates {rate:g} "
+            f"--executors events --priorities {PRIORITIES[0]}"
+        )
+        for rid, label, field, unit, target in PAGE_ROWS:
+            out.append(
+                Row(
+                    f"flood.{key}.{rid}",
+                    f"{flood}: {label}",
+                    res.get(field, float("nan")),
+                    unit,
+                    target if rate else None,
+                    command,
+                )
+            )
+    return out
+
+
+WORKLOAD = Workload(
+    name="flood",
+    title="`hdc_node` under a command flood",
+    about=f"`hdc_node` (model `hdc`, K = {K}, {RATE:g} Hz, the default executor and "
+    f"`thread_priority` {PRIORITIES[0]}, `command_timeout` 0, `max_valve_voltage` 1e6) while "
+    "another process floods `valve_voltage` (a reliable keep-last-10 publisher, at 10 kHz "
+    "or as fast as it can); every flood message carries its send time, so each tick's "
+    "`applied_valve_voltage` says how old the command it applied was. Measured by a third "
+    "process: late ticks, diagnostics gaps, RSS, command age and the node's CPU.",
+    rows=rows,
+)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,23 +1,6 @@
-"""Node benchmark: ``hdc_node`` at 1 kHz in its own process, seen from this process.
-
-``python -m fuzzy_hdc_ros.bench node`` (or ``python -m fuzzy_hdc_ros.bench.node``).
-Rows: start-up time to the first ``position`` message (JIT cache warmed by a first start);
-late ticks as seen by a subscriber in this process, two ways: by arrival (a ``position``
-message arriving more than one period behind the schedule fitted to the median; includes
-the delivery and the subscriber's own delays) and by the ``joint_states`` stamp (the time
-the node started the tick, same test; what the node did, seen over the wire); the node's own
-late/dropped counts (diagnostics); CPU per tick (utime+stime of the node process and, with
-recording, of its bag writer process / ticks);
-command-to-publish latency (``valve_voltage`` sent here -> the ``applied_valve_voltage``
-carrying that value received here; median and p99); the 1-minute load average. Each with
-recording off and on, as the median over PAIRS alternating off/on runs (a node's CPU varies
-by several percent between runs on a shared machine). The recording overhead is the ratio
-of the two medians, beside the recorder thread's own CPU (found by its OS name), the writer
-process's and the per-pair ratios (median, smallest, largest). The subscriber uses raw
-subscriptions of only the topics it needs and rclpy's C++ EventsExecutor when available.
-Model: ``hdc`` at K = 11 (``dry_friction`` if hdc is not registered; said in the rows).
-docs/NODE.md has the runs and how long they take.
-"""
+"""``hdc_node`` at 1 kHz in its own process, seen from this process (``make bench
+WORKLOAD=node``). The subscriber uses raw subscriptions of only the topics it needs and
+rclpy's C++ EventsExecutor."""
 
 from __future__ import annotations
 
@@ -33,6 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tools.bench.registry import Row, Workload, at_most
+
+MODEL = "hdc"
 RATE = 1000.0
 K = 11
 #: the node's namespace in the benchmark
@@ -40,12 +26,6 @@ NS = "/bench"
 #: off/on runs, alternating: the node's CPU varies by several percent between runs on a
 #: shared machine, so the overhead is taken from the medians
 PAIRS = 5
-
-
-def _model() -> str:
-    from fuzzy_hdc_ros.models import registry
-
-    return "hdc" if "hdc" in registry.names() else "dry_friction"
 
 
 def _cpu_s(pid: int, tid: int | None = None) -> float:
@@ -306,9 +286,9 @@ def _median(runs: list[dict[str, Any]], key: str) -> float:
     return float(np.median([r[key] for r in runs]))
 
 
-def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit"}``: medians over ``pairs`` off/on pairs."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+def bench_env() -> dict[str, str]:
+    """This environment on a random ROS domain, discovery on this host only, with the
+    repository on the path of the processes it starts."""
     env = dict(
         os.environ,
         ROS_DOMAIN_ID=str(random.randint(1, 200)),
@@ -316,96 +296,133 @@ def run(seconds: float = 10.0, pairs: int = PAIRS) -> list[dict]:
     )
     root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
-    model = _model()
-    tag = f"{model}, K={K}, {RATE:g} Hz"
+    return env
+
+
+#: (id, what, field of a run, unit, target) of each run's rows
+PER_RUN = (
+    ("rate", "received rate", "rate", "Hz", None),
+    (
+        "late_arrival",
+        "late ticks seen by a subscriber, by arrival",
+        "late_pct",
+        "%",
+        at_most(1.0, 4),
+    ),
+    (
+        "late_stamp",
+        "late ticks seen by a subscriber, by `joint_states` stamp",
+        "late_stamp_pct",
+        "%",
+        None,
+    ),
+    ("late_node", "late ticks counted by the node", "node_late_pct", "%", None),
+    ("dropped", "dropped ticks", "node_dropped", "", None),
+    ("cpu_tick", "CPU per tick (node and bag writer processes)", "cpu_per_tick_us", "us", None),
+    ("cpu", "CPU (node and bag writer processes)", "cpu_pct", "% of a core", None),
+    ("latency_p50", "command-to-publish latency, median", "lat_median_ms", "ms", None),
+    ("latency_p99", "command-to-publish latency, p99", "lat_p99_ms", "ms", None),
+    ("exit_code", "exit code after SIGINT (largest)", "exit_code", "", None),
+)
+
+
+def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
+    """Medians over ``pairs`` alternating runs with recording off and on."""
+    env = bench_env()
     paths = publish_paths(env)
-    _run_once(model, None, 0.5, env)  # warm the JIT cache
+    _run_once(MODEL, None, 0.5, env)  # warm the JIT cache
     res: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
         for i in range(pairs):  # alternating, so that slow phases of the machine hit both
-            res["off"].append(_run_once(model, None, seconds, env))
-            res["on"].append(_run_once(model, str(Path(tmp) / f"bench{i}.mcap"), seconds, env))
-    n = f"median of {pairs}"
-    rows: list[dict] = [
-        {
-            "benchmark": f"start to first position message ({tag}, warm cache, {n})",
-            "value": round(_median(res["off"], "startup_s"), 2),
-            "unit": "s",
-        }
-    ]
-    per_run = [
-        ("received rate", "rate", 1, "Hz"),
-        ("late ticks seen by a subscriber, by arrival", "late_pct", 2, "%"),
-        ("late ticks seen by a subscriber, by joint_states stamp", "late_stamp_pct", 2, "%"),
-        ("late ticks counted by the node", "node_late_pct", 2, "%"),
-        ("dropped ticks", "node_dropped", 0, ""),
-        ("CPU per tick (node and bag writer processes)", "cpu_per_tick_us", 1, "us"),
-        ("CPU (node and bag writer processes)", "cpu_pct", 1, "% of a core"),
-        ("command-to-publish latency median", "lat_median_ms", 2, "ms"),
-        ("command-to-publish latency p99", "lat_p99_ms", 2, "ms"),
-        ("exit code after SIGINT (largest)", "exit_code", 0, ""),
-        ("machine load, 1 min", "load", 2, ""),
+            res["off"].append(_run_once(MODEL, None, seconds, env))
+            res["on"].append(_run_once(MODEL, str(Path(tmp) / f"bench{i}.mcap"), seconds, env))
+    out = [
+        Row(
+            "node.start",
+            "start to the first `position` message (warm JIT cache)",
+            _median(res["off"], "startup_s"),
+            "s",
+        )
     ]
     for key, runs in res.items():
-        t = f"{tag}, recording {key}, {n}"
-        for label, field, digits, unit in per_run:
-            if field == "exit_code":
-                value: float = max(r[field] for r in runs)
-            else:
-                value = round(_median(runs, field), digits)
-            rows.append({"benchmark": f"{label} ({t})", "value": value, "unit": unit})
+        for rid, label, field, unit, target in PER_RUN:
+            value = max(r[field] for r in runs) if field == "exit_code" else _median(runs, field)
+            if rid == "cpu_tick" and key == "off":
+                target = at_most(120.0, 29)
+            out.append(Row(f"node.{key}.{rid}", f"recording {key}: {label}", value, unit, target))
     on = res["on"]
-    for label, field in (
-        ("the recorder thread", "recorder_per_tick_us"),
-        ("the bag writer process", "writer_per_tick_us"),
-    ):
-        rows.append(
-            {
-                "benchmark": f"CPU per tick of {label} ({tag}, {n})",
-                "value": round(_median(on, field), 1),
-                "unit": "us",
-            }
+    recorder, writer = _median(on, "recorder_per_tick_us"), _median(on, "writer_per_tick_us")
+    out.append(
+        Row(
+            "node.on.recorder_tick",
+            "recording on: CPU per tick of the recorder thread",
+            recorder,
+            "us",
         )
-    recording_us = rows[-2]["value"] + rows[-1]["value"]
+    )
+    out.append(
+        Row(
+            "node.on.writer_tick",
+            "recording on: CPU per tick of the bag writer process",
+            writer,
+            "us",
+        )
+    )
     off_cpu, on_cpu = _median(res["off"], "cpu_per_tick_us"), _median(on, "cpu_per_tick_us")
     ratios = sorted(
         100 * (b["cpu_per_tick_us"] / a["cpu_per_tick_us"] - 1)
         for a, b in zip(res["off"], on, strict=True)
     )
-    for label, value in (
-        (f"ratio of the medians of {pairs} runs each", 100 * (on_cpu / off_cpu - 1)),
-        ("recorder thread and writer / median CPU per tick off", 100 * recording_us / off_cpu),
-        (f"median of {pairs} pair ratios", ratios[len(ratios) // 2]),
-        ("smallest pair", ratios[0]),
-        ("largest pair", ratios[-1]),
-    ):
-        rows.append(
-            {
-                "benchmark": f"CPU overhead of recording every topic ({tag}, {label})",
-                "value": round(value, 1),
-                "unit": "%",
-            }
-        )
-    for label, key in (
-        ("Publisher.publish", "publish"),
-        ("Publisher.handle.publish_raw", "handle"),
-    ):
-        rows.append(
-            {
-                "benchmark": f"publish a serialized Float64 via {label} (one subscriber)",
-                "value": round(paths[key] * 1e6, 2),
-                "unit": "us",
-                "ratio": round(paths[key] / paths["publish"], 2),
-            }
-        )
-    return rows
+    out += [
+        Row(
+            "node.recording_overhead",
+            "CPU overhead of recording every topic (ratio of the medians)",
+            100 * (on_cpu / off_cpu - 1),
+            "%",
+            at_most(10.0, 5),
+        ),
+        Row(
+            "node.recording_share",
+            "recorder thread and writer process over the median CPU per tick without recording",
+            100 * (recorder + writer) / off_cpu,
+            "%",
+        ),
+        Row(
+            "node.recording_overhead.pairs",
+            "CPU overhead of recording, per off/on pair: median",
+            ratios[len(ratios) // 2],
+            "%",
+        ),
+        Row("node.recording_overhead.smallest", "the same, smallest pair", ratios[0], "%"),
+        Row("node.recording_overhead.largest", "the same, largest pair", ratios[-1], "%"),
+        Row(
+            "node.publish",
+            "publish a serialized Float64 by `Publisher.publish` (one subscriber)",
+            paths["publish"] * 1e6,
+            "us",
+        ),
+        Row(
+            "node.publish_raw",
+            "the same by `Publisher.handle.publish_raw` (the node's path)",
+            paths["handle"] * 1e6,
+            "us",
+        ),
+    ]
+    return out
 
 
-def main() -> int:
-    for row in run():
-        print(f"| {row['benchmark']} | {row['value']} | {row['unit']} |")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+WORKLOAD = Workload(
+    name="node",
+    title="`hdc_node` at 1 kHz",
+    about=f"`hdc_node` in its own process (model `{MODEL}`, K = {K}, {RATE:g} Hz, "
+    "`command_timeout` 0), seen from a measuring process on the same machine: late ticks by "
+    "arrival (a `position` message more than one period behind the schedule fitted to the "
+    "median; includes delivery and the subscriber's own delays), by the `joint_states` stamp "
+    "(the time the node started the tick) and by the node's own count (diagnostics); CPU per "
+    "tick of the node process and, with recording, its bag writer process; the latency from "
+    "a `valve_voltage` sent to the `applied_valve_voltage` carrying it. Medians over "
+    f"{PAIRS} alternating runs of 10 s with recording off and on (a node's CPU varies by "
+    "several percent between runs on a shared machine); the recording overhead is the ratio "
+    "of the two medians.",
+    rows=rows,
+)

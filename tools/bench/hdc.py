@@ -1,8 +1,7 @@
-"""Cylinder model benchmarks: steps per second vs K, real-time factor per integrator.
+"""Cylinder kernel speed: steps per second vs K, real-time factor per integrator, call cost.
 
 Each figure is the best of several short timed runs after a warm-up call (the machine may
-be shared; the best run is the least disturbed one). Inputs held (zero-order hold), rule
-``floor``, default parameters, mid-stroke start with U = 0.3. About 15 s.
+be shared; the best run is the least disturbed one).
 """
 
 from __future__ import annotations
@@ -11,6 +10,9 @@ import time
 
 from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import Stepper
+from tools.bench.registry import Row, Workload
+
+LEVELS = (3, 11, 21, 101)
 
 #: documented step of each integrator (docs/HDC.md)
 DOC_DT = {"explicit": 1e-5, "semi-implicit": 1e-5}
@@ -47,37 +49,49 @@ def _steps_per_second(st: Stepper, n: int, repeats: int) -> float:
     return n / best
 
 
-def run() -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit"}``."""
-    rows: list[dict] = []
+def rows() -> list[Row]:
+    out: list[Row] = []
     for method in ("explicit", "semi-implicit"):
-        for k in (3, 11, 21, 101):
+        for k in LEVELS:
             n = max(2000, 400_000 // k)
             sps = _steps_per_second(_stepper(method, k, 1e-5), n, 10)
-            rows.append(
-                {"benchmark": f"hdc {method} K={k}", "value": round(sps), "unit": "steps/s"}
-            )
+            out.append(Row(f"hdc.{method}.k{k}", f"{method}, K = {k}", sps / 1e6, "M steps/s"))
     for method, dt in DOC_DT.items():
         sps = _steps_per_second(_stepper(method, 11, dt), 40_000, 10)
-        rows.append(
-            {
-                "benchmark": f"hdc {method} K=11 real-time factor at dt={dt:g} s",
-                "value": round(sps * dt, 2),
-                "unit": "simulated s / wall s",
-            }
+        out.append(
+            Row(
+                f"hdc.{method}.k11.realtime",
+                f"{method}, K = 11: real-time factor at dt = {dt:g} s",
+                sps * dt,
+                "model s / wall s",
+            )
         )
     dispatcher, entry = _call_overhead(False), _call_overhead(True)
-    rows.append(
-        {
-            "benchmark": "hdc tick call overhead (1 step): numba dispatcher / direct entry point",
-            "value": f"{dispatcher * 1e6:.1f} / {entry * 1e6:.1f}",
-            "unit": "us per call",
-            "ratio": round(dispatcher / entry, 1),
-        }
+    out.append(
+        Row(
+            "hdc.call.dispatcher",
+            "one-step call through the numba dispatcher",
+            dispatcher * 1e6,
+            "us per call",
+        )
     )
-    return rows
+    out.append(
+        Row(
+            "hdc.call.entry",
+            "one-step call through the direct entry point (`solver/numba_internals.py`)",
+            entry * 1e6,
+            "us per call",
+        )
+    )
+    return out
 
 
-if __name__ == "__main__":
-    for row in run():
-        print(f"{row['benchmark']}: {row['value']} {row['unit']}")
+WORKLOAD = Workload(
+    name="hdc",
+    title="Cylinder: the fuzzy Euler kernel",
+    about="The cylinder (`hdc`, default parameters, rule `floor`, mid-stroke start, U = 0.3 "
+    "held): steps per second of `Stepper.advance_held` per integrator and K, the real-time "
+    "factor at the documented step, and the cost of one call of one step (the Python around "
+    "the kernel, as a node tick pays it), each the fastest of several runs after a warm-up.",
+    rows=rows,
+)

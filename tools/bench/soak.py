@@ -1,6 +1,6 @@
 """Soak run (``make soak``): ``hdc_node`` for a long time at 1 kHz with recording.
 
-``python -m fuzzy_hdc_ros.bench.soak [--minutes 10]``. The node (model ``hdc``, K = 11,
+``python -m tools.bench.soak [--minutes 10]``. The node (model ``hdc``, K = 11,
 1 kHz, default executor, every topic recorded to a bag in a temporary directory) is driven by
 a 50 Hz sine on ``valve_voltage`` from this process, which also samples the node's RSS every
 RSS_EVERY_S and collects its ``/diagnostics``. At the end the node gets SIGINT and the bag is
@@ -33,8 +33,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from fuzzy_hdc_ros.bench.flood import PRIORITIES, _diag, _env, _rss_kib
-from fuzzy_hdc_ros.bench.node import _cpu_s, writer_process
+from tools.bench.flood import PRIORITIES, _diag, _rss_kib
+from tools.bench.node import _cpu_s, bench_env, writer_process
 
 RATE = 1000.0
 K = 11
@@ -61,7 +61,7 @@ def run(
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.executors import make_executor
 
-    env = _env()
+    env = bench_env()
     seconds = minutes * 60.0
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_soak_") as tmp:
         bag = Path(tmp) / "soak.mcap"

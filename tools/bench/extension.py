@@ -17,6 +17,7 @@ from fuzzy_hdc_ros.device.params_file import read_params_file
 from fuzzy_hdc_ros.resources import share_file
 from fuzzy_hdc_ros.solver.extension import default_threads
 from fuzzy_hdc_ros.solver.factory import make_stepper
+from tools.bench.registry import Row, Workload, at_least
 
 K, N, DT = 11, 256, 1e-5
 
@@ -55,31 +56,52 @@ def _gh_tick(ticks: int = 200, repeats: int = 5) -> float:
     return best
 
 
-def run() -> list[dict]:
-    """Rows ``{"benchmark", "value", "unit", "ratio"}``."""
+def rows() -> list[Row]:
     cores = default_threads()
     one, size, one_cpu = _rate(1, N)
     many, _, _ = _rate(cores, N)
-    rows = [
-        {"benchmark": f"extension hdc_uncertain K={K} N={N} ({size} samples), 1 thread",
-         "value": f"{one / 1e6:.2f}", "unit": "M sample-steps/s"},
-        {"benchmark": "extension, 1 thread, per CPU second of its thread",
-         "value": f"{one_cpu / 1e6:.2f}", "unit": "M sample-steps/CPU s"},
-        {"benchmark": f"extension, {cores} threads", "value": f"{many / 1e6:.2f}",
-         "unit": "M sample-steps/s", "ratio": round(many / one, 2)},
+    tag = f"K = {K}, N = {N} ({size} samples)"
+    out = [
+        Row("extension.rate.1", f"{tag}, 1 thread", one / 1e6, "M sample-steps/s"),
+        Row("extension.cpu.1", f"{tag}, 1 thread, per CPU second of its thread",
+            one_cpu / 1e6, "M sample-steps/CPU s"),
+        Row("extension.trajectory.1", f"{tag}, 1 thread: trajectory-seconds per CPU second "
+            f"(sample-steps x dt = {DT:g} s)", one_cpu * DT, "traj s/CPU s",
+            at_least(3000, 24)),
+        Row("extension.rate.all", f"{tag}, {cores} threads", many / 1e6,
+            "M sample-steps/s"),
+        Row("extension.speedup", f"{cores} threads over 1 thread", many / one, "x",
+            at_least(1.7, 24) if cores == 2 else None),
     ]  # fmt: skip
     for n in (0, 64, N):
         rate, s = _rate(cores, n)[:2] if n != N else (many, size)
-        rows.append({
-            "benchmark": f"extension real-time factor at dt={DT:g} s, N={n} ({s} samples), "
-                         f"{cores} threads",
-            "value": f"{rate / s * DT:.3g}", "unit": "model s / wall s",
-        })  # fmt: skip
-    rows.append({"benchmark": f"gH hdc K={K} node tick (100 steps of dt={DT:g} s), CPU of its "
-                 "thread", "value": f"{_gh_tick() * 1e6:.1f}", "unit": "us per tick"})  # fmt: skip
-    return rows
+        out.append(
+            Row(
+                f"extension.realtime.n{n}",
+                f"real-time factor at dt = {DT:g} s, N = {n} ({s} samples), {cores} threads",
+                rate / s * DT,
+                "model s / wall s",
+            )
+        )
+    out.append(
+        Row(
+            "extension.gh_tick",
+            f"gH solution, K = {K}: one node tick (100 steps of dt = {DT:g} s), CPU of its thread",
+            _gh_tick() * 1e6,
+            "us per tick",
+        )
+    )
+    return out
 
 
-if __name__ == "__main__":
-    for row in run():
-        print(f"{row['benchmark']}: {row['value']} {row['unit']}")
+WORKLOAD = Workload(
+    name="extension",
+    title="The attainable set (`solution: extension`)",
+    about="The uncertain cylinder (`config/hdc_uncertain.yaml`: five fuzzy parameters, so "
+    "2^7 cut-box vertices per level with the two signum picks) at K = 11 with N = 256 Sobol "
+    "samples per level: crisp sample-steps per second of `advance_held` (fastest of ten "
+    "timed calls after a warm-up) with one thread and with every core, in the same process; "
+    "the real-time factor a node ticking at dt = 1e-5 s would get; beside it the gH "
+    "solution's node tick in CPU time of its thread.",
+    rows=rows,
+)

@@ -1,14 +1,5 @@
 """Cold and warm start: ``hdc_node`` process start to its first state message, and a short
-``fuzzy-hdc simulate``, with an empty JIT cache (a fresh ``NUMBA_CACHE_DIR``), after
-``fuzzy-hdc warmup`` filled that cache (what a start after ``pip install .`` or ``colcon
-build`` loads: the kernels those builds compile into the installed ``__pycache__``), and
-the warm-up itself. The warm node start is run :data:`WARM_RUNS` times (medians: one start
-varies a lot on a shared machine); the node process's CPU time to its first state is less
-sensitive to other load than the wall clock, and the load average is printed with them.
-Target: <= 2 s from process start to the first state after the warm-up.
-
-``python -m fuzzy_hdc_ros.bench start``.
-"""
+``fuzzy-hdc simulate``, with an empty JIT cache and after ``fuzzy-hdc warmup`` filled it."""
 
 from __future__ import annotations
 
@@ -23,11 +14,24 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tools.bench.registry import Row, Workload, at_most
+
 #: bound of one start (s): a cold start on a loaded 2-core machine took up to 80 s
 LIMIT = 300.0
 #: warm node starts per run (medians are reported)
 WARM_RUNS = 5
-SIMULATE = ["simulate", "-K", "11", "--dt", "1e-5", "--t-end", "0.01", "-q"]
+SIMULATE = [
+    "simulate",
+    "--model",
+    "dry_friction",
+    "-K",
+    "11",
+    "--dt",
+    "1e-5",
+    "--t-end",
+    "0.01",
+    "-q",
+]
 
 
 def _env(cache: str) -> dict[str, str]:
@@ -90,14 +94,8 @@ def node_first_state(env: dict[str, str]) -> tuple[float, float]:
         ctx.try_shutdown()
 
 
-def run() -> list[dict]:
+def rows() -> list[Row]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rows: list[dict] = []
-
-    def row(name: str, value: float) -> None:
-        rows.append({"benchmark": name, "value": round(value, 2), "unit": "s"})
-
-    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_jit_") as tmp:
         node_cold = node_first_state(_env(str(Path(tmp) / "node")))
         sim_cold = _cli(SIMULATE, _env(str(Path(tmp) / "sim")))
@@ -107,18 +105,54 @@ def run() -> list[dict]:
         sim_warm = _cli(SIMULATE, warm_env)
     wall = [w for w, _ in node_warm]
     cpu = [c for _, c in node_warm]
-    n = len(node_warm)
-    row("hdc_node start to first state, empty JIT cache", node_cold[0])
-    row(f"hdc_node start to first state, after fuzzy-hdc warmup (= after install), median of {n}"
-        " (target 2 s)", statistics.median(wall))  # fmt: skip
-    row("  the same, fastest of them", min(wall))
-    row("  the same, CPU time of the node process: empty cache", node_cold[1])
-    row(f"  the same, CPU time of the node process: after warmup, median of {n}",
-        statistics.median(cpu))  # fmt: skip
-    row("fuzzy-hdc simulate (dry_friction, K=11, 1000 steps), empty JIT cache", sim_cold)
-    row("fuzzy-hdc simulate, after fuzzy-hdc warmup", sim_warm)
-    row("fuzzy-hdc warmup, empty JIT cache", warmup)
-    for when, load in (("start", load0), ("end", os.getloadavg()[0])):
-        rows.append({"benchmark": f"load average (1 min) at the {when} of the section",
-                     "value": round(load, 2), "unit": ""})  # fmt: skip
-    return rows
+    return [
+        Row(
+            "start.node.cold",
+            "`hdc_node` start to its first state, empty JIT cache",
+            node_cold[0],
+            "s",
+            at_most(30.0, 26),
+        ),
+        Row(
+            "start.node.warm",
+            f"the same after `fuzzy-hdc warmup` (as after an install), median of {WARM_RUNS}",
+            statistics.median(wall),
+            "s",
+            at_most(0.7, 29),
+        ),
+        Row("start.node.warm.fastest", "the same, fastest", min(wall), "s"),
+        Row(
+            "start.node.cold.cpu",
+            "CPU time of the node process to its first state, empty JIT cache",
+            node_cold[1],
+            "s",
+        ),
+        Row(
+            "start.node.warm.cpu",
+            f"the same after `fuzzy-hdc warmup`, median of {WARM_RUNS}",
+            statistics.median(cpu),
+            "s",
+        ),
+        Row(
+            "start.simulate.cold",
+            "`fuzzy-hdc simulate` (dry friction, K = 11, 1000 steps), empty JIT cache",
+            sim_cold,
+            "s",
+        ),
+        Row("start.simulate.warm", "the same after `fuzzy-hdc warmup`", sim_warm, "s"),
+        Row("start.warmup", "`fuzzy-hdc warmup`, empty JIT cache", warmup, "s"),
+    ]
+
+
+WORKLOAD = Workload(
+    name="start",
+    title="First start",
+    about="Wall time from starting `hdc_node` (model `hdc`, defaults) to its first "
+    "`position` message, and of a short `fuzzy-hdc simulate`, each with an empty JIT cache "
+    "(a fresh `NUMBA_CACHE_DIR`) and after `fuzzy-hdc warmup` filled that cache, which is "
+    "what a start after `pip install .` or `colcon build` loads (both compile the kernels "
+    f"into the installed package). The warm node start runs {WARM_RUNS} times (medians); the "
+    "node process's CPU time to its first state is less sensitive to other load than its "
+    "wall time.",
+    rows=rows,
+)

@@ -1,7 +1,8 @@
-"""Several 1 kHz cylinders on this machine: ``hdc_multi --count N`` seen from this process.
+"""Several 1 kHz cylinders on one machine: ``hdc_multi --count N`` seen from this process.
 
-``python -m fuzzy_hdc_ros.bench multi`` (or ``python -m fuzzy_hdc_ros.bench.multi
-[--counts 1,2,3,4] [--publish-every 1,10] [--processes 1,2] [--seconds 10]``). For each
+``make bench WORKLOAD=multi`` puts the settings of :data:`PAGE_SETTINGS` on the page;
+``python -m tools.bench.multi [--counts 1,2,3,4] [--publish-every 1,10] [--processes 1,2]
+[--seconds 10]`` prints the rows of any matrix of settings (an investigation tool). For each
 setting, N cylinders (model ``hdc``, K = 11, 1 kHz, dt = 1e-5 s: 100 substeps per tick)
 run in ``processes`` processes of ``hdc_multi`` (N split as evenly as possible, one tick
 thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
@@ -25,10 +26,10 @@ and so are the late ticks the devices counted (which see every tick, also the on
 publish nothing).
 This process runs with normal scheduling beside real-time tick threads, so from about 1.4
 busy cores on it is the one that falls behind, and late ticks by arrival then say more
-about it than about the devices (docs/CONTROL.md).
+about it than about the devices.
 Each setting runs once per ``--priorities`` value (the nodes' ``thread_priority``, default
 50 then 0: normal scheduling), back to back, with the ratio on / off in the ``ratio``
-column. docs/CONTROL.md has the runs.
+column.
 """
 
 from __future__ import annotations
@@ -45,8 +46,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fuzzy_hdc_ros.bench.flood import PRIORITIES
-from fuzzy_hdc_ros.bench.node import _cpu_s, _late, stamp_ns
+from tools.bench.flood import PRIORITIES
+from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns
+from tools.bench.registry import Row, Target, Workload
 
 RATE = 1000.0
 K = 11
@@ -268,17 +270,6 @@ def _node_late(diags: list[Any]) -> float:
     return total
 
 
-def _env() -> dict[str, str]:
-    env = dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(random.randint(1, 200)),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-    )
-    root = str(Path(__file__).resolve().parents[2])
-    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
-    return env
-
-
 def run(
     counts: tuple[int, ...] = (1, 2, 3, 4),
     publish_every: tuple[int, ...] = (1, 10),
@@ -288,7 +279,7 @@ def run(
 ) -> list[dict]:
     """Rows ``{"benchmark", "value", "unit"}`` for every setting, once per priority (back
     to back; the rows of each but the last have the ratio to the last one's)."""
-    env = _env()
+    env = bench_env()
     run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
     rows: list[dict] = [
         {
@@ -352,6 +343,85 @@ RATIO_KEYS = (
     "node_late_pct",
     "rate",
     "cpu_per_tick_us",
+)
+
+
+#: the page's settings: (id, cylinders, processes, baseline), every tick published,
+#: thread_priority 50; four cylinders is the target of issue #29
+PAGE_SETTINGS = (("baseline", 1, 1, True), ("4x1", 4, 1, False), ("4x2", 4, 2, False))
+#: (id, what, field, unit) of each setting's rows
+PAGE_ROWS = (
+    (
+        "late_stamp_worst",
+        "late ticks by `joint_states` stamp, worst cylinder",
+        "worst_stamp_late_pct",
+        "%",
+    ),
+    ("late_node", "late ticks counted by the devices", "node_late_pct", "%"),
+    ("late_arrival_worst", "late ticks by arrival here, worst cylinder", "worst_late_pct", "%"),
+    ("rate_slowest", "received rate, slowest cylinder", "slowest_rate", "Hz"),
+    ("cpu_tick", "CPU per tick", "cpu_per_tick_us", "us"),
+    ("cores", "CPU", "cores", "cores"),
+)
+PAGE_SECONDS = 10.0
+
+
+def rows() -> list[Row]:
+    env = bench_env()
+    run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
+    out = [
+        Row(
+            "multi.gil",
+            "Python loop speed beside a kernel thread over its speed alone "
+            "(switch interval 0.5 s; 1: the kernel releases the GIL)",
+            gil_release(),
+            "",
+        )
+    ]
+    for sid, n, procs, baseline in PAGE_SETTINGS:
+        r = run_setting(n, 1, procs, PAGE_SECONDS, env, baseline, PRIORITIES[0])
+        what = "one `hdc_node`" if baseline else f"{n} cylinders in {procs} `hdc_multi` process(es)"
+        command = (
+            f"python -m tools.bench.multi --counts {n} --publish-every 1 --processes "
+            f"{procs} --seconds {PAGE_SECONDS:g} --priorities {PRIORITIES[0]}"
+        )
+        for rid, label, field, unit in PAGE_ROWS:
+            out.append(
+                Row(
+                    f"multi.{sid}.{rid}",
+                    f"{what}: {label}",
+                    r.get(field, math.nan),
+                    unit,
+                    None,
+                    command,
+                )
+            )
+        out.append(
+            Row(
+                f"multi.{sid}.sustained",
+                f"{what}: sustained (every cylinder at >= "
+                f"{RATE_SHARE * RATE:g} Hz, <= {LATE_LIMIT:g} % late by stamp and by "
+                "the devices)",
+                "yes" if sustained(r) else "no",
+                "",
+                None if baseline else Target("==", "yes", 29),
+                command,
+            )
+        )
+    return out
+
+
+WORKLOAD = Workload(
+    name="multi",
+    title="Several cylinders on one machine (`hdc_multi`)",
+    about=f"N cylinders (model `hdc`, K = {K}, {RATE:g} Hz, dt = 1e-5 s, every tick "
+    f"published, `thread_priority` {PRIORITIES[0]}) in one or two `hdc_multi` processes, "
+    "beside one plain `hdc_node` as the baseline, seen from a measuring process that "
+    "subscribes to every cylinder's `joint_states`: late ticks by stamp (the time the "
+    "device started the tick), by the devices' own count and by arrival here (which also "
+    "counts this process's own delays), the received rate and the CPU of the device "
+    f"processes, over {PAGE_SECONDS:g} s per setting.",
+    rows=rows,
 )
 
 

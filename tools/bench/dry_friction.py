@@ -1,0 +1,85 @@
+"""Dry-friction kernel speed: steps/s for several K beside a crisp Euler baseline."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from numba import njit
+
+from tools.bench.registry import Row, Workload, at_least
+
+STEPS = 2_000_000
+LEVELS = (3, 11, 21, 101)
+
+
+@njit(cache=True)
+def crisp_euler(n: int, h: float) -> float:
+    """Baseline: crisp explicit Euler of the same equation (sign of v, u = sin t)."""
+    y, v = 0.0, 1.0
+    for k in range(n):
+        s = 1.0 if v > 0 else -1.0
+        acc = math.sin(k * h) - v - 0.4 * s - y
+        y, v = y + h * v, v + h * acc
+    return y
+
+
+def best_of(fn, repeat: int = 3) -> float:
+    """Seconds of the fastest of ``repeat`` calls of ``fn`` (the least disturbed run)."""
+    best = math.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def rows() -> list[Row]:
+    from fuzzy_hdc_ros.solver.factory import make_stepper
+    from fuzzy_hdc_ros.solver.signals import parse
+
+    u = [parse("sin")]
+    crisp_euler(10, 1e-5)
+    base = STEPS / best_of(lambda: crisp_euler(STEPS, 1e-5))
+    out = [
+        Row(
+            "dry_friction.crisp",
+            "crisp Euler of the same equation (baseline)",
+            base / 1e6,
+            "M steps/s",
+        )
+    ]
+    for k in LEVELS:
+        st = make_stepper("dry_friction", k, "friction", 1e-5)
+        st.advance(10, u)
+        rate = STEPS / best_of(lambda st=st: st.advance(STEPS, u))
+        out.append(
+            Row(
+                f"dry_friction.k{k}",
+                f"fuzzy Euler, K = {k}, rule friction",
+                rate / 1e6,
+                "M steps/s",
+            )
+        )
+        if k == 11:
+            out.append(
+                Row(
+                    "dry_friction.k11.ratio",
+                    "K = 11 over the crisp baseline",
+                    rate / base,
+                    "",
+                    at_least(0.15, 29),
+                )
+            )
+    return out
+
+
+WORKLOAD = Workload(
+    name="dry_friction",
+    title="Dry friction: the fuzzy Euler kernel",
+    about="The paper's equation (2) at dt = 1e-5 s, u = sin t, rule `friction`: steps per "
+    "second of `Stepper.advance` for several K (the fastest of three runs of 2 million steps "
+    "after a warm-up), beside a crisp explicit Euler of the same equation compiled by numba "
+    "in the same process.",
+    rows=rows,
+)

@@ -84,6 +84,9 @@ def test_installed_cli(venv, tmp_path):
     rows = out.read_text().splitlines()
     assert rows[0].startswith("t,position_lower_0") and len(rows) > 3
     assert _compiled(sim.stderr) == [], "the installed kernels were compiled again"
+    site = next(venv.glob("lib/python3*/site-packages"))
+    assert (site / "fuzzy_hdc_ros" / "node").is_dir()  # the product, without the repo's tools
+    assert not (site / "tools").exists() and not (site / "fuzzy_hdc_ros" / "bench").exists()
 
 
 def test_installed_node_publishes_and_records(venv, tmp_path):

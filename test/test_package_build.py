@@ -62,6 +62,8 @@ def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     assert (share / "launch" / "hdc.launch.py").exists()
     # the kernels were compiled during the build: the installed package loads, not compiles
     site = next(prefix.glob("lib/python3*/site-packages"))
+    assert (site / "fuzzy_hdc_ros" / "node").is_dir()  # the product, without the repo's tools
+    assert not (site / "tools").exists() and not (site / "fuzzy_hdc_ros" / "bench").exists()
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env.update(PYTHONPATH=str(site), NUMBA_DEBUG_CACHE="1")
     code = "import fuzzy_hdc_ros.solver.kernel as k; print(k.__file__)"
@@ -72,3 +74,18 @@ def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     cache_log = lines[:-1]
     assert any("data loaded" in ln and "kernel.integrate" in ln for ln in cache_log), cache_log
     assert not [ln for ln in cache_log if "data saved" in ln], cache_log
+
+
+def test_setup_installs_the_product_only(monkeypatch):
+    """setup.py's packages are exactly fuzzy_hdc_ros and its subpackages on disk: nothing of
+    the repository's tools/ (benchmarks, investigation harnesses) or test/."""
+    import setuptools
+
+    monkeypatch.chdir(REPO)  # setup.py's globs are relative to the repository
+    dist = setuptools.distutils.core.run_setup(str(REPO / "setup.py"), stop_after="config")
+    on_disk = sorted(
+        ".".join(p.parent.relative_to(REPO).parts)
+        for p in (REPO / "fuzzy_hdc_ros").rglob("__init__.py")
+    )
+    assert sorted(dist.packages) == on_disk
+    assert (REPO / "tools" / "bench" / "__init__.py").exists()  # a package, yet not installed

@@ -20,7 +20,6 @@ the cylinder with ``config/hdc_uncertain.yaml`` driven by ``sine:0.5,1`` for 2 s
 from __future__ import annotations
 
 import argparse
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -104,13 +103,11 @@ def gap_table(samples: int, quick: bool = False, rules=RULES, only=()) -> list[d
     for sc in _selected(quick, only):
         ext = sc.run(solution="extension", samples=samples)
         for rule in rules:
-            t = time.perf_counter()
             sol = sc.run(choice=rule)
-            wall = time.perf_counter() - t
             status = "diverged" if sol.failure is not None else "ok"
             for state, vals in gap(sol, ext).items():
                 rows.append({"scenario": sc.name, "rule": rule, "state": state, **vals,
-                             "status": status, "wall_s": round(wall, 2)})  # fmt: skip
+                             "status": status})  # fmt: skip
     return rows
 
 
@@ -143,18 +140,15 @@ def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[
     for sc in _selected(quick, only):
         ends = {}
         for n in ns:
-            t = time.perf_counter()
             st = sc.stepper(solution="extension", samples=n)
             sol = simulate(st, sc.t_end, [parse(s) for s in sc.inputs], sc.every)
-            wall = time.perf_counter() - t
-            ends[n] = (sol.x[:, :, 0, 1] - sol.x[:, :, 0, 0]).mean(axis=0), st.design.size, wall
+            ends[n] = (sol.x[:, :, 0, 1] - sol.x[:, :, 0, 0]).mean(axis=0), st.design.size
         ref = ends[ns[-1]][0]
         for n in ns:
-            w, size, wall = ends[n]
+            w, size = ends[n]
             rel = {name: float(w[i] / ref[i]) if ref[i] > 0 else float("nan")
                    for i, name in enumerate(sol.state_names)}  # fmt: skip
-            rows.append({"scenario": sc.name, "N": n, "samples": size, **rel,
-                         "wall_s": round(wall, 1)})  # fmt: skip
+            rows.append({"scenario": sc.name, "N": n, "samples": size, **rel})
     return rows
 
 

@@ -28,7 +28,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-argcomplete</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- the sweep bench's CPU times of the Dask processes (dask.distributed needs it too) -->
+  <!-- dask.distributed needs it (and tools/bench/sweep.py reads the Dask processes' CPU times) -->
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-setuptools</exec_depend>
   <!-- launch/*.launch.py -->

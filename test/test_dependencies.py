@@ -41,7 +41,7 @@ RUNTIME = {
     "distributed": None,  # fuzzy-hdc sweep
     "dask": None,
     "pyarrow": None,
-    "psutil": "python3-psutil",  # bench sweep (and dask.distributed)
+    "psutil": "python3-psutil",  # dask.distributed (and tools/bench/sweep.py)
     "launch": "launch",  # launch/*.launch.py, run by ros2 launch
     "launch_ros": "launch_ros",
 }
@@ -52,6 +52,7 @@ TEST_ONLY = {
     "rosbags": "python3-rosbags-pip",
     "mcap_ros2": "mcap-ros2-support",
     "packaging": "python3-packaging",
+    "setuptools": "python3-setuptools",  # setup.py's packages (test_package_build.py)
     "cloudpickle": None,  # no rosdep key; installed with dask (pip)
 }
 #: the tests' own helper modules (test/*.py)
@@ -104,8 +105,11 @@ def test_package_imports_are_exec_depends():
 
 
 def test_test_imports_are_test_or_exec_depends():
+    """The tests' imports, and those of the repository's tools (tools/bench: run from the
+    repository like the tests, not installed)."""
     deps = package_xml()
-    found = imports(list((REPO / "test").glob("*.py"))) - LOCAL_TEST_MODULES
+    files = list((REPO / "test").glob("*.py")) + list((REPO / "tools").rglob("*.py"))
+    found = imports(files) - LOCAL_TEST_MODULES - {"tools"}
     known = RUNTIME | TEST_ONLY
     unknown = found - set(known)
     assert not unknown, f"add {sorted(unknown)} to package.xml and TEST_ONLY here"

@@ -47,7 +47,6 @@ import argparse
 import itertools
 import os
 import random
-import signal
 import struct
 import subprocess
 import sys
@@ -55,7 +54,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns
+from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns, stop
 from tools.bench.registry import Row, Workload, at_most
 
 RATE = 1000.0
@@ -369,13 +368,7 @@ def run_once(
             if times_path.exists() and len(pub):
                 out.update(flood_timing(np.load(times_path), pub, origin))
         scratch.cleanup()
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.communicate(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.communicate()
-        out["exit_code"] = proc.returncode
+        out["exit_code"] = stop([proc])
         out["load"] = max(load0, os.getloadavg()[0])
         ex.shutdown()
         node.destroy_node()

@@ -38,7 +38,6 @@ import argparse
 import math
 import os
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -47,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from tools.bench.flood import PRIORITIES
-from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns
+from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns, stop
 from tools.bench.registry import Row, Target, Workload
 
 RATE = 1000.0
@@ -168,17 +167,7 @@ def run_setting(
             cores=(cpu1 - cpu0) / (w1 - w0),
         )
     finally:
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        codes = []
-        for p in procs:
-            try:
-                p.communicate(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.communicate()
-            codes.append(p.returncode)
-        out["exit_code"] = max(codes)
+        out["exit_code"] = stop(procs)
         out["load"] = max(load0, os.getloadavg()[0])
         ex.shutdown()
         node.destroy_node()

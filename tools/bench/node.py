@@ -67,6 +67,22 @@ def writer_process(pid: int) -> int | None:
     return None
 
 
+def stop(procs: list[subprocess.Popen], timeout: float = 30.0) -> int:
+    """SIGINT to every process, then wait for each (at most ``timeout`` s, then SIGKILL);
+    the largest exit code."""
+    for p in procs:
+        p.send_signal(signal.SIGINT)
+    codes = []
+    for p in procs:
+        try:
+            p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.communicate()
+        codes.append(p.returncode)
+    return max(codes)
+
+
 def stamp_ns(data: bytes) -> int:
     """``header.stamp`` of a serialized message that starts with a Header (JointState):
     int32 sec, uint32 nanosec after the CDR encapsulation header."""
@@ -216,13 +232,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
             lat_p99_ms=float(np.percentile(lat, 99)) * 1e3 if lat.size else float("nan"),
         )
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.communicate(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            _o, _err = proc.communicate()
-        out["exit_code"] = proc.returncode
+        out["exit_code"] = stop([proc])
         out["load"] = max(load0, os.getloadavg()[0])
         ex.shutdown()
         node.destroy_node()

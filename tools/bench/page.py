@@ -34,9 +34,9 @@ HEADER = """# Benchmarks
 
 Every current figure of the project, one table per workload. Each row has its value and
 unit, the target an issue sets for it (in the row's unit) with whether this run meets it,
-and the command that reproduces it. `make bench` runs every workload and rewrites this page; `make bench
-WORKLOAD=NAME` re-runs one workload and replaces its table (it refuses when the machine
-below is not the one it runs on). Other docs link to a row by its id:
+and the command that reproduces it. `make bench` runs every workload and rewrites this
+page; `make bench WORKLOAD=NAME` re-runs one workload and replaces its table (it refuses
+when the machine below is not the one it runs on). Other docs link to a row by its id:
 `BENCHMARKS.md#<id>`. Figures depend on the machine and on what else runs on it: each table
 says when it ran, for how long, at which commit, and the 1-minute load average before,
 during and after its run.

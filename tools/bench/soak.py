@@ -24,7 +24,6 @@ import argparse
 import math
 import os
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -34,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from tools.bench.flood import PRIORITIES, _diag, _rss_kib
-from tools.bench.node import _cpu_s, bench_env, writer_process
+from tools.bench.node import _cpu_s, bench_env, stop, writer_process
 
 RATE = 1000.0
 K = 11
@@ -109,12 +108,7 @@ def run(
                 ex.spin_once(timeout_sec=0.005)
             cpu1, wcpu1 = _cpu_s(proc.pid), _cpu_s(writer) if writer else math.nan
         finally:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.communicate(timeout=60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.communicate()
+            stop([proc], timeout=60)
             ex.shutdown()
             node.destroy_node()
             ctx.try_shutdown()

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import random
-import signal
 import statistics
 import subprocess
 import sys
@@ -14,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tools.bench.node import _cpu_s, stop
 from tools.bench.registry import Row, Workload, at_most
 
 #: bound of one start (s): a cold start on a loaded 2-core machine took up to 80 s
@@ -56,12 +56,6 @@ def _cli(args: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t0
 
 
-def _cpu_s(pid: int) -> float:
-    """User plus system CPU seconds of a process so far (Linux /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def node_first_state(env: dict[str, str]) -> tuple[float, float]:
     """Seconds from starting ``hdc_node`` (model hdc, defaults) to its first ``position``,
     wall clock and the node process's CPU time (less sensitive to a loaded machine)."""
@@ -87,8 +81,7 @@ def node_first_state(env: dict[str, str]) -> tuple[float, float]:
             raise RuntimeError(f"hdc_node sent no state in {LIMIT:g} s")
         return elapsed, _cpu_s(proc.pid)
     finally:
-        proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=60)
+        stop([proc], timeout=60)
         executor.shutdown()
         node.destroy_node()
         ctx.try_shutdown()

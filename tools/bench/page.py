@@ -89,7 +89,7 @@ def machine() -> str:
 
 def commit() -> str:
     """The commit the figures were measured at (``+ uncommitted changes`` when the tree
-    differs from it outside the docs: changes of text do not change a figure)."""
+    differs from it outside the docs and the tests, whose changes do not change a figure)."""
     try:
         head = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"],
@@ -99,7 +99,7 @@ def commit() -> str:
             check=True,
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--", ".", ":!docs", ":!*.md"],
+            ["git", "status", "--porcelain", "--", ".", ":!docs", ":!test", ":!*.md"],
             cwd=ROOT,
             capture_output=True,
             text=True,

@@ -9,6 +9,12 @@
 /**:
   ros__parameters:
     model: hdc
+    # The bands are the attainable set: the envelope of the crisp trajectories these ranges
+    # allow, per alpha-cut (docs/UNCERTAINTY.md), with its error estimate in /diagnostics.
+    # solution: gh gives the paper's fuzzy Euler method instead.
+    solution: extension
+    extension_edge_points: 1    # points on every edge of each cut box (besides its vertices)
+    extension_dt: 1.0e-4        # s, the samples' step (1 % of every state's range)
     # Viscous friction: film shear, proportional to the oil's viscosity. For an ISO VG 32
     # mineral oil (ISO 3448: 32 cSt at 40 C; viscosity index 100, so about 5.4 cSt at 100 C)
     # the Walther equation of ASTM D341 gives 50.6 / 39.9 / 32.0 / 26.0 / 21.5 cSt at

@@ -102,7 +102,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--samples",
         type=int,
         metavar="N",
-        help="extension: Sobol samples per level besides the cut box vertices (64)",
+        help="extension: Sobol samples per level besides the box vertices and edge points (0)",
+    )
+    p.add_argument(
+        "--edge-points",
+        type=int,
+        metavar="E",
+        help="extension: points on every edge of each level's cut box along an uncertain "
+        "parameter, the other coordinates at a vertex: 0, 1, 3, 7 or 15 (1)",
+    )
+    p.add_argument(
+        "--refine",
+        type=int,
+        metavar="R",
+        default=2,
+        help="extension: rounds of local refinement around the samples that hold a bound, "
+        "each re-run from the start (2; 0: none)",
+    )
+    p.add_argument(
+        "--extension-dt",
+        type=float,
+        metavar="S",
+        help="extension: the samples' step in s (the model's: 1e-4 for the cylinder)",
     )
     p.add_argument("--seed", type=int, help="extension: seed of the Sobol set (0)")
     p.add_argument(
@@ -160,10 +181,12 @@ def _check_numbers(args: argparse.Namespace) -> None:
     """Every number option finite, K within [2, MAX_ALPHA_LEVELS]: one-line errors."""
     from fuzzy_hdc_ros.device.spec import MAX_ALPHA_LEVELS
 
-    for name in ("dt", "t_end", "sample_period", "eps", "delta", "v_small"):
+    for name in ("dt", "t_end", "sample_period", "eps", "delta", "v_small", "extension_dt"):
         v = getattr(args, name, None)
         if v is not None and not math.isfinite(v):
             raise InvalidInputError(f"--{name.replace('_', '-')} must be finite, got {v}")
+    if args.refine < 0:
+        raise InvalidInputError(f"--refine must be >= 0, got {args.refine}")
     if args.levels is not None and args.levels > MAX_ALPHA_LEVELS:
         raise InvalidInputError(
             f"alpha levels K must be <= {MAX_ALPHA_LEVELS} (as the node), got {args.levels}"
@@ -236,9 +259,12 @@ def build(args: argparse.Namespace):
         _first(args.v_small, other.get("small_velocity")),
         args.fallback,
         solution=_first(args.solution, other.get("solution"), "gh"),
-        samples=_first(args.samples, other.get("extension_samples"), 64),
+        samples=_first(args.samples, other.get("extension_samples"), 0),
         seed=_first(args.seed, other.get("extension_seed"), 0),
         threads=args.threads,
+        extension_dt=_first(args.extension_dt, other.get("extension_dt")),
+        edge_points=_first(args.edge_points, other.get("extension_edge_points"), 1),
+        track=args.refine > 0 and not args.controller,
     )
     inputs = [signals.parse(args.input)]
     if len(model.inputs) > 1:
@@ -351,7 +377,6 @@ def warn_if_long(args: argparse.Namespace, steps: int) -> None:
 def run(args: argparse.Namespace) -> int:
     from fuzzy_hdc_ros.offline.output import plot_solution, write_csv
     from fuzzy_hdc_ros.solver.extension import ExtensionStepper
-    from fuzzy_hdc_ros.solver.integrate import simulate
 
     _check_numbers(args)
     if not (math.isfinite(args.sample_period) and args.sample_period > 0):
@@ -373,7 +398,7 @@ def run(args: argparse.Namespace) -> int:
         loop, inputs = run_closed_loop(args, stepper, inputs)
         sol = loop.solution
     else:
-        sol = simulate(stepper, args.t_end, inputs, size.every, progress=not args.quiet)
+        sol = run_solution(args, stepper, inputs, size.every)
     if args.output and args.output.endswith(".mcap"):
         from fuzzy_hdc_ros.offline.output import write_bag
 
@@ -391,20 +416,55 @@ def run(args: argparse.Namespace) -> int:
         if args.overlay_extension and not isinstance(stepper, ExtensionStepper):
             args.solution = "extension"
             ext, _ = build(args)
-            over = simulate(ext, args.t_end, inputs, size.every, progress=not args.quiet)
+            over = run_solution(args, ext, inputs, size.every)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
         plot_solution(sol, args.plot, f"{title}, dt={stepper.dt:g} s", inputs, over, labels)
     if not args.quiet:
-        for name in sol.state_names:
+        ext = isinstance(stepper, ExtensionStepper)
+        share = stepper.error_share() if ext else None
+        for i, name in enumerate(sol.state_names):
             w = sol.width(name)[-1]
             c = sol.core_mid(name)[-1]
-            print(f"{name}: core midpoint {c:.6g}, support width {w:.6g} at t={sol.t[-1]:g} s")
+            line = f"{name}: core midpoint {c:.6g}, support width {w:.6g} at t={sol.t[-1]:g} s"
+            if ext:
+                line += (
+                    f"; error estimate {stepper.error_max[i]:.3g} "
+                    f"({100 * share[i]:.2g} % of the largest support width)"
+                )
+            print(line)
+        if ext:
+            print(f"attainable set: {describe_design(stepper)}")
     if sol.failure is not None:
         raise sol.failure
     for target in (args.output, args.plot):
         if target:
             print(f"wrote {target}", file=sys.stderr)
     return 0
+
+
+def run_solution(args: argparse.Namespace, stepper, inputs, every: int):
+    """simulate(), then for the attainable set ``--refine`` rounds of local refinement (the
+    error estimate is then the growth of the last round)."""
+    from fuzzy_hdc_ros.solver.extension import ExtensionStepper
+    from fuzzy_hdc_ros.solver.integrate import simulate
+
+    sol = simulate(stepper, args.t_end, inputs, every, progress=not args.quiet)
+    if isinstance(stepper, ExtensionStepper) and stepper.track and sol.failure is None:
+        stepper.refine(inputs, every, sol.x, rounds=args.refine)
+    return sol
+
+
+def describe_design(stepper) -> str:
+    """What the attainable set was computed from, and what its error estimate means."""
+    from fuzzy_hdc_ros.solver import sampling
+
+    d = stepper.design
+    kinds = ", ".join(f"{d.count(k)} {name}" for k, name in enumerate(sampling.KINDS) if d.count(k))
+    grown = "the last refinement round" if d.count(sampling.REFINED) else "the half design"
+    return (
+        f"{d.size} crisp trajectories ({kinds}), step {stepper.dt:g} s; error estimate: how "
+        f"far the envelope reaches beyond {grown}"
+    )
 
 
 def _resimulate(args: argparse.Namespace) -> int:

@@ -54,8 +54,14 @@ class Config:
     floors: Mapping[str, float]
 
     @property
+    def extension(self) -> bool:
+        """The solution is the attainable set (its samples take ``extension_dt``)."""
+        return str(self.values.get("solution", "gh")) == "extension"
+
+    @property
     def dt(self) -> float:
-        return float(self.values["dt"])
+        """The step of the running solution: ``extension_dt`` or the gH ``dt``."""
+        return float(self.values["extension_dt" if self.extension else "dt"])
 
     @property
     def period(self) -> float:
@@ -65,19 +71,24 @@ class Config:
     def make_stepper(self, x: np.ndarray | None = None) -> Stepper | ExtensionStepper:
         """A stepper at t = 0 from the initial state (or from ``x``; gH only): a
         :class:`Stepper`, or an :class:`ExtensionStepper` with ``solution: extension``."""
+        v = self.values
+        threads = int(v.get("extension_threads", 0))
         st = factory.make_stepper(
             self.model,
             self.k,
             self.rule.name,
-            self.dt,
-            str(self.values["method"]),
+            float(v["dt"]),
+            str(v["method"]),
             params=self.param_values,
             initial=self.initial,
             floors=self.floors,
-            v_small=float(self.values["small_velocity"]),
-            solution=str(self.values.get("solution", "gh")),
-            samples=int(self.values.get("extension_samples", 64)),
-            seed=int(self.values.get("extension_seed", 0)),
+            v_small=float(v["small_velocity"]),
+            solution=str(v.get("solution", "gh")),
+            samples=int(v.get("extension_samples", 0)),
+            seed=int(v.get("extension_seed", 0)),
+            threads=threads if threads > 0 else None,
+            extension_dt=float(v["extension_dt"]) if self.extension else None,
+            edge_points=int(v.get("extension_edge_points", 1)),
         )
         if x is not None:
             np.copyto(st.x, x)
@@ -102,21 +113,22 @@ class Config:
         return st
 
 
-def substeps(rate_hz: float, dt: float) -> int:
-    """Integer substeps per tick, or InvalidInputError when 1/(rate_hz*dt) is not one."""
+def substeps(rate_hz: float, dt: float, name: str = "dt") -> int:
+    """Integer substeps per tick, or InvalidInputError when 1/(rate_hz*dt) is not one
+    (``name``: the step parameter, ``dt`` or ``extension_dt``)."""
     if not (math.isfinite(rate_hz) and rate_hz > 0 and math.isfinite(dt) and dt > 0):
-        raise InvalidInputError(f"rate_hz and dt must be finite and > 0, got {rate_hz}, {dt}")
+        raise InvalidInputError(f"rate_hz and {name} must be finite and > 0, got {rate_hz}, {dt}")
     n = 1.0 / (rate_hz * dt)
     m = round(n)
     if m < 1 or abs(n - m) > SUBSTEP_TOL * n:
         raise InvalidInputError(
-            f"1/(rate_hz*dt) = {n:.6g} substeps per tick: must be an integer >= 1 "
-            f"(rate_hz={rate_hz}, dt={dt})"
+            f"1/(rate_hz*{name}) = {n:.6g} substeps per tick: must be an integer >= 1 "
+            f"(rate_hz={rate_hz}, {name}={dt})"
         )
     if m > MAX_SUBSTEPS:
         raise InvalidInputError(
-            f"1/(rate_hz*dt) = {n:.6g} substeps per tick: more than {MAX_SUBSTEPS} "
-            f"(rate_hz={rate_hz}, dt={dt}); raise dt or rate_hz"
+            f"1/(rate_hz*{name}) = {n:.6g} substeps per tick: more than {MAX_SUBSTEPS} "
+            f"(rate_hz={rate_hz}, {name}={dt}); raise {name} or rate_hz"
         )
     return int(m)
 
@@ -136,7 +148,8 @@ def build(model: ModelSpec, specs: list[ParamSpec], values: Mapping[str, Any]) -
     k = check_levels(int(vals["alpha_levels"]))
     rule = choices.get(str(vals["choice"]))
     method_code(vals["method"])
-    n_sub = substeps(vals["rate_hz"], vals["dt"])
+    name = "extension_dt" if vals.get("solution", "gh") == "extension" else "dt"
+    n_sub = substeps(vals["rate_hz"], vals[name], name)
     param_values = {s.name: vals[s.name] for s in specs if s.group == "model"}
     params = model.make_params(param_values)
     floors = {n: vals[f"uncertainty_floor_{n}"] for n in model.state_names}

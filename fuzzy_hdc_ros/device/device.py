@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from fuzzy_hdc_ros.device import capacity, control_loop
 from fuzzy_hdc_ros.device import config as configs
-from fuzzy_hdc_ros.device import control_loop
 from fuzzy_hdc_ros.device.commands import CommandInput
 from fuzzy_hdc_ros.device.health import Health, Window, assess
 from fuzzy_hdc_ros.device.limits import trial
@@ -120,8 +120,10 @@ class Device:
         self._announce("start", levels=True)
 
     def _new_run(self) -> None:
-        """A stepper at the initial state, tick counter 0, commands forgotten, no fault."""
+        """A stepper at the initial state, tick counter 0, commands forgotten, no fault; for
+        the attainable set, the capacity of this machine for it (:mod:`.capacity`)."""
         cfg = self.cfg
+        self.capacity = capacity.measure(cfg)
         self.stepper = cfg.make_stepper()
         self._last_good = self.stepper.x.copy()
         self._inputs = np.zeros(self._n_in)
@@ -184,6 +186,26 @@ class Device:
             self.pacer.start_ns = None  # the next tick re-bases the schedule
             return f"resumed at model time {self.stepper.t:.6g} s"
         return "paused" if self.paused else "running"
+
+    def _extension_values(self) -> dict[str, Any]:
+        """The attainable set's diagnostics: its design, the capacity measured at start,
+        and per state the error estimate (the envelope's growth from the half design to the
+        whole one: now, the largest so far, and that relative to the largest support)."""
+        st, cap = self.stepper, self.capacity
+        assert cap is not None
+        out: dict[str, Any] = {
+            "extension_samples": st.design.size,
+            "extension_threads": cap.threads,
+            "extension_sample_steps_needed": cap.needed,
+            "extension_sample_steps_measured": cap.measured,
+            "extension_real_time": cap.real_time,
+        }
+        share = st.error_share()
+        for i, s in enumerate(self.model.state_names):
+            out[f"extension_error_{s}"] = float(st.error[i])
+            out[f"extension_error_max_{s}"] = float(st.error_max[i])
+            out[f"extension_error_share_{s}"] = float(share[i])
+        return out
 
     # ------------------------------------------------------------------ inputs
     def command(self, topic: str, value: float, now_ns: int) -> bool:
@@ -361,13 +383,18 @@ class Device:
             "alpha_levels": self.cfg.k,
             "pending_reset": ",".join(sorted(self.settings.pending())),
         }
+        extension = self.capacity is not None
+        values["solution"] = "extension" if extension else "gh"
         for i, s in enumerate(self.model.state_names):
-            c = st.counts[i]
-            values[f"branch_i_{s}"] = int(c[0])
-            values[f"branch_ii_{s}"] = int(c[1])
-            values[f"branch_ii_missing_{s}"] = int(c[2])
+            if not extension:
+                c = st.counts[i]
+                values[f"branch_i_{s}"] = int(c[0])
+                values[f"branch_ii_{s}"] = int(c[1])
+                values[f"branch_ii_missing_{s}"] = int(c[2])
             values[f"width_support_{s}"] = float(x[i, 0, 1] - x[i, 0, 0])
             values[f"width_core_{s}"] = float(x[i, -1, 1] - x[i, -1, 0])
+        if extension:
+            values.update(self._extension_values())
         if self.loop is not None:
             values.update(self.loop.health_values())
         if recorder is not None:
@@ -386,5 +413,6 @@ class Device:
             self.cfg.period,
             new_rejects,
             timed_out,
+            None if self.capacity is None or self.capacity.real_time else self.capacity.summary(),
         )
         return Health(level, message, values)

@@ -44,11 +44,15 @@ def assess(
     period: float,
     new_rejects: int,
     timed_out: bool,
+    slow: str | None = None,
 ) -> tuple[int, str]:
-    """(level, message) of a report from this window's numbers."""
+    """(level, message) of a report from this window's numbers; ``slow``: why the
+    configuration cannot keep real time on this machine (a warning while it runs)."""
     if fault:
         return ERROR, fault
     warnings = []
+    if slow:
+        warnings.append(slow)
     if record_error:
         warnings.append(record_error)
     if late_frac > LATE_FRACTION:

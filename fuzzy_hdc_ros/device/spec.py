@@ -185,9 +185,9 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
         ),
         ParamSpec(
             "extension_samples",
-            64,
+            0,
             "int",
-            "extension: Sobol samples per level besides the cut box vertices",
+            "extension: Sobol samples per level besides the box vertices and edge points",
             RESET,
             0,
             4096,
@@ -200,6 +200,38 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             RESET,
             0,
             2**31 - 1,
+        ),
+        ParamSpec(
+            "extension_edge_points",
+            1,
+            "int",
+            "extension: points on every edge of each level's cut box along an uncertain "
+            "parameter, the other coordinates (signum picks included) at a vertex: 0, 1, 3, "
+            "7 or 15",
+            RESET,
+            0,
+            15,
+        ),
+        ParamSpec(
+            "extension_dt",
+            model.crisp.default_dt if model.crisp is not None else 1e-3,
+            "float",
+            "extension: the samples' integration step (dt is the gH solution's); "
+            "1/(rate_hz*extension_dt) must be an integer",
+            RESET,
+            1e-7,
+            1.0,
+            "s",
+        ),
+        ParamSpec(
+            "extension_threads",
+            0,
+            "int",
+            "extension: threads that advance the samples (0: one per core the process may "
+            "use; calls too small to pay for a hand-off run on one)",
+            RESET,
+            0,
+            64,
         ),
         ParamSpec(
             "rate_hz",

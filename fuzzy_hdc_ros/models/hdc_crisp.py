@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from fuzzy_hdc_ros.fuzzy.signum import sgn_pick
+from fuzzy_hdc_ros.fuzzy.vecmath import exp_neg
 from fuzzy_hdc_ros.models.crisp import CrispModel, rows_from
 
 Y, V, PA, PB = 0, 1, 2, 3
@@ -80,12 +81,10 @@ def _orifice(x, dp, inv_sqrt_dp):
 @njit(cache=True, inline="always", error_model="numpy")
 def accel(x, p, c, u, a, b, f, jac, work):
     """v' = (A_A pA - A_B pB - F_f(v) - F_d - spread) / m and d v'/d v (module docstring)."""
-    for s in range(a, b):  # exp in a loop of its own (a C library call): the loop below
-        work[0, s - a] = math.exp(-abs(x[V, s]) * p[INV_ALPHA, s])  # then compiles to vector code
     eps, inv_eps, delta, fd = c[C_EPS], c[C_INV_EPS], c[C_DELTA], u[1]
     for s in range(a, b):
         v = x[V, s]
-        e = work[0, s - a]
+        e = exp_neg(-abs(v) * p[INV_ALPHA, s])
         sg, dsg = sgn_pick(v, eps, inv_eps, delta, p[LEVEL, s], p[PICK_V, s])
         g = p[FC, s] + p[FS, s] * e
         ff = p[MU, s] * v + sg * g

@@ -159,10 +159,14 @@ def _log_start(node: Any) -> None:
         if str(cfg.values.get("solution", "gh")) == "gh"
         else f"the attainable set ({node.device.stepper.design.size} samples)"
     )
+    step = "extension_dt" if cfg.extension else "dt"
     log.info(
         f"{cfg.model.name}: K={cfg.k}, {1 / cfg.period:g} Hz ticks of "
-        f"{cfg.substeps} x dt={cfg.dt:g} s, {what}"
+        f"{cfg.substeps} x {step}={cfg.dt:g} s, {what}"
     )
+    cap = node.device.capacity
+    if cap is not None:
+        (log.info if cap.real_time else log.warn)(cap.advice())
 
 
 def _started() -> None:

@@ -117,6 +117,7 @@ class Ensemble:
             )
         ]
         self._pool = ThreadPoolExecutor(len(self._ranges)) if len(self._ranges) > 1 else None
+        self._envs: dict[tuple[int, bool], list[kernels.Envelope]] = {}
 
     @property
     def x(self) -> np.ndarray:
@@ -150,11 +151,13 @@ class Ensemble:
         return out
 
     def run(self, inputs: np.ndarray, every: int, track: bool = False) -> Result:
-        """Advance every sample by len(inputs) steps; envelopes every ``every`` steps."""
+        """Advance every sample by len(inputs) steps; envelopes every ``every`` steps. The
+        result's arrays are buffers of this ensemble, valid until the next call."""
         n_out = inputs.shape[0] // every if every > 0 else 0
-        n, k = self.problem.x.shape[0], self.k
         inputs = np.ascontiguousarray(inputs, dtype=float)
-        envs = [self._empty(n_out, n, k, track) for _ in self._ranges]
+        envs = self._buffers(n_out, track)
+        for e in envs:
+            kernels.reset(e)
         threaded = self._pool is not None and self.design.size * len(inputs) >= MIN_THREADED
         if threaded:
             futures = [
@@ -165,32 +168,26 @@ class Ensemble:
         else:
             bads = [self._run(self.problem, inputs, self.dt, a, b, every, e)
                     for (a, b), e in zip(self._ranges, envs, strict=True)]  # fmt: skip
-        bad = next((b for b in bads if b >= 0), -1)
-        return self._merge(envs, track, bad)
-
-    @staticmethod
-    def _empty(n_out: int, n: int, k: int, track: bool) -> kernels.Envelope:
-        lo_hi = np.empty((n_out, n, k, 2))
-        lo_hi[..., 0], lo_hi[..., 1] = np.inf, -np.inf
-        hold = np.full((n_out if track else 0, n, k, 2), -1, dtype=np.int64)
-        return kernels.Envelope(lo_hi, lo_hi.copy(), hold)
-
-    def _merge(self, envs: list[kernels.Envelope], track: bool, bad: int) -> Result:
-        full = envs[0].lo_hi
-        half = envs[0].half
-        hold = envs[0].hold if track else None
         for e in envs[1:]:
-            if track:
-                lower, upper = e.lo_hi[..., 0] < full[..., 0], e.lo_hi[..., 1] > full[..., 1]
-                hold[..., 0] = np.where(lower, e.hold[..., 0], hold[..., 0])
-                hold[..., 1] = np.where(upper, e.hold[..., 1], hold[..., 1])
-            full = np.stack([np.minimum(full[..., 0], e.lo_hi[..., 0]),
-                             np.maximum(full[..., 1], e.lo_hi[..., 1])], axis=-1)  # fmt: skip
-            half = np.stack([np.minimum(half[..., 0], e.half[..., 0]),
-                             np.maximum(half[..., 1], e.half[..., 1])], axis=-1)  # fmt: skip
-        if track:
-            hold = _nest_holders(full, hold)
-        return Result(sampling.nest(full), sampling.nest(half), hold, bad)
+            kernels.merge(envs[0], e)
+        kernels.nest(envs[0])
+        bad = next((b for b in bads if b >= 0), -1)
+        env = envs[0]
+        return Result(env.lo_hi, env.half, env.hold if track else None, bad)
+
+    def _buffers(self, n_out: int, track: bool) -> list[kernels.Envelope]:
+        """One envelope per range of samples, allocated once per shape."""
+        key = (n_out, track)
+        if key not in self._envs:
+            n, k = self.problem.x.shape[0], self.k
+            self._envs[key] = [
+                kernels.Envelope(np.empty((n_out, n, k, 2)), np.empty((n_out, n, k, 2)),
+                                 np.empty((n_out if track else 0, n, k, 2), dtype=np.int64))
+                for _ in self._ranges
+            ]  # fmt: skip
+            if len(self._envs) > 8:  # a bounded cache: the shapes a caller uses
+                self._envs.pop(next(iter(self._envs)))
+        return self._envs[key]
 
     def envelope(self) -> tuple[np.ndarray, np.ndarray]:
         """The nested envelopes (n, K, 2) of the current states: all samples, half design."""
@@ -209,15 +206,3 @@ class Ensemble:
         pool = getattr(self, "_pool", None)
         if pool is not None:
             pool.shutdown(wait=False)
-
-
-def _nest_holders(own: np.ndarray, hold: np.ndarray) -> np.ndarray:
-    """The holder of each nested bound: level k's bound is that of the level >= k whose own
-    bound is extreme (``own``: the envelopes per own level, before nesting)."""
-    k = own.shape[-2]
-    out = hold.copy()
-    for side, pick in ((0, np.argmin), (1, np.argmax)):
-        for j in range(k):
-            best = pick(own[..., j:, side], axis=-1) + j
-            out[..., j, side] = np.take_along_axis(hold[..., side], best[..., None], -1)[..., 0]
-    return out

@@ -4,14 +4,17 @@ implicit sub-steps, and the per-level envelope of the samples at output times.
 One step of length h for every sample (:mod:`fuzzy_hdc_ros.models.crisp`: kick group K,
 drift group D)::
 
-    kick  h/2:  x_K += (h/2) f_K / (1 - (h/4) min(J_KK, 0)),  then the kick bound
-    drift h:    x_D += h f_D / (1 - (h/2) min(J_DD, 0)),       then the constraints
-    kick  h/2:  as the first
+    drift h/2:  x_D += (h/2) f_D / (1 - (h/4) min(J_DD, 0)),  then the constraints
+    kick  h:    x_K += h f_K / (1 - (h/2) min(J_KK, 0)),       then the bound
+    drift h/2:  as the first
 
 Each sub-step is the linearized trapezoidal rule on its group (second order, A-stable in
 the diagonal terms: the friction band, the orifices near zero pressure drop, the stop
 relaxation), the positive diagonal terms (negative damping) stay explicit, and the Strang
 composition is second order and keeps the hydraulic oscillation undamped for ``w h < 2``.
+The kick comes once per step: the friction's exponential, the costliest rate, is evaluated
+once. The bound keeps the velocity from carrying the position through an end stop in the
+next half drift.
 The loops run over blocks of samples, all steps of a call for one block at a time (its data
 stays in the cache), the sample index innermost and unsigned (numba compiles a signed index
 with a negative-index wrap-around, which keeps LLVM from vectorizing the loop). Each shipped
@@ -61,17 +64,18 @@ class Envelope(NamedTuple):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work):
+    """The kick group over dt, then the bound for the next drift (of dt / 2)."""
     x = pr.x
     accel(x, pr.p, pr.c, u, a, b, f, jac, work)
-    hh = 0.5 * dt
     for i in kick:
         for s in range(a, b):
-            x[i, s] += hh * f[i, s - a] / (1.0 - 0.5 * hh * min(jac[i, s - a], 0.0))
-    bound(x, pr.c, dt, a, b)
+            x[i, s] += dt * f[i, s - a] / (1.0 - 0.5 * dt * min(jac[i, s - a], 0.0))
+    bound(x, pr.c, 0.5 * dt, a, b)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _drift(rates, constrain, drift, pr, u, dt, a, b, f, jac, work):
+    """The drift group over dt (the kick group frozen), then the constraints."""
     x = pr.x
     rates(x, pr.p, pr.c, u, dt, a, b, f, jac, work)
     for i in drift:
@@ -118,11 +122,14 @@ def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo
         # unsigned sample indices: no negative-index wrap-around, so the loops vectorize
         a = np.uint64(first)
         b = np.uint64(min(first + BLOCK, hi))
+        hdt = 0.5 * dt
+        bound(pr.x, pr.c, hdt, a, b)  # the state a call starts from may not hold it
         for step in range(n_steps):
             u = inputs[step]
+            _drift(rates, constrain, drift, pr, u, hdt, a, b, f, jac, work)
             _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work)
-            _drift(rates, constrain, drift, pr, u, dt, a, b, f, jac, work)
-            _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work)
+            _drift(rates, constrain, drift, pr, u, hdt, a, b, f, jac, work)
+            bound(pr.x, pr.c, hdt, a, b)
             if every > 0 and (step + 1) % every == 0:
                 _collect(pr, a, b, (step + 1) // every - 1, env)
     for s in range(lo, hi):
@@ -130,6 +137,70 @@ def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo
             if not math.isfinite(pr.x[i, s]):
                 return s
     return -1
+
+
+@njit(cache=True, nogil=True)
+def reset(env):
+    """Every bound of ``env`` back to (+inf, -inf), every holder to -1."""
+    for a in (env.lo_hi, env.half):
+        flat = a.reshape(-1, 2)
+        for q in range(flat.shape[0]):
+            flat[q, 0] = math.inf
+            flat[q, 1] = -math.inf
+    env.hold.reshape(-1)[:] = -1
+
+
+@njit(cache=True, nogil=True)
+def merge(dst, src):
+    """``dst`` becomes the envelope of ``dst`` and ``src`` (per own level, holders kept)."""
+    a, b = dst.lo_hi.reshape(-1, 2), src.lo_hi.reshape(-1, 2)
+    track = dst.hold.shape[0] > 0
+    ha, hb = dst.hold.reshape(-1, 2), src.hold.reshape(-1, 2)
+    for q in range(a.shape[0]):
+        if b[q, 0] < a[q, 0]:
+            a[q, 0] = b[q, 0]
+            if track:
+                ha[q, 0] = hb[q, 0]
+        if b[q, 1] > a[q, 1]:
+            a[q, 1] = b[q, 1]
+            if track:
+                ha[q, 1] = hb[q, 1]
+    c, d = dst.half.reshape(-1, 2), src.half.reshape(-1, 2)
+    for q in range(c.shape[0]):
+        c[q, 0] = min(c[q, 0], d[q, 0])
+        c[q, 1] = max(c[q, 1], d[q, 1])
+
+
+@njit(cache=True, nogil=True)
+def nest(env):
+    """In place: level k's bounds (and holders) over the samples of levels >= k."""
+    n_out, n, k = env.lo_hi.shape[0], env.lo_hi.shape[1], env.lo_hi.shape[2]
+    track = env.hold.shape[0] > 0
+    for o in range(n_out):
+        for i in range(n):
+            for j in range(k - 2, -1, -1):
+                for a, hold in ((env.lo_hi, True), (env.half, False)):
+                    if a[o, i, j + 1, 0] < a[o, i, j, 0]:
+                        a[o, i, j, 0] = a[o, i, j + 1, 0]
+                        if hold and track:
+                            env.hold[o, i, j, 0] = env.hold[o, i, j + 1, 0]
+                    if a[o, i, j + 1, 1] > a[o, i, j, 1]:
+                        a[o, i, j, 1] = a[o, i, j + 1, 1]
+                        if hold and track:
+                            env.hold[o, i, j, 1] = env.hold[o, i, j + 1, 1]
+
+
+@njit(cache=True, nogil=True)
+def growth(full, half, out, width):
+    """Per output o and state i: ``out[o, i]`` how far ``full`` reaches beyond ``half`` (the
+    largest over levels and both bounds, >= 0), ``width[o, i]`` the support width."""
+    for o in range(full.shape[0]):
+        for i in range(full.shape[1]):
+            g = 0.0
+            for j in range(full.shape[2]):
+                g = max(g, half[o, i, j, 0] - full[o, i, j, 0], full[o, i, j, 1] - half[o, i, j, 1])
+            out[o, i] = g
+            width[o, i] = full[o, i, 0, 1] - full[o, i, 0, 0]
 
 
 def _group(states: tuple[int, ...]) -> np.ndarray:

@@ -26,6 +26,7 @@ from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.fuzzy.number import as_trapezoid
 from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.solver import ensemble_kernels as kernels
 from fuzzy_hdc_ros.solver import sampling
 from fuzzy_hdc_ros.solver.ensemble import Ensemble, Result
 from fuzzy_hdc_ros.solver.signals import Signal
@@ -34,6 +35,12 @@ from fuzzy_hdc_ros.solver.signals import Signal
 MAX_SAMPLES = 1_000_000
 #: steps per compiled call of a long run
 CHUNK = 2000
+
+
+def _by_count(counts: np.ndarray) -> list[int]:
+    """The samples that held a bound, the most frequent first."""
+    held = np.flatnonzero(counts)
+    return held[np.argsort(-counts[held], kind="stable")].tolist()
 
 
 def _merge(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -94,6 +101,7 @@ class ExtensionStepper:
         traps = [self.params.trapezoid(n) for n in names]  # type: ignore[attr-defined]
         traps += [init[n] for n in fuzzy_init]
         self._names, self._fuzzy_init = names, fuzzy_init
+        self.trapezoids = traps  # the uncertain inputs' trapezoids, in design order
         self.uncertain = (*names, *(f"initial {n}" for n in fuzzy_init))
         self.design = sampling.design(
             traps, len(self.model.picks), self.levels, self.samples, self.seed, self.edge_points
@@ -109,8 +117,11 @@ class ExtensionStepper:
         self.error = np.zeros(n)
         self.error_max = np.zeros(n)
         self.width_max = np.zeros(n)
-        self.holders: set[int] = set()
+        #: per sample, at how many outputs it held a bound (counted with ``track``)
+        self.holds = np.zeros(self.design.size, dtype=np.int64)
         self.x, self.x_half = self._ens.envelope()
+        self._backup = np.empty_like(self._ens.x)
+        self._growth = self._width = np.empty((0, n))
 
     def _ensemble(self, des: sampling.Design, x0: np.ndarray | None = None) -> Ensemble:
         d = len(self._names)
@@ -158,23 +169,31 @@ class ExtensionStepper:
     def _step(self, inputs: np.ndarray, every: int) -> tuple[Result | None, DivergenceError | None]:
         if len(inputs) == 0:
             return None, None
-        backup = (self._ens.x.copy(), self._ens.aux.copy())
-        res = self._ens.run(inputs, every if every > 0 else len(inputs), track=self.track)
+        ens = self._ens
+        if self._backup.shape != ens.x.shape:
+            self._backup = np.empty_like(ens.x)
+        np.copyto(self._backup, ens.x)
+        aux = ens.aux.copy()
+        res = ens.run(inputs, every if every > 0 else len(inputs), track=self.track)
         if res.bad >= 0:
-            np.copyto(self._ens.x, backup[0])
-            np.copyto(self._ens.aux, backup[1])
-            bad = self._ens.x[:, res.bad]
+            np.copyto(ens.x, self._backup)
+            np.copyto(ens.aux, aux)
+            bad = ens.x[:, res.bad]
             state = self.model.state_names[int(np.argmax(~np.isfinite(bad)))] if bad.size else ""
             return None, DivergenceError(self.t + len(inputs) * self.dt, state or "a state")
         self.step_index += len(inputs)
-        self.x, self.x_half = res.full[-1], res.half[-1]
-        g = growth(res.full, res.half)
-        self.error = g[-1]
-        np.maximum(self.error_max, g.max(axis=0), out=self.error_max)
-        width = (res.full[..., 0, 1] - res.full[..., 0, 0]).max(axis=0)
-        np.maximum(self.width_max, width, out=self.width_max)
+        n_out = res.full.shape[0]
+        if self._growth.shape[0] != n_out:
+            self._growth = np.empty((n_out, self.model.n_states))
+            self._width = np.empty((n_out, self.model.n_states))
+        kernels.growth(res.full, res.half, self._growth, self._width)
+        self.x, self.x_half = res.full[-1].copy(), res.half[-1].copy()
+        self.error = self._growth[-1].copy()
+        np.maximum(self.error_max, self._growth.max(axis=0), out=self.error_max)
+        np.maximum(self.width_max, self._width.max(axis=0), out=self.width_max)
         if res.hold is not None:
-            self.holders.update(np.unique(res.hold[res.hold >= 0]).tolist())
+            h = res.hold[res.hold >= 0]
+            self.holds += np.bincount(h, minlength=self.design.size)[: self.design.size]
         return res, None
 
     def advance_held(self, n_steps: int, values: Sequence[float]) -> DivergenceError | None:
@@ -225,13 +244,14 @@ class ExtensionStepper:
         sample_every: int,
         out: np.ndarray,
         rounds: int = 2,
-        limit: int = 2048,
+        limit: int = 4096,
     ) -> list[int]:
         """Local refinement of a finished run (from t0, ``out`` (n_out + 1, n, K, 2) the
         envelopes :func:`~.integrate.simulate` stored every ``sample_every`` steps, row 0 at
         t0; needs ``track=True``). Each round takes the samples that hold a bound at some
-        output, tries the points ``step`` away from them along every uncertain dimension of
-        their box (:func:`.sampling.neighbours`; the step halves every round), runs those
+        output (the most frequent first), tries the points ``step`` away from them along every
+        uncertain dimension of their box (:func:`.sampling.neighbours`, at most ``limit`` a
+        round; the step halves every round), runs those
         candidates over the same inputs, merges them into ``out`` and keeps, as samples of
         this stepper and seeds of the next round, those that extend it. The error estimate
         becomes the growth of the last round. Returns the number of kept samples per round."""
@@ -239,7 +259,7 @@ class ExtensionStepper:
             raise InvalidInputError("refine needs a stepper built with track=True")
         n_steps = self.step_index
         step = 0.5 / (self.edge_points + 1)
-        seeds = sorted(self.holders)
+        seeds = _by_count(self.holds)
         kept_per_round: list[int] = []
         for _ in range(int(rounds)):
             lv, unit = sampling.neighbours(self.design, np.array(seeds, np.int64), step, limit)
@@ -255,7 +275,8 @@ class ExtensionStepper:
             before = out.copy()
             hold = self._replay(ens, signals, sample_every, n_steps, out)
             ens.close()
-            kept = np.unique(hold[hold >= 0])
+            counts = np.bincount(hold[hold >= 0], minlength=cand.size)
+            kept = np.flatnonzero(counts)
             kept_per_round.append(len(kept))
             # the estimate: how far this round (the doubling of the refinement) reached
             self.error_max = growth(out, before).max(axis=0)
@@ -271,7 +292,9 @@ class ExtensionStepper:
             self._ens = self._ensemble(self.design, x)
             self._ens.aux[:] = aux
             where = np.argsort(order)  # position of each combined index in the new order
-            seeds = where[old.size + np.arange(len(kept))].tolist()
+            new = where[old.size + np.arange(len(kept))]
+            seeds = new[np.argsort(-counts[kept], kind="stable")].tolist()
+            self.holds = np.zeros(self.design.size, dtype=np.int64)
             step *= 0.5
         self.x, self.x_half = self._ens.envelope()
         return kept_per_round

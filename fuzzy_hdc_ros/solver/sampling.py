@@ -193,11 +193,12 @@ def neighbours(
     """Refinement candidates: for each holder sample, the points ``step`` away along each of
     its level's uncertain dimensions (both ways, clipped to the box): moves along the box's
     edges and faces from a vertex or an edge point. Points the design has already are left
-    out; at most ``limit`` candidates (those of the first holders). Returns (level, unit)."""
+    out; at most ``limit`` candidates, the holders taken in turn from every level (so that
+    a small budget refines all levels alike). Returns (level, unit)."""
     have = {(int(k), u.tobytes()) for k, u in zip(des.level, _key(des.unit), strict=True)}
     lv: list[int] = []
     pts: list[np.ndarray] = []
-    for s in holders:
+    for s in _by_level_in_turn(des, np.asarray(holders, dtype=np.int64)):
         k = int(des.level[s])
         for j in des.uncertain(k):
             for sign in (-1.0, 1.0):
@@ -213,6 +214,12 @@ def neighbours(
                     return np.array(lv, np.int64), np.array(pts)
     dims = des.unit.shape[1]
     return np.array(lv, np.int64), np.array(pts).reshape(-1, dims)
+
+
+def _by_level_in_turn(des: Design, holders: np.ndarray) -> list[int]:
+    """The holders reordered: the first of each level, then the second of each, ..."""
+    groups = [list(holders[des.level[holders] == k]) for k in np.unique(des.level[holders])]
+    return [int(s) for turn in itertools.zip_longest(*groups) for s in turn if s is not None]
 
 
 def _key(unit: np.ndarray) -> np.ndarray:

@@ -101,7 +101,9 @@ def _late(times_ns: list[int], period: float) -> int:
     return int(np.sum(offs - np.median(offs) > period))
 
 
-def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict[str, Any]:
+def _run_once(
+    model: str, record: str | None, seconds: float, env: dict, extra: tuple[str, ...] = ()
+) -> dict[str, Any]:
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -131,6 +133,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     ]
     if record:
         cmd += ["-p", f"record_path:={record}"]
+    cmd += list(extra)
     domain = int(env["ROS_DOMAIN_ID"])
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)

@@ -1,0 +1,103 @@
+"""Whether this machine runs the attainable set in real time: what a configuration needs and
+what a short calibration run gives, and the remedies when it falls short.
+
+The attainable set costs ``samples x substeps`` crisp sample-steps per tick, so
+``samples x substeps x rate_hz`` per second of real time. :func:`measure` runs a throwaway
+stepper of the configuration for about :data:`CALIBRATION_S` and compares. The device keeps
+the result (its diagnostics carry it) and the node logs :meth:`Capacity.advice` once at
+start when the need exceeds :data:`HEADROOM` of what was measured.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
+from fuzzy_hdc_ros.solver import sampling
+
+#: the need may use at most this share of the measured rate (the rest: the node's own work
+#: per tick, publishing, recording, the other processes)
+HEADROOM = 0.7
+#: the calibration run lasts about this long (s of wall time), in whole ticks
+CALIBRATION_S = 0.15
+#: and at most this many ticks
+MAX_CALIBRATION_TICKS = 200
+
+
+@dataclass(frozen=True)
+class Capacity:
+    """``needed``: sample-steps per second of real time; ``measured``: what the calibration
+    run achieved per second of wall time on ``threads`` threads."""
+
+    samples: int
+    substeps: int
+    rate_hz: float
+    threads: int
+    measured: float
+    alternatives: tuple[tuple[str, int], ...] = ()
+
+    @property
+    def needed(self) -> float:
+        return self.samples * self.substeps * self.rate_hz
+
+    @property
+    def real_time(self) -> bool:
+        return self.needed <= HEADROOM * self.measured
+
+    def summary(self) -> str:
+        m = 1e6
+        return (
+            f"the attainable set needs {self.needed / m:.3g} M sample-steps/s "
+            f"({self.samples} samples x {self.substeps} steps x {self.rate_hz:g} Hz); "
+            f"this machine ran {self.measured / m:.3g} M/s on {self.threads} thread(s)"
+        )
+
+    def advice(self) -> str:
+        """One line: the summary and, when it cannot keep real time, the remedies."""
+        if self.real_time:
+            return self.summary() + ": real time"
+        factor = max(0.01, round(HEADROOM * self.measured / self.needed, 2))
+        fits = [f"{name} ({n} samples)" for name, n in self.alternatives
+                if n * self.substeps * self.rate_hz <= HEADROOM * self.measured]  # fmt: skip
+        smaller = f", or fewer samples: {'; '.join(fits)}" if fits else ""
+        return (
+            f"{self.summary()}: it cannot keep real time. Run on the device's own clock "
+            f"(publish_clock:=true real_time_factor:={factor:g}){smaller}, or a lower rate_hz"
+        )
+
+
+def _alternatives(cfg: Any, stepper: Any) -> tuple[tuple[str, int], ...]:
+    """Smaller designs of the same configuration: (parameter setting, samples)."""
+    des = stepper.design
+    m = des.picks.shape[1]
+    out = []
+    edge = int(cfg.values.get("extension_edge_points", 1))
+    if edge > 0 or int(cfg.values.get("extension_samples", 0)) > 0:
+        out.append(("extension_edge_points:=0 extension_samples:=0", des.count(sampling.VERTEX)))
+    for k in (6, 3):
+        if k < cfg.k:
+            size = sampling.design(stepper.trapezoids, m, alpha_levels(k), 0, 0, edge).size
+            out.append((f"alpha_levels:={k}", size))
+    return tuple(out)
+
+
+def measure(cfg: Any) -> Capacity | None:
+    """The capacity for ``cfg`` (a :class:`~.config.Config`); None for the gH solution."""
+    if not cfg.extension:
+        return None
+    st = cfg.make_stepper()
+    try:
+        held = [0.0] * len(cfg.model.inputs)
+        st.advance_held(cfg.substeps, held)  # the first call: threads and caches warm up
+        ticks, t0 = 0, time.perf_counter()
+        while ticks < MAX_CALIBRATION_TICKS and time.perf_counter() - t0 < CALIBRATION_S:
+            st.advance_held(cfg.substeps, held)
+            ticks += 1
+        wall = max(time.perf_counter() - t0, 1e-9)
+        cap = Capacity(st.design.size, cfg.substeps, 1.0 / cfg.period, st.n_threads,
+                       st.design.size * cfg.substeps * ticks / wall)  # fmt: skip
+        return replace(cap, alternatives=_alternatives(cfg, st))
+    finally:
+        st.close()

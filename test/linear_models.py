@@ -60,8 +60,10 @@ def _pack_rows(names):
 
 
 #: y' = -k y as one crisp drift (no kick group)
-DECAY_CRISP = CrispModel(("k",), (), (0,), _nothing, _decay_rates, no_bound, no_constraint,
-                         _pack_rows(("k",)), 0, 1e-3)  # fmt: skip
+DECAY_CRISP = CrispModel(
+    ("k",), (), (0,), _nothing, _decay_rates, no_bound, no_constraint, _pack_rows(("k",)),
+    n_work=0, default_dt=1e-3,
+)  # fmt: skip
 
 DECAY = ModelSpec(
     "decay", (StateInfo("position", "1"),), ("u",), _decay_rhs, no_post, DecayParams, (0,),
@@ -107,8 +109,10 @@ def _oscillator_rates(x, p, c, u, dt, a, b, f, jac, work):
 
 
 #: x' = v (drift), v' = -w2 x (kick)
-OSCILLATOR_CRISP = CrispModel(("w2",), (1,), (0,), _oscillator_accel, _oscillator_rates,
-                              no_bound, no_constraint, _pack_rows(("w2",)), 0, 1e-3)  # fmt: skip
+OSCILLATOR_CRISP = CrispModel(
+    ("w2",), (1,), (0,), _oscillator_accel, _oscillator_rates, no_bound, no_constraint,
+    _pack_rows(("w2",)), n_work=0, plain=(0, 1), default_dt=1e-3,
+)  # fmt: skip
 
 OSCILLATOR = ModelSpec(
     "oscillator", (StateInfo("position", "1"), StateInfo("velocity", "1/s")), ("u",),

@@ -52,6 +52,8 @@ class CrispModel:
     #: samples' alpha levels r (S,) and signum picks (S, m); the shared constants
     pack: Callable[[Any, Mapping[str, np.ndarray], np.ndarray, np.ndarray, float], tuple]
     n_work: int = 1
+    #: states whose diagonal Jacobian is 0 (the position): updated as ``x + h f``
+    plain: tuple[int, ...] = ()
     #: the samples' step (s) unless one is given: the largest at which the solver's step
     #: stays within 1 % of each state's range of an independent stiff reference
     default_dt: float = 1e-3

@@ -65,4 +65,5 @@ CRISP = CrispModel(
     constrain=constrain,
     pack=pack,
     n_work=1,
+    plain=(Y,),
 )

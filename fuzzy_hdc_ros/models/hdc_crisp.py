@@ -124,8 +124,11 @@ def rates(x, p, c, u, dt, a, b, f, jac, work):
             qb += cv * (p0 + pt - 2.0 * pb) + qi
             ja -= 2.0 * cv + ci
             jb -= 2.0 * cv + ci
-        ka = p[E, s] / (p[VP, s] + p[AA, s] * ym)
-        kb = p[E, s] / (p[VP, s] + p[AB, s] * (h - ym))
+        va = p[VP, s] + p[AA, s] * ym
+        vb = p[VP, s] + p[AB, s] * (h - ym)
+        e_v = p[E, s] / (va * vb)  # one division for both chambers' E / V
+        ka = e_v * vb
+        kb = e_v * va
         f[Y, s - a] = v
         jac[Y, s - a] = 0.0
         f[PA, s - a] = ka * (qa - p[AA, s] * v)
@@ -164,5 +167,6 @@ CRISP = CrispModel(
     constrain=constrain,
     pack=pack,
     n_work=1,
+    plain=(Y,),
     default_dt=1e-4,
 )

@@ -4,17 +4,19 @@ implicit sub-steps, and the per-level envelope of the samples at output times.
 One step of length h for every sample (:mod:`fuzzy_hdc_ros.models.crisp`: kick group K,
 drift group D)::
 
-    drift h/2:  x_D += (h/2) f_D / (1 - (h/4) min(J_DD, 0)),  then the constraints
-    kick  h:    x_K += h f_K / (1 - (h/2) min(J_KK, 0)),       then the bound
-    drift h/2:  as the first
+    kick  h/2:  x_K += (h/2) f_K / (1 - (h/4) min(J_KK, 0)),  then the bound
+    drift h:    x_D += h f_D / (1 - (h/2) min(J_DD, 0)),       then the constraints
+    kick  h/2:  as the first
 
 Each sub-step is the linearized trapezoidal rule on its group (second order, A-stable in
 the diagonal terms: the friction band, the orifices near zero pressure drop, the stop
 relaxation), the positive diagonal terms (negative damping) stay explicit, and the Strang
 composition is second order and keeps the hydraulic oscillation undamped for ``w h < 2``.
-The kick comes once per step: the friction's exponential, the costliest rate, is evaluated
-once. The bound keeps the velocity from carrying the position through an end stop in the
-next half drift.
+The bound keeps the velocity from carrying the position through an end stop in the drift.
+States whose rate does not depend on themselves (``CrispModel.plain``: the position) skip the
+implicit factor. Kick-drift-kick measured faster here than drift-kick-drift: the chamber
+rates (two square roots, volume divisions) cost more than the friction's with its vector
+``exp``.
 The loops run over blocks of samples, all steps of a call for one block at a time (its data
 stays in the cache), the sample index innermost and unsigned (numba compiles a signed index
 with a negative-index wrap-around, which keeps LLVM from vectorizing the loop). Each shipped
@@ -63,25 +65,31 @@ class Envelope(NamedTuple):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work):
-    """The kick group over dt, then the bound for the next drift (of dt / 2)."""
-    x = pr.x
-    accel(x, pr.p, pr.c, u, a, b, f, jac, work)
-    for i in kick:
+def _update(x, f, jac, stiff, plain, h, a, b):
+    """The linearized trapezoidal rule over h for the states of one group: ``stiff`` ones
+    with their diagonal Jacobian, ``plain`` ones (a Jacobian of 0) as ``x + h f``."""
+    for i in stiff:
         for s in range(a, b):
-            x[i, s] += dt * f[i, s - a] / (1.0 - 0.5 * dt * min(jac[i, s - a], 0.0))
-    bound(x, pr.c, 0.5 * dt, a, b)
+            x[i, s] += h * f[i, s - a] / (1.0 - 0.5 * h * min(jac[i, s - a], 0.0))
+    for i in plain:
+        for s in range(a, b):
+            x[i, s] += h * f[i, s - a]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _drift(rates, constrain, drift, pr, u, dt, a, b, f, jac, work):
+def _kick(accel, bound, groups, pr, u, dt, a, b, f, jac, work):
+    """The kick group over dt / 2, then the bound for the next drift (of dt)."""
+    accel(pr.x, pr.p, pr.c, u, a, b, f, jac, work)
+    _update(pr.x, f, jac, groups[0], groups[1], 0.5 * dt, a, b)
+    bound(pr.x, pr.c, dt, a, b)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _drift(rates, constrain, groups, pr, u, dt, a, b, f, jac, work):
     """The drift group over dt (the kick group frozen), then the constraints."""
-    x = pr.x
-    rates(x, pr.p, pr.c, u, dt, a, b, f, jac, work)
-    for i in drift:
-        for s in range(a, b):
-            x[i, s] += dt * f[i, s - a] / (1.0 - 0.5 * dt * min(jac[i, s - a], 0.0))
-    constrain(x, pr.c, a, b)
+    rates(pr.x, pr.p, pr.c, u, dt, a, b, f, jac, work)
+    _update(pr.x, f, jac, groups[2], groups[3], dt, a, b)
+    constrain(pr.x, pr.c, a, b)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -108,7 +116,7 @@ def _collect(pr, a, b, o, env):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo, hi, every, env):
+def _run(accel, rates, bound, constrain, groups, n_work, pr, inputs, dt, lo, hi, every, env):
     """Advance samples [lo, hi) by ``len(inputs)`` steps (inputs[step]: the crisp inputs of
     that step); every ``every`` steps (0: never) merge them into ``env``. Returns the index
     of the first sample with a non-finite state after the call, or -1."""
@@ -122,14 +130,11 @@ def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo
         # unsigned sample indices: no negative-index wrap-around, so the loops vectorize
         a = np.uint64(first)
         b = np.uint64(min(first + BLOCK, hi))
-        hdt = 0.5 * dt
-        bound(pr.x, pr.c, hdt, a, b)  # the state a call starts from may not hold it
         for step in range(n_steps):
             u = inputs[step]
-            _drift(rates, constrain, drift, pr, u, hdt, a, b, f, jac, work)
-            _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work)
-            _drift(rates, constrain, drift, pr, u, hdt, a, b, f, jac, work)
-            bound(pr.x, pr.c, hdt, a, b)
+            _kick(accel, bound, groups, pr, u, dt, a, b, f, jac, work)
+            _drift(rates, constrain, groups, pr, u, dt, a, b, f, jac, work)
+            _kick(accel, bound, groups, pr, u, dt, a, b, f, jac, work)
             if every > 0 and (step + 1) % every == 0:
                 _collect(pr, a, b, (step + 1) // every - 1, env)
     for s in range(lo, hi):
@@ -203,23 +208,27 @@ def growth(full, half, out, width):
             width[o, i] = full[o, i, 0, 1] - full[o, i, 0, 0]
 
 
-def _group(states: tuple[int, ...]) -> np.ndarray:
-    """A state group as a constant index array (numba cannot loop over an empty tuple)."""
-    return np.array(states, dtype=np.uint64)
+def _groups(crisp: CrispModel) -> tuple[np.ndarray, ...]:
+    """(kick with a Jacobian, kick without, drift with, drift without) as constant index
+    arrays (numba cannot loop over an empty tuple)."""
+
+    def arr(states) -> np.ndarray:
+        return np.array(list(states), dtype=np.uint64)
+
+    return (arr(i for i in crisp.kick if i not in crisp.plain),
+            arr(i for i in crisp.kick if i in crisp.plain),
+            arr(i for i in crisp.drift if i not in crisp.plain),
+            arr(i for i in crisp.drift if i in crisp.plain))  # fmt: skip
 
 
-_HDC_KICK, _HDC_DRIFT = _group(hdc_crisp.CRISP.kick), _group(hdc_crisp.CRISP.drift)
-_DRY_KICK, _DRY_DRIFT = (
-    _group(dry_friction_crisp.CRISP.kick),
-    _group(dry_friction_crisp.CRISP.drift),
-)
+_HDC, _DRY = _groups(hdc_crisp.CRISP), _groups(dry_friction_crisp.CRISP)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_hdc(pr, inputs, dt, lo, hi, every, env):
     """:func:`_run` for the cylinder (:mod:`fuzzy_hdc_ros.models.hdc_crisp`)."""
     m = hdc_crisp
-    return _run(m.accel, m.rates, m.bound, m.constrain, _HDC_KICK, _HDC_DRIFT, 1,
+    return _run(m.accel, m.rates, m.bound, m.constrain, _HDC, 1,
                 pr, inputs, dt, lo, hi, every, env)  # fmt: skip
 
 
@@ -227,7 +236,7 @@ def run_hdc(pr, inputs, dt, lo, hi, every, env):
 def run_dry_friction(pr, inputs, dt, lo, hi, every, env):
     """:func:`_run` for dry friction (:mod:`fuzzy_hdc_ros.models.dry_friction_crisp`)."""
     m = dry_friction_crisp
-    return _run(m.accel, m.rates, m.bound, m.constrain, _DRY_KICK, _DRY_DRIFT, 1,
+    return _run(m.accel, m.rates, m.bound, m.constrain, _DRY, 1,
                 pr, inputs, dt, lo, hi, every, env)  # fmt: skip
 
 
@@ -264,11 +273,11 @@ def entry(crisp: CrispModel):
     if id(crisp) in _CACHED:
         return _CACHED[id(crisp)]
     accel, rates, bound, constrain = crisp.accel, crisp.rates, crisp.bound, crisp.constrain
-    kick, drift, n_work = _group(crisp.kick), _group(crisp.drift), int(crisp.n_work)
+    groups, n_work = _groups(crisp), int(crisp.n_work)
 
     @njit(nogil=True, error_model="numpy")
     def run(pr, inputs, dt, lo, hi, every, env):  # pragma: no cover - compiled
-        return _run(accel, rates, bound, constrain, kick, drift, n_work,
+        return _run(accel, rates, bound, constrain, groups, n_work,
                     pr, inputs, dt, lo, hi, every, env)  # fmt: skip
 
     _CACHED[id(crisp)] = run

@@ -13,7 +13,8 @@
     # allow, per alpha-cut (docs/UNCERTAINTY.md), with its error estimate in /diagnostics.
     # solution: gh gives the paper's fuzzy Euler method instead.
     solution: extension
-    extension_edge_points: 1    # points on every edge of each cut box (besides its vertices)
+    extension_edge_points: 0    # the cut boxes' vertices; the live refinement adds points
+    extension_refine_samples: 1024  # along their edges and faces around the extreme samples
     extension_dt: 1.0e-4        # s, the samples' step (1 % of every state's range)
     # Viscous friction: film shear, proportional to the oil's viscosity. For an ISO VG 32
     # mineral oil (ISO 3448: 32 cSt at 40 C; viscosity index 100, so about 5.4 cSt at 100 C)

@@ -28,8 +28,9 @@ MAX_CALIBRATION_TICKS = 200
 
 @dataclass(frozen=True)
 class Capacity:
-    """``needed``: sample-steps per second of real time; ``measured``: what the calibration
-    run achieved per second of wall time on ``threads`` threads."""
+    """``needed``: sample-steps per second of real time for ``samples`` (the design and the
+    most the live refinement adds); ``measured``: what the calibration run of the design
+    achieved per second of wall time on ``threads`` threads."""
 
     samples: int
     substeps: int
@@ -87,7 +88,8 @@ def measure(cfg: Any) -> Capacity | None:
     """The capacity for ``cfg`` (a :class:`~.config.Config`); None for the gH solution."""
     if not cfg.extension:
         return None
-    st = cfg.make_stepper()
+    st = cfg.make_stepper(refine=False)
+    grows = int(cfg.values.get("extension_refine_samples", 0))  # the live refinement's most
     try:
         held = [0.0] * len(cfg.model.inputs)
         st.advance_held(cfg.substeps, held)  # the first call: threads and caches warm up
@@ -96,7 +98,7 @@ def measure(cfg: Any) -> Capacity | None:
             st.advance_held(cfg.substeps, held)
             ticks += 1
         wall = max(time.perf_counter() - t0, 1e-9)
-        cap = Capacity(st.design.size, cfg.substeps, 1.0 / cfg.period, st.n_threads,
+        cap = Capacity(st.design.size + grows, cfg.substeps, 1.0 / cfg.period, st.n_threads,
                        st.design.size * cfg.substeps * ticks / wall)  # fmt: skip
         return replace(cap, alternatives=_alternatives(cfg, st))
     finally:

@@ -68,9 +68,12 @@ class Config:
         """Model time per tick, s (= substeps * dt, exactly as the stepper advances)."""
         return self.substeps * self.dt
 
-    def make_stepper(self, x: np.ndarray | None = None) -> Stepper | ExtensionStepper:
+    def make_stepper(
+        self, x: np.ndarray | None = None, refine: bool = True
+    ) -> Stepper | ExtensionStepper:
         """A stepper at t = 0 from the initial state (or from ``x``; gH only): a
-        :class:`Stepper`, or an :class:`ExtensionStepper` with ``solution: extension``."""
+        :class:`Stepper`, or an :class:`ExtensionStepper` with ``solution: extension``
+        (``refine``: with its live refinement)."""
         v = self.values
         threads = int(v.get("extension_threads", 0))
         st = factory.make_stepper(
@@ -89,6 +92,7 @@ class Config:
             threads=threads if threads > 0 else None,
             extension_dt=float(v["extension_dt"]) if self.extension else None,
             edge_points=int(v.get("extension_edge_points", 1)),
+            refine_live=int(v.get("extension_refine_samples", 0)) if refine else 0,
         )
         if x is not None:
             np.copyto(st.x, x)

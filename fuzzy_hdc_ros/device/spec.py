@@ -213,6 +213,17 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             15,
         ),
         ParamSpec(
+            "extension_refine_samples",
+            1024,
+            "int",
+            "extension: live local refinement: at most this many samples added around the "
+            "samples that hold a bound, each caught up from the start in the background "
+            "(0: none)",
+            RESET,
+            0,
+            65536,
+        ),
+        ParamSpec(
             "extension_dt",
             model.crisp.default_dt if model.crisp is not None else 1e-3,
             "float",

@@ -29,6 +29,13 @@ from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.solver import ensemble_kernels as kernels
 from fuzzy_hdc_ros.solver import sampling
 from fuzzy_hdc_ros.solver.ensemble import Ensemble, Result
+from fuzzy_hdc_ros.solver.live_refinement import (
+    MAX_HISTORY_STEPS,
+    STEPS,
+    History,
+    LiveRefinement,
+    Round,
+)
 from fuzzy_hdc_ros.solver.signals import Signal
 
 #: largest number of crisp samples one stepper runs (memory and time bound)
@@ -81,6 +88,10 @@ class ExtensionStepper:
     t0: float = 0.0
     #: collect the samples that hold a bound at an output (the seeds of :meth:`refine`)
     track: bool = False
+    #: live refinement (:mod:`.live_refinement`): at most this many samples added while it
+    #: runs (0: none); rounds of ``refine_batch`` candidates
+    refine_live: int = 0
+    refine_batch: int = 128
     design: sampling.Design = field(init=False)
 
     def __post_init__(self) -> None:
@@ -122,8 +133,15 @@ class ExtensionStepper:
         self.x, self.x_half = self._ens.envelope()
         self._backup = np.empty_like(self._ens.x)
         self._growth = self._width = np.empty((0, n))
+        self.live: LiveRefinement | None = None
+        if self.refine_live > 0:
+            self.track = True
+            self.live = LiveRefinement(int(self.refine_live), int(self.refine_batch))
+            self._history = History(len(self.model.inputs))
 
-    def _ensemble(self, des: sampling.Design, x0: np.ndarray | None = None) -> Ensemble:
+    def _ensemble(
+        self, des: sampling.Design, x0: np.ndarray | None = None, threads: int | None = None
+    ) -> Ensemble:
         d = len(self._names)
         vals = des.values
         values = {n: vals[:, j] for j, n in enumerate(self._names)}
@@ -134,7 +152,8 @@ class ExtensionStepper:
                     x0[i] = vals[:, d + self._fuzzy_init.index(n)]
                 else:
                     x0[i] = self._init[n][0]
-        ens = Ensemble(self.model, self.params, des, values, x0, self.dt, self.threads)
+        ens = Ensemble(self.model, self.params, des, values, x0, self.dt,
+                       self.threads if threads is None else threads)  # fmt: skip
         return ens
 
     # ------------------------------------------------------------------ views
@@ -197,11 +216,55 @@ class ExtensionStepper:
         return res, None
 
     def advance_held(self, n_steps: int, values: Sequence[float]) -> DivergenceError | None:
-        """n_steps with the inputs held; on divergence every sample stays where it was."""
+        """n_steps with the inputs held; on divergence every sample stays where it was. With
+        live refinement, a round starts or is adopted first when its step has come."""
         if n_steps <= 0:
             return None
+        live = self.live
+        if live is not None and live.running:
+            self._live_round()
         _, err = self._step(self._ens.inputs(n_steps, self.t, held=values), 0)
+        if live is not None and live.running and err is None:
+            self._history.append(n_steps, values)
+            if live.active is not None:
+                live.active.wake()
+            if self._history.total > MAX_HISTORY_STEPS:
+                live.stop(f"the history reached {MAX_HISTORY_STEPS} steps")
         return err
+
+    def _live_round(self) -> None:
+        """Start the round that is due, or adopt the one whose step has come."""
+        live = self.live
+        assert live is not None
+        if live.active is None and self.step_index >= live.next_start:
+            step = STEPS[live.rounds % len(STEPS)]
+            limit = min(live.batch, live.budget - live.added)
+            seeds = np.array(_by_count(self.holds), dtype=np.int64)
+            self.holds[:] = 0  # the next round's seeds: the holders from now on
+            design = self.design
+
+            def build() -> tuple[sampling.Design, Ensemble] | None:
+                lv, unit = sampling.neighbours(design, seeds, step, limit)
+                if not len(lv):
+                    return None
+                cand = self._candidates(lv, unit)
+                return cand, self._ensemble(cand, threads=1)
+
+            delay = max(live.min_delay, int(live.delay_share * self.step_index))
+            live.active = Round(build, self._history, self.step_index + delay)
+        elif live.active is not None and self.step_index >= live.active.adopt_at:
+            rnd, live.active = live.active, None
+            live.rounds += 1
+            live.next_start = self.step_index
+            if not rnd.finish():
+                return
+            assert rnd.ens is not None and rnd.design is not None
+            x = rnd.ens.x
+            lo, hi = self.x[:, rnd.design.level, 0], self.x[:, rnd.design.level, 1]
+            kept = np.flatnonzero(np.any((x < lo) | (x > hi), axis=0))
+            rnd.ens.close()
+            self._absorb(rnd.design, x, kept)
+            live.added += len(kept)
 
     def advance(
         self,
@@ -265,12 +328,7 @@ class ExtensionStepper:
             lv, unit = sampling.neighbours(self.design, np.array(seeds, np.int64), step, limit)
             if not len(lv):
                 break
-            order = np.argsort(lv, kind="stable")
-            cand = sampling.Design(
-                self.design.levels, self.design.lo, self.design.hi, self.design.n_inputs,
-                lv[order], unit[order], np.zeros(len(lv), np.int8),
-                np.full(len(lv), sampling.REFINED, np.int8),
-            )  # fmt: skip
+            cand = self._candidates(lv, unit)
             ens = self._ensemble(cand)
             before = out.copy()
             hold = self._replay(ens, signals, sample_every, n_steps, out)
@@ -283,21 +341,38 @@ class ExtensionStepper:
             self.width_max = (out[..., 0, 1] - out[..., 0, 0]).max(axis=0)
             if not len(kept):
                 break
-            old = self.design
-            self.design = old.extended(cand.level[kept], cand.unit[kept], sampling.REFINED)
-            order = np.argsort(np.concatenate([old.level, cand.level[kept]]), kind="stable")
-            x = np.concatenate([self._ens.x, ens.x[:, kept]], axis=1)[:, order]
-            aux = self._ens.aux.copy()
-            self._ens.close()
-            self._ens = self._ensemble(self.design, x)
-            self._ens.aux[:] = aux
-            where = np.argsort(order)  # position of each combined index in the new order
-            new = where[old.size + np.arange(len(kept))]
+            new = self._absorb(cand, ens.x, kept)
             seeds = new[np.argsort(-counts[kept], kind="stable")].tolist()
-            self.holds = np.zeros(self.design.size, dtype=np.int64)
             step *= 0.5
         self.x, self.x_half = self._ens.envelope()
         return kept_per_round
+
+    def _candidates(self, level: np.ndarray, unit: np.ndarray) -> sampling.Design:
+        """Refinement candidates as a design of their own (ordered by level)."""
+        order = np.argsort(level, kind="stable")
+        d = self.design
+        return sampling.Design(d.levels, d.lo, d.hi, d.n_inputs, level[order], unit[order],
+                               np.zeros(len(level), np.int8),
+                               np.full(len(level), sampling.REFINED, np.int8))  # fmt: skip
+
+    def _absorb(self, cand: sampling.Design, x: np.ndarray, kept: np.ndarray) -> np.ndarray:
+        """Add the candidates ``kept`` (their states ``x[:, kept]``) to the running samples
+        (the new ones tier 1, every other tier 0); returns their indices in the new order."""
+        if not len(kept):
+            return np.zeros(0, np.int64)
+        old = self.design
+        self.design = old.extended(cand.level[kept], cand.unit[kept], sampling.REFINED)
+        order = np.argsort(np.concatenate([old.level, cand.level[kept]]), kind="stable")
+        states = np.concatenate([self._ens.x, x[:, kept]], axis=1)[:, order]
+        aux = self._ens.aux.copy()
+        self._ens.close()
+        self._ens = self._ensemble(self.design, states)
+        self._ens.aux[:] = aux
+        self.holds = np.zeros(self.design.size, dtype=np.int64)
+        self._backup = np.empty_like(states)
+        self.x, self.x_half = self._ens.envelope()
+        where = np.argsort(order)  # the position of each combined index in the new order
+        return where[old.size + np.arange(len(kept))]
 
     def _replay(self, ens: Ensemble, signals, sample_every: int, n_steps: int, out: np.ndarray):
         """Run ``ens`` from t0 over ``n_steps`` with ``signals``, merging its envelope into
@@ -325,13 +400,26 @@ class ExtensionStepper:
         return np.concatenate(holds) if holds else np.zeros((0,), np.int64)
 
     def continue_from(self, old: ExtensionStepper) -> None:
-        """Go on from ``old`` (a live parameter change): same samples, states and time. The
-        design must be the same shape (the same parameters and initial values fuzzy)."""
-        if old.design.size != self.design.size or old.uncertain != self.uncertain:
+        """Go on from ``old`` (a live parameter change): the same samples (refined ones
+        included), states and time. The same parameters and initial values must be fuzzy.
+        Live refinement ends for both: the recorded inputs ran under the old parameters."""
+        if old.uncertain != self.uncertain or old.design.unit.shape[1] != self.design.unit.shape[1]:
             raise InvalidInputError(
                 "with solution extension, changing which parameters are fuzzy applies at the "
                 "next ~/reset"
             )
+        for st in (old, self):
+            if st.live is not None:
+                st.live.stop("a live parameter change")
+        if old.design.size != self.design.size:
+            self.design = sampling.Design(
+                self.design.levels, self.design.lo, self.design.hi, self.design.n_inputs,
+                old.design.level, old.design.unit, old.design.tier, old.design.kind,
+            )  # fmt: skip
+            self._ens.close()
+            self._ens = self._ensemble(self.design, old._ens.x.copy())
+            self.holds = np.zeros(self.design.size, dtype=np.int64)
+            self._backup = np.empty_like(self._ens.x)
         np.copyto(self._ens.x, old._ens.x)
         np.copyto(self._ens.aux, old._ens.aux)
         self.step_index, self.t0 = old.step_index, old.t0
@@ -339,4 +427,6 @@ class ExtensionStepper:
         self.x, self.x_half = self._ens.envelope()
 
     def close(self) -> None:
+        if self.live is not None:
+            self.live.stop("closed")
         self._ens.close()

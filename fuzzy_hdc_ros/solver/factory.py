@@ -45,14 +45,15 @@ def make_stepper(
     extension_dt: float | None = None,
     edge_points: int = 1,
     track: bool = False,
+    refine_live: int = 0,
 ) -> Stepper | ExtensionStepper:
     """A stepper at t = 0 with the model's defaults for everything not given.
 
     ``solution``: ``gh`` (the fuzzy Euler method with the choice rule: a :class:`Stepper`)
     or ``extension`` (the attainable set: an :class:`ExtensionStepper` with ``edge_points``
     per box edge, ``samples`` Sobol points per level, ``seed``, ``threads``, its own step
-    ``extension_dt`` (None: the model's); the choice arguments, ``dt`` and ``method`` are
-    the gH solution's).
+    ``extension_dt`` (None: the model's), at most ``refine_live`` samples added by live
+    refinement; the choice arguments, ``dt`` and ``method`` are the gH solution's).
     """
     if solution not in SOLUTIONS:
         raise InvalidInputError(f"unknown solution {solution!r}; known: {', '.join(SOLUTIONS)}")
@@ -74,7 +75,7 @@ def make_stepper(
     if solution == "extension":
         return ExtensionStepper(
             spec, p, init, extension_dt, k, samples=samples, seed=seed, threads=threads,
-            edge_points=edge_points, track=track,
+            edge_points=edge_points, track=track, refine_live=refine_live,
         )  # fmt: skip
     return Stepper(
         spec,

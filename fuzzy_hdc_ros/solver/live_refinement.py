@@ -1,0 +1,162 @@
+"""Local refinement of a running attainable set: new samples around the extreme ones, caught
+up from the start in the background and adopted on a fixed schedule.
+
+A sample's trajectory starts at t0, so a new sample must be run over everything the running
+ones went through. The stepper keeps the inputs of every call (:class:`History`); a round
+
+1. starts at the first call at or after its start step: the seeds are the samples that held
+   a bound most often since the last round, the candidates the points ``step`` away from
+   them along every uncertain dimension of their box (:func:`.sampling.neighbours`, at most
+   ``batch``; the step cycles 1/2, 1/4, 1/8, 1/16 of the box);
+2. runs the candidates from t0 over the recorded inputs on a thread of its own (the compiled
+   step releases the GIL), following the history as it grows;
+3. is adopted at the first call at or after ``start + max(min_delay, start / 5)`` steps: the
+   calling thread waits until the candidates have caught up, keeps those that reach beyond
+   the running envelope now, and the stepper goes on with them (tier 1 until the next round:
+   the error estimate is how far the last round reaches).
+
+Start and adoption depend on model steps only, so a run and its re-simulation (the same
+inputs in the same calls) adopt the same samples at the same step. Rounds stop when
+``budget`` samples were added or the history reaches :data:`MAX_HISTORY_STEPS`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from fuzzy_hdc_ros.solver import sampling
+from fuzzy_hdc_ros.solver.ensemble import Ensemble
+
+#: the longest history a round replays (steps); later the refinement stops
+MAX_HISTORY_STEPS = 10_000_000
+#: the unit-box steps of successive rounds
+STEPS = (0.5, 0.25, 0.125, 0.0625)
+
+
+@dataclass
+class History:
+    """The held inputs of every call since t0: ``steps[c]`` steps with ``values[c]``."""
+
+    n_in: int
+    steps: list[int] = field(default_factory=list)
+    values: list[tuple[float, ...]] = field(default_factory=list)
+    total: int = 0
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def append(self, n_steps: int, values: Sequence[float]) -> None:
+        with self.lock:
+            self.steps.append(int(n_steps))
+            self.values.append(tuple(float(v) for v in values))
+            self.total += int(n_steps)
+
+    def entries(self, start: int) -> list[tuple[int, tuple[float, ...]]]:
+        """The calls from index ``start`` on (a copy: the history may grow meanwhile)."""
+        with self.lock:
+            return list(zip(self.steps[start:], self.values[start:], strict=True))
+
+
+class Round:
+    """One round, on a thread of its own: ``build()`` gives the candidates (a design and its
+    ensemble, from a snapshot the caller took), then they are caught up with the history."""
+
+    def __init__(
+        self,
+        build: Callable[[], tuple[sampling.Design, Ensemble] | None],
+        history: History,
+        adopt_at: int,
+    ) -> None:
+        self.build, self.history, self.adopt_at = build, history, adopt_at
+        self.design: sampling.Design | None = None
+        self.ens: Ensemble | None = None
+        self.done = 0  # history entries replayed
+        self._stop = False
+        self._more = threading.Condition()
+        self._thread = threading.Thread(target=self._run, name="hdc_refine", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        _background()
+        built = self.build()
+        if built is None:
+            return
+        self.design, self.ens = built
+        while not self._stop:
+            todo = self.history.entries(self.done)
+            if not todo:
+                with self._more:
+                    self._more.wait(0.05)
+                continue
+            for n, values in todo:
+                if self._stop:
+                    return
+                self._replay(n, values)
+
+    def _replay(self, n: int, values: tuple[float, ...]) -> None:
+        assert self.ens is not None
+        self.ens.run(self.ens.inputs(n, 0.0, held=values), n)
+        self.done += 1
+
+    def wake(self) -> None:
+        with self._more:
+            self._more.notify()
+
+    def finish(self) -> bool:
+        """Catch up with every call recorded so far (in this thread if need be), end the
+        background thread; False when the round had no candidates."""
+        self._stop = True
+        self.wake()
+        self._thread.join()
+        if self.ens is None:
+            return False
+        for n, values in self.history.entries(self.done):
+            self._replay(n, values)
+        return True
+
+    def cancel(self) -> None:
+        self._stop = True
+        self.wake()
+        self._thread.join()
+        if self.ens is not None:
+            self.ens.close()
+
+
+def _background() -> None:
+    """This thread at normal scheduling, niced: it inherits the tick thread's real-time
+    policy otherwise, and the catch-up must never delay a tick."""
+    with contextlib.suppress(AttributeError, OSError, PermissionError):
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))  # this thread (Linux)
+    with contextlib.suppress(AttributeError, OSError):
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
+
+
+@dataclass
+class LiveRefinement:
+    """The refinement schedule of one stepper (module docstring)."""
+
+    budget: int
+    batch: int = 64
+    first: int = 1000  # steps before the first round
+    min_delay: int = 2000  # steps from a round's start to its adoption, at least
+    delay_share: float = 0.2  # and at least this share of the steps so far
+    added: int = 0
+    rounds: int = 0
+    next_start: int = 0
+    active: Round | None = None
+    stopped: str = ""
+
+    def __post_init__(self) -> None:
+        self.next_start = self.first
+
+    @property
+    def running(self) -> bool:
+        return not self.stopped and self.added < self.budget
+
+    def stop(self, why: str) -> None:
+        if self.active is not None:
+            self.active.cancel()
+            self.active = None
+        self.stopped = self.stopped or why

@@ -102,8 +102,15 @@ def _late(times_ns: list[int], period: float) -> int:
 
 
 def _run_once(
-    model: str, record: str | None, seconds: float, env: dict, extra: tuple[str, ...] = ()
+    model: str,
+    record: str | None,
+    seconds: float,
+    env: dict,
+    extra: tuple[str, ...] = (),
+    diag_keys: tuple[str, ...] = (),
 ) -> dict[str, Any]:
+    """One run of the node (``extra``: more node arguments); ``diag_keys``: diagnostics
+    values to report as well (their last value, as numbers where they are)."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -192,6 +199,10 @@ def _run_once(
         n, n_stamps = len(arrivals), len(stamps)
         late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
         node_late = _diag_value(diags, "late_ticks_window", sum_all=True)
+        for key in diag_keys:
+            v = _diag_value(diags, key)
+            if v is not None:
+                out[key] = v
         node_dropped = _diag_value(diags, "dropped_ticks")
         node.destroy_subscription(pos_sub)
         node.destroy_subscription(joint_sub)
@@ -250,7 +261,11 @@ def _diag_value(diags: list[Any], key: str, sum_all: bool = False) -> float | No
         for st in m.status:
             for kv in st.values:
                 if kv.key == key:
-                    vals.append(float(kv.value))
+                    v = {"True": 1.0, "False": 0.0}.get(kv.value, kv.value)
+                    try:
+                        vals.append(float(v))
+                    except ValueError:
+                        continue
     if not vals:
         return None
     return sum(vals) if sum_all else vals[-1]

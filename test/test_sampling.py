@@ -113,13 +113,14 @@ def test_neighbours_move_along_one_dimension_of_the_holders_box():
     assert len(neighbours(d, np.array([holder]), 0.25, 2)[0]) == 2  # the limit holds
 
 
-def test_an_extended_design_keeps_its_order_and_moves_the_old_samples_to_tier_0():
+def test_an_extended_design_keeps_its_order_and_tiers():
     d = design(TRAPS, 1, alpha_levels(3), 4, edge_points=1)
     lv, pts = neighbours(d, np.arange(d.size), 0.125, 10)
-    e = d.extended(lv, pts, sampling.REFINED)
+    e = d.extended(lv, pts, sampling.REFINED, 1)
     assert e.size == d.size + len(lv) and np.all(np.diff(e.level) >= 0)
-    assert np.all(e.tier[e.kind != sampling.REFINED] == 0)
-    assert np.all(e.tier[e.kind == sampling.REFINED] == 1)
+    old = e.kind != sampling.REFINED
+    np.testing.assert_array_equal(np.sort(e.tier[old]), np.sort(d.tier))
+    assert np.all(e.tier[~old] == 1)
 
 
 def test_bad_designs_are_rejected():

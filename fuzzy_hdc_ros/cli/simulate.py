@@ -456,14 +456,16 @@ def run_solution(args: argparse.Namespace, stepper, inputs, every: int):
 
 def describe_design(stepper) -> str:
     """What the attainable set was computed from, and what its error estimate means."""
+    import numpy as np
+
     from fuzzy_hdc_ros.solver import sampling
 
     d = stepper.design
     kinds = ", ".join(f"{d.count(k)} {name}" for k, name in enumerate(sampling.KINDS) if d.count(k))
-    grown = "the last refinement round" if d.count(sampling.REFINED) else "the half design"
     return (
         f"{d.size} crisp trajectories ({kinds}), step {stepper.dt:g} s; error estimate: how "
-        f"far the envelope reaches beyond {grown}"
+        f"far the envelope reaches beyond that of its half design ({np.count_nonzero(d.tier == 0)}"
+        " samples: vertices, every other edge point and refinement round)"
     )
 
 

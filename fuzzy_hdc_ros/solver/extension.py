@@ -42,6 +42,8 @@ from fuzzy_hdc_ros.solver.signals import Signal
 MAX_SAMPLES = 1_000_000
 #: steps per compiled call of a long run
 CHUNK = 2000
+#: live refinement keeps a candidate within this share of the band's width from a bound
+NEAR = 0.1
 
 
 def _by_count(counts: np.ndarray) -> list[int]:
@@ -133,6 +135,7 @@ class ExtensionStepper:
         self.x, self.x_half = self._ens.envelope()
         self._backup = np.empty_like(self._ens.x)
         self._growth = self._width = np.empty((0, n))
+        self._half_rows: list[np.ndarray] = []
         self.live: LiveRefinement | None = None
         if self.refine_live > 0:
             self.track = True
@@ -180,7 +183,10 @@ class ExtensionStepper:
         return self._ens.x
 
     def error_share(self) -> np.ndarray:
-        """(n,) the largest error estimate relative to the largest support width so far."""
+        """(n,) the largest error estimate relative to the largest support width so far;
+        nan while the design has no sample outside its half design (nothing to compare)."""
+        if not np.any(self.design.tier != 0):
+            return np.full(self.model.n_states, np.nan)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(self.width_max > 0, self.error_max / self.width_max, 0.0)
 
@@ -254,6 +260,7 @@ class ExtensionStepper:
             live.active = Round(build, self._history, self.step_index + delay)
         elif live.active is not None and self.step_index >= live.active.adopt_at:
             rnd, live.active = live.active, None
+            tier = live.rounds % 2  # odd rounds: tier 1, whose reach is the error estimate
             live.rounds += 1
             live.next_start = self.step_index
             if not rnd.finish():
@@ -261,9 +268,10 @@ class ExtensionStepper:
             assert rnd.ens is not None and rnd.design is not None
             x = rnd.ens.x
             lo, hi = self.x[:, rnd.design.level, 0], self.x[:, rnd.design.level, 1]
-            kept = np.flatnonzero(np.any((x < lo) | (x > hi), axis=0))
+            near = NEAR * (hi - lo)  # a candidate inside the band by less: kept
+            kept = np.flatnonzero(np.any((x <= lo + near) | (x >= hi - near), axis=0))
             rnd.ens.close()
-            self._absorb(rnd.design, x, kept)
+            self._absorb(rnd.design, x, kept, tier)
             live.added += len(kept)
 
     def advance(
@@ -292,6 +300,8 @@ class ExtensionStepper:
             if samples is not None and n_out:
                 o = done // sample_every
                 samples[o : o + n_out] = res.full
+                if self.track:  # the half design's envelopes too, for refine's estimate
+                    self._half_rows.append(res.half.copy())
                 if branches is not None:
                     branches[o : o + n_out] = -1
             if n > n_out * sample_every:
@@ -316,34 +326,40 @@ class ExtensionStepper:
         uncertain dimension of their box (:func:`.sampling.neighbours`, at most ``limit`` a
         round; the step halves every round), runs those
         candidates over the same inputs, merges them into ``out`` and keeps, as samples of
-        this stepper and seeds of the next round, those that extend it. The error estimate
-        becomes the growth of the last round. Returns the number of kept samples per round."""
+        this stepper and seeds of the next round, those that extend it. Even rounds join the
+        half design, odd ones are tier 1: the error estimate becomes how far the whole
+        envelope reaches beyond the half design's, over the run. Returns the number of kept
+        samples per round."""
         if not self.track:
             raise InvalidInputError("refine needs a stepper built with track=True")
         n_steps = self.step_index
+        half = out.copy()  # the half design's envelopes, as the run stored them
+        rows = np.concatenate(self._half_rows) if self._half_rows else out[1:1]
+        half[1 : 1 + len(rows)] = rows[: len(out) - 1]
         step = 0.5 / (self.edge_points + 1)
         seeds = _by_count(self.holds)
         kept_per_round: list[int] = []
-        for _ in range(int(rounds)):
+        for r in range(int(rounds)):
             lv, unit = sampling.neighbours(self.design, np.array(seeds, np.int64), step, limit)
             if not len(lv):
                 break
             cand = self._candidates(lv, unit)
             ens = self._ensemble(cand)
-            before = out.copy()
-            hold = self._replay(ens, signals, sample_every, n_steps, out)
+            tier = r % 2  # even rounds join the half design, odd ones are its doubling
+            hold = self._replay(
+                ens, signals, sample_every, n_steps, out, half if tier == 0 else None
+            )
             ens.close()
             counts = np.bincount(hold[hold >= 0], minlength=cand.size)
             kept = np.flatnonzero(counts)
             kept_per_round.append(len(kept))
-            # the estimate: how far this round (the doubling of the refinement) reached
-            self.error_max = growth(out, before).max(axis=0)
-            self.width_max = (out[..., 0, 1] - out[..., 0, 0]).max(axis=0)
             if not len(kept):
                 break
-            new = self._absorb(cand, ens.x, kept)
+            new = self._absorb(cand, ens.x, kept, tier)
             seeds = new[np.argsort(-counts[kept], kind="stable")].tolist()
             step *= 0.5
+        self.error_max = growth(out, half).max(axis=0)
+        self.width_max = (out[..., 0, 1] - out[..., 0, 0]).max(axis=0)
         self.x, self.x_half = self._ens.envelope()
         return kept_per_round
 
@@ -355,13 +371,15 @@ class ExtensionStepper:
                                np.zeros(len(level), np.int8),
                                np.full(len(level), sampling.REFINED, np.int8))  # fmt: skip
 
-    def _absorb(self, cand: sampling.Design, x: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    def _absorb(
+        self, cand: sampling.Design, x: np.ndarray, kept: np.ndarray, tier: int
+    ) -> np.ndarray:
         """Add the candidates ``kept`` (their states ``x[:, kept]``) to the running samples
-        (the new ones tier 1, every other tier 0); returns their indices in the new order."""
+        in ``tier``; returns their indices in the new order."""
         if not len(kept):
             return np.zeros(0, np.int64)
         old = self.design
-        self.design = old.extended(cand.level[kept], cand.unit[kept], sampling.REFINED)
+        self.design = old.extended(cand.level[kept], cand.unit[kept], sampling.REFINED, tier)
         order = np.argsort(np.concatenate([old.level, cand.level[kept]]), kind="stable")
         states = np.concatenate([self._ens.x, x[:, kept]], axis=1)[:, order]
         aux = self._ens.aux.copy()
@@ -374,10 +392,19 @@ class ExtensionStepper:
         where = np.argsort(order)  # the position of each combined index in the new order
         return where[old.size + np.arange(len(kept))]
 
-    def _replay(self, ens: Ensemble, signals, sample_every: int, n_steps: int, out: np.ndarray):
+    def _replay(
+        self,
+        ens: Ensemble,
+        signals,
+        sample_every: int,
+        n_steps: int,
+        out: np.ndarray,
+        half: np.ndarray | None = None,
+    ):
         """Run ``ens`` from t0 over ``n_steps`` with ``signals``, merging its envelope into
-        ``out`` (rows after 0; row 0 the initial states). Returns, per output, the sample of
-        ``ens`` that now holds each bound (-1 where ``out`` already reached further)."""
+        ``out`` (and ``half``, if given; rows after 0, row 0 the initial states). Returns,
+        per output, the sample of ``ens`` that now holds each bound of ``out`` (-1 where
+        ``out`` already reached further)."""
         full0, _ = ens.envelope()
         out[0] = _merge(out[0], full0)
         holds = []
@@ -395,6 +422,8 @@ class ExtensionStepper:
             hold = np.where(np.stack([lower, upper], axis=-1), res.hold[:m], -1)
             holds.append(hold)
             out[o : o + m] = _merge(seg, res.full[:m])
+            if half is not None:
+                half[o : o + m] = _merge(half[o : o + m], res.full[:m])
             done += n
             t += n * self.dt
         return np.concatenate(holds) if holds else np.zeros((0,), np.int64)

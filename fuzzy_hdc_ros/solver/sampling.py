@@ -13,10 +13,11 @@ trajectories. Per level, the design holds, in the unit coordinates of that level
 - refinement points, added by :func:`neighbours` around the samples that hold a bound.
 
 Every sample has a tier: 0 for the *half design* (the vertices, the edge points of the next
-coarser edge grid, the first half of the Sobol points, all but the last refinement round),
-1 for the rest. The envelope's growth from the half design to the whole one is the run's
-error estimate. A trajectory of level k is attainable at every level below k too, so the
-envelope at level k is taken over all samples of levels >= k: the cuts nest by construction.
+coarser edge grid, the first half of the Sobol points, the even refinement rounds), 1 for
+the rest (the other edge points and Sobol points, the odd refinement rounds). The envelope's
+growth from the half design to the whole one is the run's error estimate. A trajectory of
+level k is attainable at every level below k too, so the envelope at level k is taken over
+all samples of levels >= k: the cuts nest by construction.
 """
 
 from __future__ import annotations
@@ -79,15 +80,15 @@ class Design:
         """Indices of the dimensions whose cut at level k has a width (picks always)."""
         return np.flatnonzero(self.hi[k] > self.lo[k])
 
-    def extended(self, level: np.ndarray, unit: np.ndarray, kind: int) -> Design:
-        """This design with samples appended (tier 1; the former tier 1 becomes tier 0),
-        re-sorted by level (stable: existing samples keep their order)."""
+    def extended(self, level: np.ndarray, unit: np.ndarray, kind: int, tier: int) -> Design:
+        """This design with samples of one ``kind`` and ``tier`` appended, re-sorted by level
+        (stable: the existing samples keep their order and tiers)."""
         lv = np.concatenate([self.level, level.astype(np.int64)])
         order = np.argsort(lv, kind="stable")
         return Design(
             self.levels, self.lo, self.hi, self.n_inputs, lv[order],
             np.vstack([self.unit, unit])[order],
-            np.concatenate([np.zeros(self.size, np.int8), np.ones(len(level), np.int8)])[order],
+            np.concatenate([self.tier, np.full(len(level), tier, np.int8)])[order],
             np.concatenate([self.kind, np.full(len(level), kind, np.int8)])[order],
         )  # fmt: skip
 

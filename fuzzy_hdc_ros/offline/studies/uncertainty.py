@@ -9,8 +9,8 @@
 - the ranking of the rules per scenario (:func:`ranking`);
 - the uncertain cylinder's support widths after 4 s per rule, driven and at rest
   (:func:`long_run`): which rules stay bounded;
-- the convergence of the attainable set in the number of samples N: the support width
-  averaged over the run, relative to the largest N.
+- the designs of the attainable set against a dense Monte Carlo reference: how much each
+  misses, beside its own error estimate (:func:`design_table`).
 
 The scenarios: dry friction as the issue that asked for this tried it (the paper's equation
 with ``y0 = (-0.05, 0, 0.05)``, ``v0 = (0.9, 1, 1.1)``, K = 11, dt = 1e-3 s, u = sin t, 20 s);
@@ -51,10 +51,14 @@ class Scenario:
     def stepper(self, **over: Any):
         return make_stepper(self.model, **{**self.kwargs, **over})
 
+    def every_for(self, st) -> int:
+        """Steps of ``st`` per output: ``every`` is in steps of the gH step ``dt``, and the
+        attainable set's samples take their own (the outputs fall at the same times)."""
+        return max(1, round(self.every * self.kwargs["dt"] / st.dt))
+
     def run(self, **over: Any) -> Solution:
-        return simulate(
-            self.stepper(**over), self.t_end, [parse(s) for s in self.inputs], self.every
-        )
+        st = self.stepper(**over)
+        return simulate(st, self.t_end, [parse(s) for s in self.inputs], self.every_for(st))
 
 
 def scenarios(quick: bool = False) -> list[Scenario]:
@@ -133,23 +137,121 @@ def ranking(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def convergence(ns: tuple[int, ...], quick: bool = False, only=()) -> list[dict[str, Any]]:
-    """The attainable set's support width (per state, averaged over the output times) for each
-    N, relative to that of the largest N."""
+#: the designs of the design table: (label, edge points, refinement rounds, live budget)
+DESIGNS = (
+    ("vertices", 0, 0, 0),
+    ("edges", 1, 0, 0),
+    ("edges + 2 refinement rounds", 1, 2, 0),
+    ("vertices + live refinement", 0, 0, 1024),
+)
+
+
+def design_table(draws: int = 4000, quick: bool = False, only=()) -> list[dict[str, Any]]:
+    """How much of the attainable set each design (:data:`DESIGNS`) misses, against a dense
+    Monte Carlo reference of ``draws`` points per checked level (uniform in the cut box, half
+    of them with the signum picks at 0 or 1) run by the same integrator with the same inputs
+    (held over 1 ms ticks for the live design, as the node holds them), so that only the
+    designs differ: per state the largest reach of the reference beyond the envelope over
+    the output times and the levels 0 and 1 (``miss``), and the run's own error estimate
+    (``estimate``), both relative to the largest support width."""
     rows = []
     for sc in _selected(quick, only):
-        ends = {}
-        for n in ns:
-            st = sc.stepper(solution="extension", samples=n)
-            sol = simulate(st, sc.t_end, [parse(s) for s in sc.inputs], sc.every)
-            ends[n] = (sol.x[:, :, 0, 1] - sol.x[:, :, 0, 0]).mean(axis=0), st.design.size
-        ref = ends[ns[-1]][0]
-        for n in ns:
-            w, size = ends[n]
-            rel = {name: float(w[i] / ref[i]) if ref[i] > 0 else float("nan")
-                   for i, name in enumerate(sol.state_names)}  # fmt: skip
-            rows.append({"scenario": sc.name, "N": n, "samples": size, **rel})
+        inputs = [parse(s) for s in sc.inputs]
+        refs = {held: _monte_carlo(sc, inputs, draws, held) for held in (False, True)}
+        for label, edge, rounds, live in DESIGNS:
+            ref = refs[bool(live)]
+            st = sc.stepper(solution="extension", edge_points=edge, track=rounds > 0,
+                            refine_live=live)  # fmt: skip
+            every = sc.every_for(st)
+            if live:  # as the node runs it: one call per 1 ms tick with the inputs held
+                x = _ticks(st, inputs, sc.t_end, every)
+            else:
+                sol = simulate(st, sc.t_end, inputs, every)
+                if rounds:
+                    st.refine(inputs, every, sol.x, rounds=rounds)
+                x = sol.x
+            k = x.shape[2]
+            env = x[1 : len(ref) + 1][:, :, [0, k - 1]]
+            width = (x[..., 0, 1] - x[..., 0, 0]).max(axis=0)
+            miss = np.maximum(env[..., 0] - ref[..., 0], ref[..., 1] - env[..., 1])
+            miss = np.maximum(miss, 0.0).max(axis=(0, 2)) / np.where(width > 0, width, 1.0)
+            share = st.error_share()
+            row = {"scenario": sc.name, "design": label, "samples": st.design.size}
+            for i, n in enumerate(sol_names(st)):
+                row[f"miss.{n}"] = float(miss[i])
+                row[f"estimate.{n}"] = float(share[i])
+            rows.append(row)
+            st.close()
     return rows
+
+
+def sol_names(st) -> tuple[str, ...]:
+    return st.model.state_names
+
+
+def _ticks(st, inputs, t_end: float, every: int) -> np.ndarray:
+    """The envelope every ``every`` steps of a stepper advanced one 1 ms tick at a time."""
+    per_tick = max(1, round(1e-3 / st.dt))
+    from fuzzy_hdc_ros.solver.signals import pack, value
+
+    kinds, par = pack(inputs)
+    out = [st.x.copy()]
+    done = 0
+    while done + per_tick <= round(t_end / st.dt):
+        t = done * st.dt
+        st.advance_held(per_tick, [value(kd, par, j, t) for j, kd in enumerate(kinds)])
+        done += per_tick
+        if done % every == 0:
+            out.append(st.x.copy())
+    return np.array(out)
+
+
+def _held_inputs(inputs, dt: float, start: int, n: int) -> np.ndarray:
+    """(n, n_in) the inputs of steps start .. start + n - 1, each the value at the start of
+    its 1 ms tick (no input dynamics: the uncertain cylinder has none)."""
+    from fuzzy_hdc_ros.solver.signals import pack, value
+
+    kinds, par = pack(inputs)
+    per_tick = max(1, round(1e-3 / dt))
+    steps = np.arange(start, start + n)
+    ticks = (steps // per_tick) * per_tick * dt
+    return np.array([[value(k, par, j, t) for j, k in enumerate(kinds)] for t in ticks])
+
+
+def _monte_carlo(sc: Scenario, inputs, draws: int, held: bool) -> np.ndarray:
+    """(n_out, n, 2 levels (0, 1), 2) the envelope of the Monte Carlo reference (``held``:
+    the inputs held over 1 ms ticks)."""
+    from fuzzy_hdc_ros.solver import sampling
+
+    base = sc.stepper(solution="extension", edge_points=0)
+    every = sc.every_for(base)
+    des = base.design
+    rng = np.random.default_rng(20261224)
+    env = []
+    for k in (0, len(des.levels) - 1):
+        u = rng.uniform(0.0, 1.0, (draws, des.unit.shape[1]))
+        u[draws // 2 :, des.n_inputs :] = rng.integers(
+            0, 2, (draws - draws // 2, des.picks.shape[1])
+        )
+        flat = np.setdiff1d(np.arange(u.shape[1]), des.uncertain(k))
+        u[:, flat] = 0.0
+        kind = np.full(draws, sampling.SOBOL, np.int8)
+        mc = sampling.Design(des.levels, des.lo, des.hi, des.n_inputs, np.full(draws, k),
+                             u, np.zeros(draws, np.int8), kind)  # fmt: skip
+        ens = base._ensemble(mc)
+        n_total = round(sc.t_end / base.dt)
+        n_total -= n_total % every
+        chunk = every * max(1, 2000 // every)
+        rows = []
+        for start in range(0, n_total, chunk):
+            n = min(chunk, n_total - start)
+            u = _held_inputs(inputs, base.dt, start, n) if held else None
+            res = ens.run(u if held else ens.inputs(n, start * base.dt, signals=inputs), every)
+            rows.append(res.full[:, :, k].copy())
+        ens.close()
+        env.append(np.concatenate(rows))
+    base.close()
+    return np.stack(env, axis=2)
 
 
 def long_run(t_end: float = 4.0, rules=RULES) -> list[dict[str, Any]]:
@@ -182,11 +284,11 @@ def markdown(rows: list[dict[str, Any]], digits: int = 3) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--samples", type=int, default=64, help="extension samples per level (64)")
+    ap.add_argument("--samples", type=int, default=0, help="extension Sobol samples per level")
     ap.add_argument("--quick", action="store_true", help="the cylinder for 0.5 s only")
-    ap.add_argument("--convergence", default="0,16,64,256", help="N values of the table")
+    ap.add_argument("--draws", type=int, default=4000, help="Monte Carlo points per level")
     ap.add_argument("--only", default="", help="comma-separated scenario names (all)")
-    ap.add_argument("--tables", default="gap,long,convergence", help="which tables (all)")
+    ap.add_argument("--tables", default="gap,long,design", help="which tables (all)")
     args = ap.parse_args(argv)
     tables = set(args.tables.split(","))
     only = tuple(v for v in args.only.split(",") if v)
@@ -200,11 +302,10 @@ def main(argv: list[str] | None = None) -> int:
     if "long" in tables and (not only or "hdc_uncertain" in only):
         print("\n## the cylinder's support widths after 4 s (config/hdc_uncertain.yaml)\n")
         print(markdown(long_run()))
-    ns = tuple(int(v) for v in args.convergence.split(","))
-    if "convergence" not in tables:
-        return 0
-    print("\n## convergence in N (mean support width / that of the largest N)\n")
-    print(markdown(convergence(ns, args.quick, only=only)))
+    if "design" in tables:
+        print("\n## the designs against a dense Monte Carlo reference (relative to the largest "
+              "support width)\n")  # fmt: skip
+        print(markdown(design_table(args.draws, args.quick, only=only)))
     return 0
 
 

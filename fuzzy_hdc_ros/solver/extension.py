@@ -57,19 +57,12 @@ def _merge(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([np.minimum(a[..., 0], b[..., 0]), np.maximum(a[..., 1], b[..., 1])], -1)
 
 
-def growth(full: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(..., n) how far the envelope ``full`` (..., n, K, 2) reaches beyond ``half``, the
-    largest over levels and both bounds (>= 0)."""
-    g = np.maximum(half[..., 0] - full[..., 0], full[..., 1] - half[..., 1])
-    return np.maximum(g.max(axis=-1), 0.0)
-
-
 @dataclass
 class ExtensionStepper:
     """The attainable-set counterpart of :class:`~.integrate.Stepper` (same calls).
 
     ``x`` is the nested envelope ``(n, K, 2)`` after the last advance, ``x_half`` that of the
-    half design; ``error`` (n,) their distance (:func:`growth`) now, ``error_max`` the
+    half design; ``error`` (n,) their distance (``ensemble_kernels.growth``) now, ``error_max`` the
     largest since the start and ``width_max`` the largest support width since the start
     (so ``error_max / width_max`` is the estimate relative to the band). ``design`` holds
     the samples (``design.size`` crisp trajectories). ``method`` is accepted for the
@@ -358,8 +351,9 @@ class ExtensionStepper:
             new = self._absorb(cand, ens.x, kept, tier)
             seeds = new[np.argsort(-counts[kept], kind="stable")].tolist()
             step *= 0.5
-        self.error_max = growth(out, half).max(axis=0)
-        self.width_max = (out[..., 0, 1] - out[..., 0, 0]).max(axis=0)
+        g, w = np.empty(out.shape[:2]), np.empty(out.shape[:2])
+        kernels.growth(out, half, g, w)
+        self.error_max, self.width_max = g.max(axis=0), w.max(axis=0)
         self.x, self.x_half = self._ens.envelope()
         return kept_per_round
 

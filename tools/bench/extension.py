@@ -8,8 +8,9 @@ calls of 10 ticks, after a warm-up) on one thread, in CPU time of that thread, a
 core; trajectory-seconds per CPU second = sample-steps per CPU second x dt.
 
 Live: ``hdc_node --params-file config/hdc_uncertain.yaml -p rate_hz:=1000.0`` with recording,
-seen from another process (the node workload's harness): ticks per second received, late
-ticks by the node's own count and by arrival, the error estimate it reports.
+driven by U = 0.4 sin(pi t) at 50 Hz and seen from another process (the node workload's
+harness): ticks per second received, late ticks by the node's own count and by arrival, the
+samples and the error estimate it reports at the end.
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ def _live() -> dict:
                          ("--params-file", str(share_file(CONFIG))),
                          diag_keys=("extension_samples", "extension_error_share_position",
                                     "extension_error_share_velocity",
-                                    "extension_real_time"))  # fmt: skip
+                                    "extension_real_time"),
+                         profile=lambda t: 0.4 * math.sin(math.pi * t))  # fmt: skip
 
 
 def rows() -> list[Row]:
@@ -80,7 +82,7 @@ def rows() -> list[Row]:
     ]  # fmt: skip
     live = _live()
     cmd = (f"hdc_node --ros-args --params-file {CONFIG} -p rate_hz:=1000.0 -p record_path:=... "
-           f"({LIVE_SECONDS:g} s, tools/bench/extension.py)")  # fmt: skip
+           f"(U = 0.4 sin(pi t), {LIVE_SECONDS:g} s: tools/bench/extension.py)")  # fmt: skip
     out += [
         Row("extension.node.rate", "the node with the uncertain config at 1 kHz, recording: "
             "ticks per second received", live["rate"], "Hz", at_least(990, 24), cmd),

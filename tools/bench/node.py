@@ -108,9 +108,11 @@ def _run_once(
     env: dict,
     extra: tuple[str, ...] = (),
     diag_keys: tuple[str, ...] = (),
+    profile: Any = None,
 ) -> dict[str, Any]:
     """One run of the node (``extra``: more node arguments); ``diag_keys``: diagnostics
-    values to report as well (their last value, as numbers where they are)."""
+    values to report as well (their last value, as numbers where they are); ``profile``:
+    U(t) to drive it with while it is measured (None: no command)."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -191,8 +193,12 @@ def _run_once(
         cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         t_end = w0 + seconds
+        next_cmd = w0
         while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
-            ex.spin_once(timeout_sec=0.01)
+            if profile is not None and time.monotonic() >= next_cmd:  # driven at 50 Hz
+                pub.publish(Float64(data=float(profile(time.monotonic() - w0))))
+                next_cmd += 0.02
+            ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
         cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         wcpu1 = _cpu_s(writer) if writer else (math.nan if record else 0.0)

@@ -157,7 +157,7 @@ def _log_start(node: Any) -> None:
     what = (
         f"choice {cfg.rule.name}"
         if str(cfg.values.get("solution", "gh")) == "gh"
-        else f"the attainable set ({node.device.stepper.design.size} samples)"
+        else _attainable(node.device.stepper)
     )
     step = "extension_dt" if cfg.extension else "dt"
     log.info(
@@ -167,6 +167,13 @@ def _log_start(node: Any) -> None:
     cap = node.device.capacity
     if cap is not None:
         (log.info if cap.real_time else log.warn)(cap.advice())
+
+
+def _attainable(stepper: Any) -> str:
+    """The attainable set's design in a few words (the start log)."""
+    live = stepper.live
+    more = f", up to {stepper.design.size + live.budget} with the live refinement" if live else ""
+    return f"the attainable set ({stepper.design.size} samples{more})"
 
 
 def _started() -> None:

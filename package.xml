@@ -21,6 +21,8 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- the bag layer's definitions and QoS parsing; resolves to pip through its rosdep key -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -35,11 +37,10 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
-  <!-- test-only; rosbags and mcap-ros2-support resolve to pip through their rosdep keys -->
+  <!-- test-only; mcap-ros2-support resolves to pip through its rosdep key -->
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>mcap-ros2-support</test_depend>
   <test_depend>python3-packaging</test_depend>
 

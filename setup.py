@@ -21,6 +21,7 @@ INSTALL_REQUIRES = [
     "numpy>=1.26,<3",
     "numba>=0.60,<1",
     "mcap>=1.2,<2",
+    "rosbags>=0.11,<0.12",
     "zstandard>=0.22",
     "lz4>=4.3,<5",
     "matplotlib>=3.8,<4",

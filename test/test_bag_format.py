@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
@@ -74,29 +75,67 @@ def sample_bag(tmp_path: Path) -> Path:
     return path
 
 
-def test_definition_joins_dependencies_like_rosbag2():
-    enc, text = msgdefs.message_definition("std_msgs/msg/Float64MultiArray")
-    share = Path(msgdefs._share_dir("std_msgs")) / "msg"
-    expected = (
-        (share / "Float64MultiArray.msg").read_text()
-        + "\n"
-        + "=" * 80
-        + "\nMSG: std_msgs/MultiArrayLayout\n"
-        + (share / "MultiArrayLayout.msg").read_text()
-        + "\n"
-        + "=" * 80
-        + "\nMSG: std_msgs/MultiArrayDimension\n"
-        + (share / "MultiArrayDimension.msg").read_text()
-    )
-    assert enc == "ros2msg"
-    assert text == expected
+_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "string", "wstring"} | {
+    f"{u}int{n}" for u in ("", "u") for n in (8, 16, 32, 64)
+}
 
 
-def test_definition_dependencies_are_deduplicated_and_sorted():
+def _sections(text: str, root: str) -> dict[str, list[str]]:
+    """A ros2msg definition as {type: its field and constant lines}, independent of comments,
+    spacing and of whether a field's type is written with its package."""
+    out, name = {}, root
+    for section in re.split(r"\n?={80}\n", text):
+        lines = [re.sub(r"\s+", " ", x.split("#")[0].strip()) for x in section.splitlines()]
+        lines = [x for x in lines if x]
+        if lines and lines[0].startswith("MSG: "):
+            name = lines.pop(0)[5:]
+        fields = []
+        for line in lines:
+            kind, rest = line.split(" ", 1)
+            base = re.match(r"[A-Za-z0-9_/]+", kind).group(0)
+            if "/" not in base and base not in _PRIMITIVES:
+                kind = f"{name.split('/')[0]}/{kind}"
+            fields.append(f"{kind} {rest}")
+        out[name] = fields
+    return out
+
+
+def test_definitions_and_hashes_are_those_rosbag2_recorded():
+    """The reference bags were written by rosbag2: for every installed type in them, our
+    definition has the same sections (the type, then each dependency once after a line of 80
+    ``=`` and ``MSG: pkg/Type``) with the same fields, and our type hash is theirs."""
+    from bag_helpers import reference_dir
+    from mcap.reader import make_reader
+
+    compared = set()
+    for path in sorted(reference_dir().rglob("*.mcap")):
+        with open(path, "rb") as fh:
+            summary = make_reader(fh).get_summary()
+        for ch in summary.channels.values():
+            schema = summary.schemas[ch.schema_id]
+            if not msgdefs.is_installed(schema.name) or schema.name in compared:
+                continue
+            enc, text = msgdefs.message_definition(schema.name)
+            assert enc == schema.encoding == "ros2msg"
+            assert text.count("=" * 80 + "\nMSG: ") == len(_sections(text, schema.name)) - 1
+            assert _sections(text, schema.name) == _sections(schema.data.decode(), schema.name)
+            if ch.metadata.get("topic_type_hash"):
+                assert msgdefs.type_hash(schema.name) == ch.metadata["topic_type_hash"]
+            compared.add(schema.name)
+    assert {"std_msgs/msg/String", "rcl_interfaces/msg/ParameterEvent"} <= compared
+    _, text = msgdefs.message_definition("std_msgs/msg/Float64MultiArray")
+    assert list(_sections(text, "std_msgs/msg/Float64MultiArray")) == [
+        "std_msgs/msg/Float64MultiArray",
+        "std_msgs/MultiArrayLayout",
+        "std_msgs/MultiArrayDimension",
+    ]
+
+
+def test_definition_dependencies_are_deduplicated():
     _, text = msgdefs.message_definition("diagnostic_msgs/msg/DiagnosticArray")
     names = [line[5:] for line in text.splitlines() if line.startswith("MSG: ")]
     assert len(names) == len(set(names))
-    assert names[0] == "diagnostic_msgs/DiagnosticStatus"
+    assert "diagnostic_msgs/DiagnosticStatus" in names and "diagnostic_msgs/KeyValue" in names
     assert "builtin_interfaces/Time" in names and "std_msgs/Header" in names
     # the old-style name resolves to the same definition
     assert msgdefs.message_definition("diagnostic_msgs/DiagnosticArray")[1] == text
@@ -267,16 +306,13 @@ def test_uncompressed_and_thread_safe_writes(tmp_path: Path):
 @pytest.mark.parametrize(
     ("compression", "interval"), [("zstd", None), ("none", None), ("zstd", 0.4)]
 )
-def test_batched_framing_writes_the_same_bytes_as_mcap(
-    tmp_path: Path, compression: str, interval: float | None, monkeypatch
+def test_batches_write_the_same_bytes_as_single_messages(
+    tmp_path: Path, compression: str, interval: float | None
 ):
-    """The fast path through mcap's internals (bag/mcap_internals.py) and the public
-    ``Writer.add_message`` path write byte-identical files, batch by batch or one by one."""
+    """``write_batch`` and ``write`` one message at a time write byte-identical files, which
+    mcap's reader reads back message for message in file order."""
     import random
 
-    from fuzzy_hdc_ros.bag import mcap_internals
-
-    assert mcap_internals.ENABLED, "the installed mcap is not one the fast path was checked on"
     rng = random.Random(3)
     items = []
     for i in range(3000):  # several chunks, out-of-order log times, four channels
@@ -284,12 +320,10 @@ def test_batched_framing_writes_the_same_bytes_as_mcap(
         t = T0 + i * 1_000_000 + rng.randrange(-5_000_000, 5_000_000)
         items.append((topic, bytes(rng.randrange(256) for _ in range(rng.randrange(8, 200))), t))
     paths = []
-    for internals, batched in ((True, True), (False, True), (False, False)):
-        monkeypatch.setattr(mcap_internals, "ENABLED", internals)
-        (tmp_path / f"{internals}{batched}").mkdir()
-        path = tmp_path / f"{internals}{batched}" / "bag.mcap"  # the name is in the metadata
+    for batched in (True, False):
+        (tmp_path / f"{batched}").mkdir()
+        path = tmp_path / f"{batched}" / "bag.mcap"  # the name is in the metadata
         w = BagWriter(path, compression=compression, chunk_size=4096, chunk_interval=interval)
-        assert w.sink.uses_internals is internals
         for k in range(4):
             w.add_topic(f"/t{k}", "std_msgs/msg/Float64MultiArray")
         if batched:  # batches of random length, some across chunk boundaries
@@ -299,14 +333,14 @@ def test_batched_framing_writes_the_same_bytes_as_mcap(
                 topics, data, times = zip(*items[i : i + n], strict=True)
                 assert w.write_batch(topics, data, times, [t + 7 for t in times]) == len(data)
                 i += n
-        else:  # mcap's own Writer.add_message, one message at a time
+        else:
             for topic, data, t in items:
                 assert w.write(topic, data, t, t + 7)
         assert w.flushed < w.written == len(items)  # the open chunk is not in the file yet
         w.close()
         assert w.flushed == w.written and w.pending == 0
         paths.append(path)
-    assert paths[0].read_bytes() == paths[1].read_bytes() == paths[2].read_bytes()
+    assert paths[0].read_bytes() == paths[1].read_bytes()
     from mcap.reader import make_reader
 
     with open(paths[0], "rb") as fh:  # mcap's reader: every message, in file order
@@ -386,9 +420,9 @@ def test_io_error_during_writes(tmp_path: Path, mode: str):
     from std_msgs.msg import Float64
 
     w = BagWriter(tmp_path / "x.mcap", chunk_size=256, on_error=mode)
-    w.sink.file._raw = _Failing(w.sink.file._raw)
+    w.file.raw = _Failing(w.file.raw)
     w.write("/u", Float64(data=1.0), T0)
-    w.sink.file._raw.armed = True
+    w.file.raw.armed = True
     results = []
     if mode == "raise":
         with pytest.raises(BagWriteError, match="No space left"):
@@ -411,8 +445,8 @@ def test_io_error_during_writes(tmp_path: Path, mode: str):
 def test_io_error_during_a_batch(tmp_path: Path, mode: str):
     w = BagWriter(tmp_path / "x.mcap", chunk_size=256, on_error=mode)
     w.add_topic("/u", "std_msgs/msg/Float64")
-    w.sink.file._raw = _Failing(w.sink.file._raw)
-    w.sink.file._raw.armed = True
+    w.file.raw = _Failing(w.file.raw)
+    w.file.raw.armed = True
     items = (["/u"] * 100, [b"\0\1\0\0" + bytes(8)] * 100, [T0 + i for i in range(100)])
     if mode == "raise":
         with pytest.raises(BagWriteError, match="No space left"):
@@ -468,7 +502,7 @@ def test_fast_decoder_rejects_garbage():
 def test_definitions_are_found_without_ament_prefix_path(monkeypatch):
     """``.venv/bin/fuzzy-hdc record`` as the README writes it (no AMENT_PREFIX_PATH): the
     definitions and hashes come from this environment's ament index, the same as with it."""
-    caches = (msgdefs.message_definition, msgdefs.type_hash, msgdefs._load)
+    caches = (msgdefs.message_definition, msgdefs.type_hash, msgdefs._store)
     name = "sensor_msgs/msg/JointState"
     want = (msgdefs.message_definition(name), msgdefs.type_hash(name))
     for cache in caches:

@@ -155,9 +155,10 @@ def test_damaged_message_index_is_not_trusted(tmp_path: Path):
     offset = chunk.message_index_offsets[cid] + 15 + 8  # the first entry's record offset
     bad = _flipped(bag, tmp_path / "bad.mcap", offset, 0x08)  # now points 8 bytes further
     fine = load_bands(str(bag), max_points=40)
-    with pytest.warns(BagDamageWarning, match="message index does not match"):
-        got = load_bands(str(bad), max_points=40)
-    assert not got.fast_path and fine.fast_path  # that chunk was decoded record by record
+    with pytest.warns(BagDamageWarning, match="data-section CRC mismatch"):
+        got = load_bands(str(bad), max_points=40)  # the chunks' own records are read
+    with BagReader(bad) as r, pytest.warns(BagDamageWarning, match="message index does not match"):
+        assert not r.verify().ok  # info --verify names the index
     for s in fine.states:  # nothing lost, nothing changed
         assert np.array_equal(got.states[s].lower, fine.states[s].lower)
         assert np.array_equal(got.states[s].upper, fine.states[s].upper)

@@ -54,9 +54,9 @@ def test_truncated_bag_gives_the_same_bands(tmp_path: Path):
         warnings.simplefilter("ignore")
         slow = load_bands(str(cut), max_points=50)
     fast = load_bands(str(bag), max_points=50)
-    # the scanned copy locates messages through the indexes where they cover a chunk, and
-    # decodes the first chunk (with the schema and channel records) record by record
-    assert fast.fast_path and not slow.fast_path
+    # both decode every topic of a chunk in one batch (the scan walks the chunks' records as
+    # the reader of the finalized bag does)
+    assert fast.fast_path and slow.fast_path
     for s in fast.states:
         assert np.array_equal(fast.states[s].lower, slow.states[s].lower)
         assert np.array_equal(fast.states[s].upper, slow.states[s].upper)

@@ -87,7 +87,7 @@ def test_flushed_count_is_what_a_reader_finds_after_a_full_disk(tmp_path: Path, 
     path = tmp_path / "full.mcap"
     w = BagWriter(path, chunk_size=2048, on_error="drop")
     w.add_topic("/x", "std_msgs/msg/Float64")
-    w.sink.file._raw = _Disk(w.sink.file._raw, budget)
+    w.file.raw = _Disk(w.file.raw, budget)
     sent = 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -243,7 +243,9 @@ def test_reindex_a_sigkilled_recording(tmp_path: Path):
     assert _mcap_reader_set(copy) == recovered  # nothing the reader recovered is lost
     values = _rosbags_values(copy)
     n = len(values["position"])
-    assert values["applied_valve_voltage"] == [i / 10 for i in range(n)]  # a contiguous run
+    volts = values["applied_valve_voltage"]
+    assert len(volts) in (n, n - 1)  # a chunk may end between the two messages of a tick
+    assert volts == [i / 10 for i in range(len(volts))]  # a contiguous run
     assert [row[-1] for row in values["position"]] == [float(i) for i in range(n)]
     assert values["alpha_levels"] == [[0.0, 0.5, 1.0]]
     with BagReader(copy) as r:  # finalized: read from its summary, every check passes

@@ -36,6 +36,7 @@ RUNTIME = {
     "argcomplete": "python3-argcomplete",
     "scipy": "python3-scipy",
     "mcap": None,
+    "rosbags": "python3-rosbags-pip",
     "zstandard": None,
     "lz4": None,
     "distributed": None,  # fuzzy-hdc sweep
@@ -49,7 +50,6 @@ RUNTIME = {
 TEST_ONLY = {
     "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
-    "rosbags": "python3-rosbags-pip",
     "mcap_ros2": "mcap-ros2-support",
     "packaging": "python3-packaging",
     "cloudpickle": None,  # no rosdep key; installed with dask (pip)

@@ -1,25 +1,22 @@
 """MCAP bags as rosbag2's MCAP storage plugin (Jazzy) writes them, read with checks.
 
-The public names are below (``from fuzzy_hdc_ros.bag import BagReader``); each is imported
-on first use, so importing the package costs nothing. Modules:
+The public names are below (``from fuzzy_hdc_ros.bag import BagReader``), each imported on
+first use, so importing the package costs nothing. Each module's first line says whether it
+wraps a library or does what none does:
 
-- reading: :mod:`.reader` (``BagReader``) on :mod:`.summary` (the summary section),
-  :mod:`.scan` (a bag without one), :mod:`.catalog` (topics, counts, chunk places) and
-  :mod:`.chunks` (one checked chunk); :mod:`.integrity` (what was checked),
-  :mod:`.reindex` (a finalized copy of a damaged bag), :mod:`.info` (``ros2 bag info``
-  text), :mod:`.bands` and :mod:`.plotting` (alpha-level bands);
-- writing: :mod:`.writer` (``BagWriter``: the rosbag2 meaning; ``open_bag``: a file or a
-  bag directory, :mod:`.layout`) on :mod:`.sink` (the MCAP file), :mod:`.framing` and
-  :mod:`.mcap_internals` (the batched path);
-- rosbag2 pieces: :mod:`.msgdefs` (definitions, type hashes), :mod:`.qos`, :mod:`.metadata`;
-- :mod:`.mcapio` (checked reads on top of mcap's reader), :mod:`.rclpy_serialization` (the
-  only rclpy use), :mod:`.errors`.
+- writing: :mod:`.writer` (mcap's ``Writer``), :mod:`.msgdefs` (rosbags' typestore),
+  :mod:`.qos` (rosbags' QoS parser), :mod:`.metadata` (rosbag2's metadata, PyYAML),
+  :mod:`.layout` (a file or a bag directory), :mod:`.rclpy_serialization` (the only rclpy use);
+- reading with checks: :mod:`.reader` on :mod:`.summary`, :mod:`.scan`, :mod:`.catalog`,
+  :mod:`.chunks` and :mod:`.mcapio` (mcap's record classes and ``StreamReader``),
+  :mod:`.integrity` (what was checked);
+- tools: :mod:`.reindex`, :mod:`.info`, :mod:`.bands`, :mod:`.plotting`, :mod:`.synthetic`.
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 #: public name -> module that defines it
 _WHERE = {
@@ -49,53 +46,7 @@ _WHERE = {
     "BagDamageWarning": "errors",
 }
 
-__all__ = [
-    "BagDamageWarning",
-    "BagError",
-    "BagExistsError",
-    "BagFormatError",
-    "BagMessage",
-    "BagReader",
-    "BagWriteError",
-    "BagWriter",
-    "BandData",
-    "Bands",
-    "Check",
-    "ChunkView",
-    "Integrity",
-    "QosProfile",
-    "Recovery",
-    "ReindexResult",
-    "TopicInfo",
-    "TypeNotFoundError",
-    "format_info",
-    "is_service_event",
-    "load_bands",
-    "open_bag",
-    "plot_bands",
-    "reindex_bag",
-]
-
-if TYPE_CHECKING:
-    from fuzzy_hdc_ros.bag.bands import BandData, Bands, load_bands
-    from fuzzy_hdc_ros.bag.catalog import TopicInfo, is_service_event
-    from fuzzy_hdc_ros.bag.chunks import ChunkView
-    from fuzzy_hdc_ros.bag.errors import (
-        BagDamageWarning,
-        BagError,
-        BagExistsError,
-        BagFormatError,
-        BagWriteError,
-        TypeNotFoundError,
-    )
-    from fuzzy_hdc_ros.bag.info import format_info
-    from fuzzy_hdc_ros.bag.integrity import Check, Integrity
-    from fuzzy_hdc_ros.bag.plotting import plot_bands
-    from fuzzy_hdc_ros.bag.qos import QosProfile
-    from fuzzy_hdc_ros.bag.reader import BagMessage, BagReader
-    from fuzzy_hdc_ros.bag.reindex import ReindexResult, reindex_bag
-    from fuzzy_hdc_ros.bag.scan import Recovery
-    from fuzzy_hdc_ros.bag.writer import BagWriter, open_bag
+__all__ = sorted(_WHERE)
 
 
 def __getattr__(name: str) -> Any:

@@ -1,11 +1,11 @@
-"""Load alpha-level bands from a bag for plotting, decimated to a fixed number of time bins.
+"""Alpha-level bands from a bag, decimated to a fixed number of time bins, which no library
+does: each bin keeps the envelope of the cuts it covers (min of the lower bounds, max of the
+upper bounds), so no excursion is hidden by the decimation.
 
-Each bin keeps the envelope of the cuts it covers (min of the lower bounds, max of the upper
-bounds), so no excursion is hidden by the decimation. Chunks come from
-:meth:`BagReader.chunks` (CRC-checked; damaged ones are skipped with a warning). Where the
-reader can locate a chunk's messages through its (checked) message indexes, every bounds
-message of the chunk is decoded at once with numpy
-(:func:`fuzzy_hdc_ros.interface.cdr.decode_batch`); otherwise message by message.
+Chunks come from :meth:`BagReader.chunks` (CRC-checked; damaged ones are skipped with a
+warning); a topic's messages of one chunk are decoded at once with numpy
+(:func:`fuzzy_hdc_ros.interface.cdr.decode_batch`, tested against rclpy's deserializer),
+message by message where their layouts differ.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fuzzy_hdc_ros.bag.chunks import ChunkView
+from fuzzy_hdc_ros.bag import mcapio
 from fuzzy_hdc_ros.bag.errors import BagError
 from fuzzy_hdc_ros.bag.integrity import Integrity
 from fuzzy_hdc_ros.bag.reader import BagReader
@@ -107,7 +107,7 @@ def _accumulate(acc: _Acc, bins: np.ndarray, values: np.ndarray, nbins: int) -> 
     acc.count[ub] += np.diff(np.r_[starts, len(b)])
 
 
-def _decode_one(role: str, payload: bytes) -> np.ndarray:
+def _decode_one(role: str, payload: bytes | memoryview) -> np.ndarray:
     if role == VOLTAGE:
         return np.array([cdr.decode_float64(payload)])
     return cdr.decode_multiarray(payload).data
@@ -125,15 +125,13 @@ def load_bands(path: str, max_points: int = 2000) -> BandData:
             raise BagError(f"{path}: the bag holds no messages")
         t0, span = reader.start_ns, max(1, reader.duration_ns + 1)
         nbins = max(1, min(max_points, reader.message_count))
-        pass_ = _Pass(
-            roles, {cid: _Acc() for cid, r in roles.items() if r != ALPHA}, t0, span, nbins
-        )
+        pass_ = _Pass(roles, t0, span, nbins)
         if reader.has_loose_messages:
-            pass_.fast = False
             pass_.messages(reader)
-        else:
-            for chunk in reader.chunks(channels=roles):
-                pass_.chunk(chunk)
+        for chunk in reader.chunks(channels=roles):
+            for cid, pos in chunk.positions.items():
+                if cid in roles and len(pos):
+                    pass_.fold(cid, chunk.data, pos)
         out = BandData(alpha_levels=pass_.alpha, fast_path=pass_.fast, integrity=reader.integrity)
         centers = ((np.arange(nbins) + 0.5) * span / nbins) / 1e9
         for cid, acc in pass_.accs.items():
@@ -156,105 +154,58 @@ def load_bands(path: str, max_points: int = 2000) -> BandData:
 
 
 class _Pass:
-    """Folds the chunks of one bag into the bin accumulators."""
+    """Folds the messages of one bag into the bin accumulators."""
 
-    def __init__(
-        self, roles: dict[int, str], accs: dict[int, _Acc], t0: int, span: int, nbins: int
-    ):
-        self.roles, self.accs = roles, accs
-        self.t0, self.span, self.nbins = t0, span, nbins
+    def __init__(self, roles: dict[int, str], t0: int, span: int, nbins: int):
+        self.roles, self.t0, self.span, self.nbins = roles, t0, span, nbins
+        self.accs = {cid: _Acc() for cid, r in roles.items() if r != ALPHA}
         self.alpha: np.ndarray | None = None
         self.fast = True
         self._templates: dict[int, cdr.MultiArray] = {}
 
-    def chunk(self, chunk: ChunkView) -> None:
-        """One chunk: all its messages of a topic at once where the indexes allow it."""
-        found = chunk.message_positions(self.roles)
-        if found is None:
-            self.fast = False
-            self._records(chunk)
+    def fold(self, cid: int, data: bytes, pos: mcapio.MessagePositions) -> None:
+        """One channel's messages of a chunk, decoded at once where their layout allows."""
+        starts, lengths = pos.data_starts, pos.data_lengths
+        if self.roles[cid] == ALPHA:
+            if self.alpha is None:
+                self.alpha = _alpha(memoryview(data)[starts[0] : starts[0] + lengths[0]])
             return
-        for cid, pos in found.items():
-            if not len(pos):
-                continue
-            role = self.roles[cid]
-            if role == ALPHA:
-                if self.alpha is None:
-                    self.alpha = _alpha(
-                        chunk.data, int(pos.data_starts[0]), int(pos.data_lengths[0])
-                    )
-                continue
-            values = self._decode(cid, chunk.data, pos.data_starts, pos.data_lengths)
-            self._fold(cid, pos.log_times, values)
-
-    def _decode(self, cid: int, data: bytes, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         raw = np.frombuffer(data, np.uint8)
-        if self.roles[cid] == VOLTAGE:
-            if np.all(lengths >= 12) and not raw[starts].any() and np.all(raw[starts + 1] == 1):
-                return raw[starts[:, None] + (4 + np.arange(8))].copy().view("<f8").reshape(-1, 1)
-            return np.array(
-                [
-                    _decode_one(VOLTAGE, data[s : s + n])
-                    for s, n in zip(starts, lengths, strict=True)
-                ]
-            )
         try:
-            values, self._templates[cid] = cdr.decode_batch(
-                data, starts, lengths, self._templates.get(cid)
-            )
-        except ValueError:
-            values = np.array(
+            if self.roles[cid] == VOLTAGE:
+                if np.any(lengths < 12) or raw[starts].any() or np.any(raw[starts + 1] != 1):
+                    raise ValueError("not little-endian Float64 messages")
+                values = raw[starts[:, None] + (4 + np.arange(8))].copy().view("<f8")
+            else:
+                values, self._templates[cid] = cdr.decode_batch(
+                    data, starts, lengths, self._templates.get(cid)
+                )
+        except ValueError:  # not all alike: one by one (a malformed one raises ValueError)
+            self.fast = False
+            view = memoryview(data)
+            values = np.vstack(
                 [
-                    _decode_one(self.roles[cid], data[s : s + n])
+                    _decode_one(self.roles[cid], view[s : s + n])
                     for s, n in zip(starts, lengths, strict=True)
                 ]
             )
-        return values
-
-    def _records(self, chunk: ChunkView) -> None:
-        """A chunk without usable message indexes: its records one by one."""
-        from mcap.records import Message
-
-        rows: dict[int, tuple[list[int], list[np.ndarray]]] = {c: ([], []) for c in self.accs}
-        for r in chunk.records():
-            if not isinstance(r, Message) or r.channel_id not in self.roles:
-                continue
-            self._one(r.channel_id, r.log_time, r.data, rows)
-        for cid, (t, v) in rows.items():
-            if t:
-                self._fold(cid, np.array(t), np.vstack(v))
+        bins = _bins(pos.log_times, self.t0, self.span, self.nbins)
+        _accumulate(self.accs[cid], bins, values.reshape(len(starts), -1), self.nbins)
 
     def messages(self, reader: BagReader) -> None:
         """A bag whose messages sit outside chunks: message by message."""
+        self.fast = False
         names = {reader.channels[c].name: c for c in self.roles}
-        rows: dict[int, tuple[list[int], list[np.ndarray]]] = {c: ([], []) for c in self.accs}
         for m in reader.messages(list(names), raw=True):
-            self._one(names[m.topic], m.log_time_ns, m.data, rows)
-        for cid, (t, v) in rows.items():
-            if t:
-                self._fold(cid, np.array(t), np.vstack(v))
-
-    def _one(self, cid: int, log_time: int, data: bytes, rows: dict) -> None:
-        if self.roles[cid] == ALPHA:
-            if self.alpha is None:
-                self.alpha = _alpha(data, 0, len(data))
-            return
-        t, v = rows[cid]
-        t.append(log_time)
-        v.append(_decode_one(self.roles[cid], data))
-        if len(t) >= 4096:
-            self._fold(cid, np.array(t), np.vstack(v))
-            t.clear()
-            v.clear()
-
-    def _fold(self, cid: int, times: np.ndarray, values: np.ndarray) -> None:
-        _accumulate(
-            self.accs[cid], _bins(times, self.t0, self.span, self.nbins), values, self.nbins
-        )
+            cid = names[m.topic]
+            pos = mcapio.MessagePositions(
+                *(np.array([v]) for v in (m.log_time_ns, 0, 0, len(m.data), 0))
+            )
+            self.fold(cid, m.data, pos)
 
 
-def _alpha(data: bytes, start: int, length: int) -> np.ndarray | None:
+def _alpha(payload: memoryview) -> np.ndarray | None:
     try:
-        return cdr.decode_multiarray(memoryview(data)[start : start + length]).data.copy()
+        return cdr.decode_multiarray(payload).data.copy()
     except ValueError:
         return None

@@ -1,4 +1,6 @@
-"""What a bag holds, as its summary or a scan finds it: topics, counts, times, chunk places."""
+"""What a bag holds, as its summary or a scan finds it: mcap's Schema, Channel, Message and
+Metadata records booked with their rosbag2 meaning (types, QoS, type hashes, counts), which
+mcap's ``Summary`` does not carry."""
 
 from __future__ import annotations
 
@@ -37,55 +39,51 @@ def is_service_event(topic: str, type_name: str) -> bool:
     )
 
 
-@dataclass
 class Catalog:
-    """The contents of one bag, filled from mcap records (summary or scan).
+    """The contents of one bag (the base of :class:`~.reader.BagReader`).
 
-    ``stat_counts``: the summary's messages per channel (None without summary); ``data_end``
-    and ``data_crc``: where the data section ends and the CRC its DataEnd record holds (None
-    / 0 when unknown); ``loose``: messages sit outside chunks.
+    ``topics``: name -> its first channel; ``channels``: id -> topic; ``message_count``,
+    ``start_ns``, ``end_ns`` (log times, None for an empty bag); ``metadata``: the parsed
+    rosbag2 ``serialized_metadata`` (None when absent). ``stat_counts``: the summary's
+    messages per channel (None without summary); ``data_end`` and ``data_crc``: where the data
+    section ends and the CRC its DataEnd record holds (None / 0 when unknown); ``loose``:
+    messages sit outside chunks.
     """
 
-    integrity: Integrity
-    topics: dict[str, TopicInfo] = field(default_factory=dict)
-    channels: dict[int, TopicInfo] = field(default_factory=dict)
-    schemas: dict[int, tuple[str, str, str]] = field(default_factory=dict)
-    chunks: list[ChunkIndex] = field(default_factory=list)
-    message_count: int = 0
-    start_ns: int | None = None
-    end_ns: int | None = None
-    metadata: dict[str, Any] | None = None
-    stat_counts: dict[int, int] | None = None
-    data_end: int | None = None
-    data_crc: int = 0
-    loose: bool = False
-
-    def reset(self) -> None:
-        """Forget what a damaged summary said (before a scan)."""
-        self.topics.clear()
-        self.channels.clear()
-        self.schemas.clear()
-        self.chunks.clear()
+    def __init__(self, integrity: Integrity) -> None:
+        self.integrity = integrity
+        self.topics: dict[str, TopicInfo] = {}
+        self.channels: dict[int, TopicInfo] = {}
+        self._schemas: dict[int, tuple[str, str, str]] = {}
+        self.chunk_list: list[ChunkIndex] = []
+        self.message_count = 0
+        self.start_ns: int | None = None
+        self.end_ns: int | None = None
+        self.metadata: dict[str, Any] | None = None
+        self.stat_counts: dict[int, int] | None = None
+        self.data_end: int | None = None
+        self.data_crc = 0
+        self.loose = False
 
     def add(self, record: Any) -> None:
         """Book a Schema, Channel, Message or rosbag2 Metadata record (others are ignored)."""
         if isinstance(record, Message):
-            self.count(record)
+            self.count(record.channel_id, 1, record.log_time, record.log_time)
         elif isinstance(record, Schema):
-            self.add_schema(record)
-        elif isinstance(record, Channel):
-            self.add_channel(record)
+            text = bytes(record.data).decode("utf-8", "replace")
+            self._schemas[record.id] = (record.name, record.encoding, text)
+        elif isinstance(record, Channel) and record.id not in self.channels:
+            self._add_channel(record)
         elif isinstance(record, Metadata) and record.name == "rosbag2":
-            self.add_metadata(record)
+            text = record.metadata.get("serialized_metadata")
+            try:
+                self.metadata = md.parse(text) if text else self.metadata
+            except Exception:  # yaml errors of any kind: the metadata is optional
+                self.metadata = None
+                self.integrity.report("the rosbag2 metadata is not valid YAML (damaged); ignored")
 
-    def add_schema(self, schema: Schema) -> None:
-        text = bytes(schema.data).decode("utf-8", "replace")
-        self.schemas[schema.id] = (schema.name, schema.encoding, text)
-
-    def add_channel(self, ch: Channel) -> None:
-        if ch.id in self.channels:
-            return
-        name, enc, text = self.schemas.get(ch.schema_id, ("", "", ""))
+    def _add_channel(self, ch: Channel) -> None:
+        name, enc, text = self._schemas.get(ch.schema_id, ("", "", ""))
         try:
             profiles = parse_profiles(ch.metadata.get("offered_qos_profiles", ""))
         except Exception:  # yaml errors of any kind: the QoS metadata is optional
@@ -103,25 +101,7 @@ class Catalog:
         self.channels[ch.id] = info
         self.topics.setdefault(ch.topic, info)
 
-    def add_metadata(self, rec: Metadata) -> None:
-        text = rec.metadata.get("serialized_metadata")
-        if text:
-            try:
-                self.metadata = md.parse(text)
-            except Exception:  # yaml errors of any kind: the metadata is optional
-                self.metadata = None
-                self.integrity.report("the rosbag2 metadata is not valid YAML (damaged); ignored")
-
-    def count(self, msg: Message) -> None:
-        """Book one message found by a scan."""
-        log = msg.log_time
-        self.message_count += 1
-        self.start_ns = log if self.start_ns is None else min(self.start_ns, log)
-        self.end_ns = log if self.end_ns is None else max(self.end_ns, log)
-        if msg.channel_id in self.channels:
-            self.channels[msg.channel_id].message_count += 1
-
-    def count_many(self, channel: int, n: int, first: int, last: int) -> None:
+    def count(self, channel: int, n: int, first: int, last: int) -> None:
         """Book ``n`` messages of ``channel`` with log times from ``first`` to ``last``."""
         self.message_count += n
         self.start_ns = first if self.start_ns is None else min(self.start_ns, first)

@@ -1,4 +1,5 @@
-"""Where a bag lives: one ``.mcap`` file, or rosbag2's bag directory.
+"""Where a bag lives, one ``.mcap`` file or rosbag2's bag directory, which no library handles
+as rosbag2 does (rosbags' writer names its file ``NAME.mcap`` and writes only directories).
 
 ``ros2 bag record -o NAME`` writes the directory ``NAME/`` with ``NAME/NAME_0.mcap`` and, when
 the recording is closed, ``NAME/metadata.yaml`` (rosbag2_storage ``MetadataIo``). Here a name
@@ -94,7 +95,7 @@ def prepare(tgt: BagTarget, overwrite: bool) -> None:
 def write_metadata_file(path: Path, node: dict[str, Any]) -> None:
     """Write ``metadata.yaml`` (via a temporary file and a rename: never half a file)."""
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(md.file_text(node), encoding="utf-8")
+    tmp.write_text(md.dump({md.FILE_KEY: node}), encoding="utf-8")
     os.replace(tmp, path)
 
 
@@ -139,7 +140,7 @@ def source(path: str | Path) -> BagSource:
     import yaml
 
     try:
-        meta = md.parse_file(meta_path.read_text(encoding="utf-8", errors="replace"))
+        meta = md.parse(meta_path.read_text(encoding="utf-8", errors="replace"), md.FILE_KEY)
     except (OSError, ValueError, yaml.YAMLError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise BagFormatError(f"{meta_path}: not a rosbag2 metadata file ({reason})") from None

@@ -1,13 +1,7 @@
-"""Checked reading of MCAP pieces, built on ``mcap``'s own reader parts.
-
-``mcap.records`` parses every record, ``mcap.stream_reader.StreamReader`` scans a file or a
-section front to back, and ``mcap.stream_reader.get_chunk_data_stream`` / ``breakup_chunk``
-decompress a chunk, check its CRC and split it. What this module adds is what a damaged file
-needs: positional reads bounded by the file size, mcap's exceptions turned into
-:class:`BagFormatError`, a bound on a chunk's declared size before it is decompressed, the
-summary CRC (which mcap does not check), a data-section CRC over positional reads, and the
-message indexes read as arrays (``MessageIndex.read`` loops in Python per entry) and checked
-against the chunk they index.
+"""Checked reads of MCAP pieces on mcap's record classes and ``StreamReader``; does what mcap's
+readers do not: reads bounded by the file size, mcap's exceptions as BagFormatError, a bound
+on a chunk's declared size, the summary and data-section CRCs, and a chunk's records walked
+into arrays (where each message's data is) for batch decoding.
 """
 
 from __future__ import annotations
@@ -23,19 +17,18 @@ import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, McapError
 from mcap.opcode import Opcode
-from mcap.records import Chunk, Footer, McapRecord
-from mcap.stream_reader import StreamReader, breakup_chunk, get_chunk_data_stream
+from mcap.records import Channel, Chunk, Footer, McapRecord, Schema
+from mcap.stream_reader import StreamReader, get_chunk_data_stream
 
 from fuzzy_hdc_ros.bag.errors import BagFormatError
 
 MAGIC = b"\x89MCAP0\r\n"
 #: footer record (opcode, length, summary start, summary offset start, summary CRC)
 FOOTER_SIZE = 1 + 8 + 8 + 8 + 4
-#: the footer bytes the summary CRC covers (all but the CRC itself)
-_FOOTER_CRC_PART = 1 + 8 + 8 + 8
 DATA_END_SIZE = 1 + 8 + 4
 #: a Message record's fixed part: opcode, length, channel, sequence, log and publish time
 MESSAGE_HEAD = 1 + 8 + 2 + 4 + 8 + 8
+_RECORD, _MESSAGE = struct.Struct("<BQ"), struct.Struct("<HIqq")
 #: what a chunk may declare as uncompressed size, at most (a bound on memory)
 MAX_CHUNK = 1 << 31
 #: errors that mcap's parsers raise on damaged input
@@ -82,66 +75,96 @@ def read_at(fh: BinaryIO, offset: int, size: int) -> tuple[int, bytes]:
     return head[0], head + fh.read(length)
 
 
-def parse(record: type, body: bytes | memoryview, *args: Any) -> Any:
+def parse(record: type, body: bytes | memoryview) -> Any:
     """A record parsed by mcap from its body (the bytes after opcode and length)."""
     try:
-        return record.read(ReadDataStream(BytesIO(body)), *args)
+        return record.read(ReadDataStream(BytesIO(body)))
     except PARSE_ERRORS as exc:
         raise BagFormatError(f"damaged {record.__name__} record") from exc
 
 
+def chunk_record_size(chunk: Chunk) -> int:
+    """Bytes of a chunk record as mcap writes it (opcode and length included)."""
+    return 9 + 8 + 8 + 8 + 4 + 4 + len(chunk.compression.encode()) + 8 + len(chunk.data)
+
+
 def chunk_data(chunk: Chunk) -> bytes:
     """The records of a chunk, decompressed and checked against its CRC (when it has one)."""
+    import zstandard
+    from mcap.stream_reader import CRCValidationError
+
     if chunk.uncompressed_size > MAX_CHUNK:
         raise BagFormatError(f"chunk declares {chunk.uncompressed_size} bytes uncompressed")
     try:
         stream, length = get_chunk_data_stream(chunk, validate_crc=True)
         data = stream.read(length)
-    except (*PARSE_ERRORS, RuntimeError, MemoryError, _zstd_error()) as exc:
-        raise BagFormatError(_chunk_problem(exc)) from exc
+    except CRCValidationError:
+        raise BagFormatError("chunk CRC mismatch") from None
+    except (*PARSE_ERRORS, RuntimeError, MemoryError, zstandard.ZstdError) as exc:
+        text = f"cannot decompress the chunk ({type(exc).__name__}: {exc})"
+        raise BagFormatError(text.splitlines()[0][:200]) from exc
     if len(data) != chunk.uncompressed_size:
         raise BagFormatError("chunk has the wrong uncompressed size")
     return data
 
 
-def _chunk_problem(exc: BaseException) -> str:
-    from mcap.stream_reader import CRCValidationError
+@dataclass(frozen=True)
+class MessagePositions:
+    """One channel's messages in a chunk's records, in chunk order (int64 arrays)."""
 
-    if isinstance(exc, CRCValidationError):
-        return "chunk CRC mismatch"
-    text = f"cannot decompress the chunk ({type(exc).__name__}: {exc})"
-    return text.splitlines()[0][:200]
+    log_times: np.ndarray
+    publish_times: np.ndarray
+    data_starts: np.ndarray
+    data_lengths: np.ndarray
+    record_starts: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.log_times)
 
 
-def _zstd_error() -> type[BaseException]:
+def walk(data: bytes) -> tuple[dict[int, MessagePositions], list[Schema | Channel]]:
+    """The records of a chunk: each channel's messages (where their data are) and the Schema
+    and Channel records; BagFormatError when a record does not fit in the chunk."""
+    rows: list[tuple[int, ...]] = []
+    others = []
+    pos, end = 0, len(data)
+    kinds = {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel}
     try:
-        import zstandard
-    except ImportError:  # pragma: no cover - a dependency
-        return McapError
-    return zstandard.ZstdError
+        while pos < end:
+            op, length = _RECORD.unpack_from(data, pos)
+            if op == Opcode.MESSAGE:
+                channel, _seq, log, pub = _MESSAGE.unpack_from(data, pos + 9)
+                rows.append((channel, log, pub, pos + MESSAGE_HEAD, length - 22, pos))
+            elif op in kinds:
+                others.append(parse(kinds[op], memoryview(data)[pos + 9 : pos + 9 + length]))
+            pos += 9 + length
+    except struct.error:  # a record head cut by the end of the chunk
+        pos = end + 1
+    if pos != end or any(r[4] < 0 for r in rows):
+        raise BagFormatError("damaged record inside a chunk")
+    table = np.array(rows, np.int64).reshape(-1, 6)
+    out = {}
+    for cid in np.unique(table[:, 0]).tolist():
+        sel = table[table[:, 0] == cid]
+        out[cid] = MessagePositions(*(np.ascontiguousarray(sel[:, i]) for i in range(1, 6)))
+    return out, others
 
 
-def chunk_records(chunk: Chunk, data: bytes) -> list[McapRecord]:
-    """Schema, Channel and Message records of a chunk whose records are ``data`` (already
-    decompressed and checked: mcap's ``breakup_chunk`` on them as an uncompressed chunk)."""
-    plain = Chunk(
-        compression="",
-        data=data,
-        message_start_time=chunk.message_start_time,
-        message_end_time=chunk.message_end_time,
-        uncompressed_crc=0,
-        uncompressed_size=len(data),
-    )
-    try:
-        return breakup_chunk(plain)
-    except PARSE_ERRORS as exc:
-        raise BagFormatError("damaged record inside a chunk") from exc
-
-
-def summary_crc(tail: bytes) -> int:
-    """The CRC the footer of ``tail`` (the file from the summary start) should hold."""
-    footer_at = len(tail) - len(MAGIC) - FOOTER_SIZE
-    return zlib.crc32(memoryview(tail)[: footer_at + _FOOTER_CRC_PART])
+def message_index_entries(
+    region: bytes, region_offset: int, offsets: dict[int, int]
+) -> dict[int, np.ndarray] | None:
+    """``channel -> (n, 2) int64 (log time, record offset)`` from the MessageIndex records in
+    ``region`` (file bytes from ``region_offset``); None when one is missing or malformed."""
+    out = {}
+    for channel, offset in offsets.items():
+        at = offset - region_offset
+        if at < 0 or at + 15 > len(region) or region[at] != Opcode.MESSAGE_INDEX:
+            return None
+        length, cid, n = struct.unpack_from("<QHI", region, at + 1)
+        if cid != channel or n % 16 or 6 + n > length or at + 15 + n > len(region):
+            return None
+        out[channel] = np.frombuffer(region, "<i8", n // 8, at + 15).reshape(-1, 2)
+    return out
 
 
 def footer(fh: BinaryIO, size: int) -> Footer | None:
@@ -157,45 +180,10 @@ def footer(fh: BinaryIO, size: int) -> Footer | None:
     return parse(Footer, tail[9:FOOTER_SIZE])
 
 
-@dataclass(frozen=True)
-class MessagePositions:
-    """Where one channel's messages sit in a chunk's records (int64 arrays, one per message)."""
-
-    log_times: np.ndarray
-    publish_times: np.ndarray
-    data_starts: np.ndarray
-    data_lengths: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.log_times)
-
-
-def message_index_entries(
-    region: bytes, region_offset: int, offsets: dict[int, int]
-) -> dict[int, np.ndarray] | None:
-    """``channel -> (n, 2) uint64 (log time, offset)`` from the MessageIndex records in
-    ``region`` (file bytes from ``region_offset``); None when one is missing or malformed."""
-    out = {}
-    for channel, offset in offsets.items():
-        at = offset - region_offset
-        if at < 0 or at + 15 > len(region) or region[at] != Opcode.MESSAGE_INDEX:
-            return None
-        length, cid, n = struct.unpack_from("<QHI", region, at + 1)
-        if cid != channel or n % 16 or 6 + n > length or at + 15 + n > len(region):
-            return None
-        out[channel] = np.frombuffer(region, "<u8", n // 8, at + 15).reshape(-1, 2)
-    return out
-
-
-def positions(data: bytes, channel: int, entries: np.ndarray) -> MessagePositions | None:
-    """Check message index ``entries`` of ``channel`` against the chunk records ``data``:
-    each must point at a Message record of that channel with that log time that fits in the
-    chunk, each record once (:func:`fuzzy_hdc_ros.bag.framing.locate`). None when one does
-    not."""
-    from fuzzy_hdc_ros.bag.framing import locate
-
-    found = locate(data, channel, entries)
-    return None if found is None else MessagePositions(*found)
+def summary_crc(tail: bytes) -> int:
+    """The CRC the footer of ``tail`` (the file from the summary start) should hold: over
+    the summary and the footer up to its CRC field."""
+    return zlib.crc32(memoryview(tail)[: len(tail) - len(MAGIC) - 4])
 
 
 class DataSectionCrc:

@@ -1,17 +1,18 @@
-"""rosbag2's bag metadata (version 9): the ``rosbag2`` MCAP metadata record (key
-``serialized_metadata``) and a bag directory's ``metadata.yaml``.
+"""rosbag2's bag metadata (version 9), YAML by PyYAML: builds the mapping that rosbags' writer
+builds only inside its ``close`` (no library offers it alone).
 
-Both hold the same YAML (rosbag2_storage's ``YAML::convert<BagMetadata>``); ``metadata.yaml``
-nests it under ``rosbag2_bagfile_information`` (``MetadataIo::write_metadata``).
+The ``rosbag2`` MCAP metadata record (key ``serialized_metadata``) and a bag directory's
+``metadata.yaml`` hold the same mapping (rosbag2_storage's ``YAML::convert<BagMetadata>``,
+keys in its order); ``metadata.yaml`` nests it under ``rosbag2_bagfile_information``. The text
+follows yaml-cpp's block layout (sequences indented under their key, ``""``, ``~``, no final
+newline), as rosbag2's own files.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any
 
-from fuzzy_hdc_ros.bag import yamlcpp
-from fuzzy_hdc_ros.bag.qos import QosProfile
+import yaml
 
 VERSION = 9
 #: the top-level key of a bag directory's metadata.yaml
@@ -20,93 +21,71 @@ FILE_KEY = "rosbag2_bagfile_information"
 NO_START = 2**63 - 1
 
 
-@dataclass
-class TopicRecord:
-    """One entry of ``topics_with_message_count``."""
+class _Dumper(yaml.SafeDumper):
+    """yaml-cpp's block style: a sequence is indented under its key."""
 
-    name: str
-    type: str
-    offered_qos_profiles: list[QosProfile] = field(default_factory=list)
-    type_description_hash: str = ""
-    message_count: int = 0
-    serialization_format: str = "cdr"
+    def increase_indent(self, flow: bool = False, indentless: bool = False) -> Any:
+        return super().increase_indent(flow, False)
+
+
+_Dumper.add_representer(type(None), lambda d, _: d.represent_scalar("tag:yaml.org,2002:null", "~"))
+_Dumper.add_representer(
+    str, lambda d, s: d.represent_scalar("tag:yaml.org,2002:str", s, style=None if s else '"')
+)
+
+
+def dump(value: dict[str, Any] | list[Any]) -> str:
+    """The YAML document for a mapping or a sequence, without a final newline."""
+    text = yaml.dump(value, Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=float("inf"))
+    return text.rstrip("\n")
+
+
+def load(text: str) -> Any:
+    """Parse YAML safely (libyaml's loader when PyYAML has it)."""
+    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
 
 
 def build(
     *,
     file_name: str,
-    topics: list[TopicRecord],
+    topics: list[dict[str, Any]],
     start_ns: int | None,
     end_ns: int | None,
     ros_distro: str = "jazzy",
     custom_data: dict[str, str] | None = None,
 ) -> dict[str, Any]:
-    """The metadata as a mapping in rosbag2's key order (one file, ``file_name``)."""
-    count = sum(t.message_count for t in topics)
-    if start_ns is None or end_ns is None:
-        start, duration = NO_START, 0
-    else:
-        start, duration = start_ns, end_ns - start_ns
-    node: dict[str, Any] = {
+    """The metadata of one file: ``topics`` are ``{"topic_metadata": ..., "message_count": n}``
+    entries of ``topics_with_message_count``."""
+    count = sum(t["message_count"] for t in topics)
+    start, duration = (
+        (NO_START, 0) if start_ns is None or end_ns is None else (start_ns, end_ns - start_ns)
+    )
+    span = {
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "duration": {"nanoseconds": duration},
+    }
+    return {
         "version": VERSION,
         "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start},
+        "duration": span["duration"],
+        "starting_time": span["starting_time"],
         "message_count": count,
-        "topics_with_message_count": [
-            {
-                "topic_metadata": {
-                    "name": t.name,
-                    "type": t.type,
-                    "serialization_format": t.serialization_format,
-                    "offered_qos_profiles": [q.to_yaml_node() for q in t.offered_qos_profiles],
-                    "type_description_hash": t.type_description_hash,
-                },
-                "message_count": t.message_count,
-            }
-            for t in topics
-        ],
+        "topics_with_message_count": topics,
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [file_name],
-        "files": [
-            {
-                "path": file_name,
-                "starting_time": {"nanoseconds_since_epoch": start},
-                "duration": {"nanoseconds": duration},
-                "message_count": count,
-            }
-        ],
+        "files": [{"path": file_name, **span, "message_count": count}],
         "custom_data": dict(custom_data) if custom_data else None,
         "ros_distro": ros_distro,
     }
-    return node
 
 
-def serialize(**fields: Any) -> str:
-    """The YAML text rosbag2 (Jazzy) stores in the ``rosbag2`` metadata record (the fields of
-    :func:`build`)."""
-    return yamlcpp.dump(build(**fields))
-
-
-def file_text(node: dict[str, Any]) -> str:
-    """The text of a bag directory's ``metadata.yaml`` for a mapping from :func:`build`."""
-    return yamlcpp.dump({FILE_KEY: node})
-
-
-def parse(text: str) -> dict[str, Any]:
-    """Parse ``serialized_metadata`` (any version); ValueError when it is not a mapping."""
-    node = yamlcpp.load(text)
+def parse(text: str, key: str | None = None) -> dict[str, Any]:
+    """Parse ``serialized_metadata`` (any version), or with ``key`` a ``metadata.yaml``'s
+    mapping under it; ValueError when it is not a mapping."""
+    node = load(text)
+    if key is not None:
+        node = node.get(key) if isinstance(node, dict) else None
     if not isinstance(node, dict):
-        raise ValueError("serialized_metadata is not a YAML mapping")
+        raise ValueError(f"no {key} mapping" if key else "serialized_metadata is not a mapping")
     return node
-
-
-def parse_file(text: str) -> dict[str, Any]:
-    """Parse a ``metadata.yaml`` (any version); ValueError when it has no
-    ``rosbag2_bagfile_information`` mapping."""
-    node = yamlcpp.load(text)
-    inner = node.get(FILE_KEY) if isinstance(node, dict) else None
-    if not isinstance(inner, dict):
-        raise ValueError(f"no {FILE_KEY} mapping")
-    return inner

@@ -1,9 +1,11 @@
-"""Message types: import by name, ``ros2msg`` definitions and RIHS01 type hashes.
+"""Message types by name, their ``ros2msg`` definitions and type hashes: wraps rosbags' typestore.
 
-The definition text follows rosbag2_cpp's ``LocalMessageDefinitionSource``: the root ``.msg``
-text, then for every dependency (found with the same regular expression, sorted like its
-``std::set``, depth first, each once) a line of 80 ``=``, a line ``MSG: pkg/Type`` and that
-type's text. Types without a ``.msg`` fall back to ``.idl`` (``ros2idl`` encoding).
+As rosbag2 (``LocalMessageDefinitionSource``), the definitions are those of the installed
+interface files: each type's ``.msg`` is parsed by rosbags' parser into a typestore, whose
+``generate_msgdef`` writes the type's definition, then every dependency once after a line of
+80 ``=`` and ``MSG: pkg/Type``. Type hashes are those of the installed ``.json`` files, which
+the publishers' type support announces (rosbags computes other hashes for types with ``char``
+fields).
 """
 
 from __future__ import annotations
@@ -13,19 +15,14 @@ import importlib
 import json
 import re
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
 from fuzzy_hdc_ros.bag.errors import TypeNotFoundError
 
-DELIMITER = "=" * 80 + "\n"
 _TYPENAME = re.compile(r"^([a-zA-Z0-9_]+)/(?:(msg|srv|action)/)?([a-zA-Z0-9_]+)$")
-_MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_IDL_INCLUDE = re.compile(r"(?:^|\n)#include\s+(?:\"|<)([a-zA-Z0-9_/]+)\.idl(?:\"|>)")
-_PRIMITIVES = frozenset(
-    {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16"}
-    | {"int32", "uint32", "int64", "uint64", "string"}
-)
+_LOCK = threading.Lock()
 
 
 def split_type_name(type_name: str) -> tuple[str, str, str]:
@@ -38,8 +35,7 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
 
 def normalize_type_name(type_name: str) -> str:
     """``pkg/Type`` -> ``pkg/msg/Type``; full names are returned unchanged."""
-    pkg, kind, name = split_type_name(type_name)
-    return f"{pkg}/{kind}/{name}"
+    return "/".join(split_type_name(type_name))
 
 
 def type_name_of(msg_or_class: Any) -> str:
@@ -56,11 +52,9 @@ def import_type(type_name: str) -> type:
     """The rclpy message class for a type name; TypeNotFoundError when not installed."""
     pkg, kind, name = split_type_name(type_name)
     try:
-        module = importlib.import_module(f"{pkg}.{kind}")
-        cls = getattr(module, name)
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
     except (ImportError, AttributeError) as exc:
         raise TypeNotFoundError(f"message type {type_name} is not installed") from exc
-    return cls
 
 
 def is_installed(type_name: str) -> bool:
@@ -72,93 +66,78 @@ def is_installed(type_name: str) -> bool:
     return True
 
 
-def _share_dir(package: str) -> Path:
-    """The package's share directory from the ament index; when ``AMENT_PREFIX_PATH`` is not
-    set, the index of this Python environment (where the PyPI ROS wheels install it)."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+def _interface_file(type_name: str, suffix: str) -> Path:
+    """``share/<pkg>/<kind>/<Type><suffix>`` from the ament index; without
+    ``AMENT_PREFIX_PATH``, from this Python environment (where the ROS wheels put it)."""
+    from ament_index_python.packages import get_package_share_directory
 
-    try:
-        return Path(get_package_share_directory(package))
-    except OSError as exc:  # AMENT_PREFIX_PATH unset or empty
-        share = Path(sys.prefix) / "share"
-        if (share / "ament_index" / "resource_index" / "packages" / package).is_file():
-            return share / package
-        raise TypeNotFoundError(
-            f"package {package} not found in the ament index (is AMENT_PREFIX_PATH set?)"
-        ) from exc
-    except (PackageNotFoundError, LookupError, ValueError) as exc:
-        raise TypeNotFoundError(
-            f"package {package} not found in the ament index (is AMENT_PREFIX_PATH set?)"
-        ) from exc
-
-
-@functools.lru_cache(maxsize=512)
-def _load(type_name: str, ext: str) -> tuple[str, tuple[str, ...]]:
-    """Text and sorted dependencies of one definition file (``.msg`` or ``.idl``)."""
     pkg, kind, name = split_type_name(type_name)
-    path = _share_dir(pkg) / ("srv" if kind == "srv" else "msg") / f"{name}{ext}"
     try:
-        text = path.read_text(encoding="utf-8")
+        share = Path(get_package_share_directory(pkg))
+    except Exception as exc:  # unset index (OSError), unknown package (LookupError, ...)
+        share = Path(sys.prefix) / "share" / pkg
+        index = Path(sys.prefix) / "share" / "ament_index" / "resource_index" / "packages"
+        if not (index / pkg).is_file():
+            raise TypeNotFoundError(
+                f"package {pkg} not found in the ament index (is AMENT_PREFIX_PATH set?)"
+            ) from exc
+    return share / kind / f"{name}{suffix}"
+
+
+@functools.cache
+def _store() -> Any:
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.EMPTY)
+
+
+def _register(store: Any, type_name: str, depth: int = 0) -> None:
+    """Add ``type_name`` and its dependencies from their installed ``.msg`` files."""
+    from rosbags.interfaces import Nodetype
+    from rosbags.typesys import get_types_from_msg
+
+    if type_name in store.fielddefs:
+        return
+    if depth > 50:
+        raise TypeNotFoundError(f"recursion too deep resolving the definition of {type_name}")
+    path = _interface_file(type_name, ".msg")
+    try:
+        types = get_types_from_msg(path.read_text(encoding="utf-8"), type_name)
     except OSError as exc:
-        raise TypeNotFoundError(f"no {ext} definition for {type_name} ({path})") from exc
-    deps: set[str] = set()
-    if ext == ".msg":
-        for m in _MSG_FIELD_TYPE.finditer(text):
-            t = m.group(1)
-            if t in _PRIMITIVES:
-                continue
-            deps.add(t if "/" in t else f"{pkg}/{t}")
-    else:
-        deps.update(m.group(1) for m in _IDL_INCLUDE.finditer(text))
-    return text, tuple(sorted(deps))
-
-
-def _full_text(root: str, ext: str, label: str) -> str:
-    seen: set[str] = set()
-
-    def append(type_name: str, depth: int) -> str:
-        if depth <= 0:
-            raise TypeNotFoundError(f"recursion too deep resolving the definition of {root}")
-        text, deps = _load(type_name, ext)
-        parts = [text]
-        for dep in deps:
-            if dep not in seen:
-                seen.add(dep)
-                parts.append("\n" + DELIMITER + f"{label}: {dep}\n" + append(dep, depth - 1))
-        return "".join(parts)
-
-    return append(root, 50)
+        raise TypeNotFoundError(f"no definition for {type_name} installed ({path})") from exc
+    except Exception as exc:  # rosbags' parser refused it
+        raise TypeNotFoundError(f"cannot parse the definition of {type_name}: {exc}") from exc
+    store.register(types)
+    for _name, (kind, param) in types[type_name][1]:
+        while kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            kind, param = param[0]
+        if kind == Nodetype.NAME:
+            _register(store, param, depth + 1)
 
 
 @functools.lru_cache(maxsize=256)
 def message_definition(type_name: str) -> tuple[str, str]:
-    """``(schema encoding, schema text)`` for a message type, as rosbag2 stores it.
+    """``(schema encoding, schema text)`` for a message type, as rosbag2 stores it:
+    ``("ros2msg", text)``. TypeNotFoundError when the type is not installed."""
+    from rosbags.typesys import TypesysError
 
-    ``("ros2msg", text)`` from ``.msg`` files; ``("ros2idl", text)`` when only ``.idl``
-    exists. TypeNotFoundError when the package or its definitions are not installed.
-    """
-    split_type_name(type_name)
-    try:
-        return "ros2msg", _full_text(type_name, ".msg", "MSG")
-    except TypeNotFoundError:
+    name = normalize_type_name(type_name)
+    store = _store()
+    with _LOCK:
         try:
-            idl = _full_text(type_name, ".idl", "IDL")
-        except TypeNotFoundError as exc:
-            raise TypeNotFoundError(f"no definition for {type_name} installed") from exc
-        return "ros2idl", DELIMITER + f"IDL: {type_name}\n" + idl
+            _register(store, name)
+            return "ros2msg", store.generate_msgdef(name, ros_version=2)[0]
+        except TypesysError as exc:
+            raise TypeNotFoundError(f"no definition for {name} ({exc})") from exc
 
 
 @functools.lru_cache(maxsize=256)
 def type_hash(type_name: str) -> str:
     """The ``RIHS01_...`` type description hash from the installed ``.json``; "" if absent."""
-    pkg, kind, name = split_type_name(type_name)
+    name = normalize_type_name(type_name)
     try:
-        path = _share_dir(pkg) / kind / f"{name}.json"
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(_interface_file(name, ".json").read_text(encoding="utf-8"))
     except (TypeNotFoundError, OSError, ValueError):
         return ""
-    full = f"{pkg}/{kind}/{name}"
-    for entry in data.get("type_hashes", []):
-        if entry.get("type_name") == full:
-            return str(entry.get("hash_string", ""))
-    return ""
+    hashes = {e.get("type_name"): e.get("hash_string", "") for e in data.get("type_hashes", [])}
+    return str(hashes.get(name, ""))

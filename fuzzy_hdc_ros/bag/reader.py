@@ -1,26 +1,26 @@
-"""``BagReader``: read MCAP bags (ours, rosbag2's, the Go writer's), checking what it reads.
+"""``BagReader``: MCAP bags (ours, rosbag2's, the Go writer's) read with CRC checks and a report
+of what was checked, which no library does (mcap's reader stops at the first bad chunk and
+checks no summary CRC; rosbags' checks none); the records are parsed by mcap.
 
-With a summary section (its CRC checked, :mod:`.summary`) the topic list, counts and times
-come from it without scanning the data. Without one, or with a damaged one (a recorder killed
-by SIGKILL, a truncated copy, a flipped byte), the reader scans forward with mcap's
-``StreamReader`` (:mod:`.scan`), recovers every complete chunk and reports what was lost in
-:attr:`BagReader.recovery`.
+With a summary section (its CRC checked, :mod:`.summary`) topics, counts and times come from
+it. Without one, or with a damaged one (a recorder killed by SIGKILL, a truncated copy, a
+flipped byte), the data section is scanned (:mod:`.scan`): every complete chunk is recovered
+and :attr:`BagReader.recovery` says what was lost.
 
-Every chunk is checked against its CRC before its messages are used; the message indexes
-are checked against the chunks they index; a pass over the whole data section in file order
-also checks the data-section CRC and the summary's message counts. What was checked, what
-could not be, and what was skipped as damaged is in :attr:`BagReader.integrity`; each problem
-is also warned about once (:class:`~.errors.BagDamageWarning`).
+Every chunk is checked against its CRC before its messages are used; a pass over the whole
+data section in file order also checks the data-section CRC and the summary's counts;
+:meth:`BagReader.verify` also checks the message indexes. What was checked, what could not
+be and what was skipped as damaged is in :attr:`BagReader.integrity`; each problem is warned
+about once (:class:`~.errors.BagDamageWarning`).
 """
 
 from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Literal
 
 from mcap.exceptions import McapError
@@ -28,11 +28,11 @@ from mcap.opcode import Opcode
 from mcap.records import Chunk, ChunkIndex, DataEnd, Header, Message
 
 from fuzzy_hdc_ros.bag import layout, mcapio
-from fuzzy_hdc_ros.bag.catalog import Catalog, TopicInfo, is_service_event
+from fuzzy_hdc_ros.bag.catalog import Catalog
 from fuzzy_hdc_ros.bag.chunks import ChunkView, Row
 from fuzzy_hdc_ros.bag.errors import BagError, BagFormatError, TypeNotFoundError
 from fuzzy_hdc_ros.bag.integrity import Check, Integrity
-from fuzzy_hdc_ros.bag.scan import Recovery, chunk_record_size, scan
+from fuzzy_hdc_ros.bag.scan import Recovery, scan
 from fuzzy_hdc_ros.bag.summary import read_summary
 
 
@@ -48,20 +48,19 @@ class BagMessage:
     msg: Any = None
 
 
-class BagReader:
-    """Open an MCAP bag for reading: a ``.mcap`` file or rosbag2's bag directory (its
-    ``metadata.yaml`` names the file, :mod:`.layout`); BagFormatError when it is not a
-    readable MCAP bag.
+class BagReader(Catalog):
+    """Open an MCAP bag: a ``.mcap`` file or rosbag2's bag directory (read through its
+    ``metadata.yaml``, :mod:`.layout`); BagFormatError when it is not a readable MCAP bag.
 
-    ``path`` is the MCAP file read; ``directory`` the bag directory (None for a file) and
-    ``directory_metadata`` its parsed ``metadata.yaml`` (None when there is none).
+    ``path`` is the MCAP file; ``directory`` the bag directory (None for a file) and
+    ``directory_metadata`` its parsed ``metadata.yaml`` (None when there is none). What the
+    bag holds is in the attributes of :class:`~.catalog.Catalog` (``topics``, ``channels``,
+    ``message_count``, ``start_ns``, ``end_ns``, ``metadata``).
     """
 
     def __init__(self, path: str | Path) -> None:
         src = layout.source(path)
-        self.path = src.mcap
-        self.directory = src.directory
-        self.directory_metadata = src.metadata
+        self.path, self.directory, self.directory_metadata = src.mcap, src.directory, src.metadata
         try:
             self._fh = open(self.path, "rb")  # noqa: SIM115 - closed in close()
             self.size = os.fstat(self._fh.fileno()).st_size
@@ -69,15 +68,14 @@ class BagReader:
             raise BagError(f"{self.path} is a directory, not an MCAP file") from exc
         except OSError as exc:
             raise BagError(f"cannot open {self.path}: {exc.strerror or exc}") from exc
-        self.integrity = Integrity(source=str(self.path))
-        self._cat = Catalog(self.integrity)
+        super().__init__(Integrity(source=str(self.path)))
         self.recovery: Recovery | None = None
         self._warned_types: set[str] = set()
         try:
             self.profile, self.library = self._header()
-            why = read_summary(self._fh, self.size, self._cat)
+            why = read_summary(self._fh, self.size, self)
             if why:
-                self.recovery = scan(self._fh, self.size, self._cat, why, str(self.path))
+                self.recovery = scan(self._fh, self.size, self, why, str(self.path))
         except BagError:
             self.close()
             raise
@@ -86,6 +84,7 @@ class BagReader:
             raise BagFormatError(f"{self.path}: damaged MCAP file ({exc})") from exc
 
     def _header(self) -> tuple[str, str]:
+        what = f"{self.path}: MCAP file"
         if self.size == 0:
             raise BagFormatError(f"{self.path}: empty file (0 bytes), not an MCAP bag")
         self._fh.seek(0)
@@ -94,56 +93,31 @@ class BagReader:
         try:
             op, raw = mcapio.read_at(self._fh, len(mcapio.MAGIC), self.size)
         except BagFormatError:
-            raise BagFormatError(f"{self.path}: MCAP file truncated inside its header") from None
+            raise BagFormatError(f"{what} truncated inside its header") from None
         if op != Opcode.HEADER:
-            raise BagFormatError(f"{self.path}: MCAP file does not start with a header record")
+            raise BagFormatError(f"{what} does not start with a header record")
         try:
             header = mcapio.parse(Header, raw[9:])
         except BagFormatError:
-            raise BagFormatError(f"{self.path}: damaged MCAP header record") from None
+            raise BagFormatError(f"{what} has a damaged header record") from None
         return header.profile, header.library
 
     # ------------------------------------------------------------------ properties
-    @property
-    def topics(self) -> dict[str, TopicInfo]:
-        """Topic name -> its (first) channel."""
-        return self._cat.topics
-
-    @property
-    def message_count(self) -> int:
-        """Messages in the bag (the summary's statistics, or what a scan counted)."""
-        return self._cat.message_count
-
-    @property
-    def start_ns(self) -> int | None:
-        """First log time (None for an empty bag)."""
-        return self._cat.start_ns
-
-    @property
-    def end_ns(self) -> int | None:
-        """Last log time (None for an empty bag)."""
-        return self._cat.end_ns
-
-    @property
-    def metadata(self) -> dict[str, Any] | None:
-        """The rosbag2 ``serialized_metadata``, parsed (None when absent)."""
-        return self._cat.metadata
-
     @property
     def has_summary(self) -> bool:
         """True when the bag was read from its summary section (no scan)."""
         return self.recovery is None
 
     @property
-    def channels(self) -> Mapping[int, TopicInfo]:
-        """Channel id -> topic, every channel (a topic may have several), read-only."""
-        return MappingProxyType(self._cat.channels)
-
-    @property
     def chunk_indexes(self) -> tuple[ChunkIndex, ...]:
         """The chunks (mcap ``ChunkIndex`` records) in file order; from the summary, or built
         by the scan (then without message index offsets)."""
-        return tuple(self._cat.chunks)
+        return tuple(self.chunk_list)
+
+    @property
+    def has_loose_messages(self) -> bool:
+        """True when messages sit outside chunks (unchunked files)."""
+        return self.loose
 
     @property
     def bag_size(self) -> int:
@@ -151,16 +125,9 @@ class BagReader:
         return self.size if self.directory is None else layout.directory_size(self.directory)
 
     @property
-    def has_loose_messages(self) -> bool:
-        """True when messages sit outside chunks (unchunked files)."""
-        return self._cat.loose
-
-    @property
     def duration_ns(self) -> int:
         """End minus start of the log times (0 for an empty bag)."""
-        if self.start_ns is None or self.end_ns is None:
-            return 0
-        return self.end_ns - self.start_ns
+        return 0 if self.start_ns is None or self.end_ns is None else self.end_ns - self.start_ns
 
     @property
     def ros_distro(self) -> str:
@@ -175,28 +142,25 @@ class BagReader:
         channels: Iterable[int] | None = None,
         start_ns: int | None = None,
     ) -> Iterator[ChunkView]:
-        """The chunks, decompressed and CRC-checked, in file order or by start time.
+        """The chunks, decompressed, CRC-checked and walked, in file order or by start time.
 
-        ``channels``: skip chunks whose message indexes list none of them. A damaged chunk
-        is reported and skipped. Run to the end in file order, the iteration also checks the
-        data-section CRC and, for the channels asked for, the summary's message counts
-        against what :meth:`ChunkView.message_positions` / :meth:`ChunkView.records` found.
+        ``channels``: skip chunks whose message indexes list none of them. A damaged chunk is
+        reported and skipped. Run to the end in file order, the iteration also checks the
+        data-section CRC and, for the channels asked for, the summary's message counts.
         """
         wanted = None if channels is None else set(channels)
-        cat = self._cat
-        infos = list(cat.chunks)
+        infos = list(self.chunk_list)
         if order == "time":
             infos.sort(key=lambda c: (c.message_start_time, c.chunk_start_offset))
-        checkable = cat.data_end is not None and cat.data_crc != 0 and start_ns is None
-        crc = mcapio.DataSectionCrc(self._fh, cat.data_end if checkable else None)
-        limit = self.size if cat.data_end is None else cat.data_end
+        checkable = self.data_end is not None and self.data_crc != 0 and start_ns is None
+        crc = mcapio.DataSectionCrc(self._fh, self.data_end if checkable else None)
+        limit = self.size if self.data_end is None else self.data_end
         counted: dict[int, int] = {}
         complete = start_ns is None
         for ci in infos:
             if start_ns is not None and ci.message_end_time < start_ns:
                 continue
             offsets = ci.message_index_offsets
-            selected = wanted is None or not offsets or not wanted.isdisjoint(offsets)
             end = ci.chunk_start_offset + ci.chunk_length
             try:
                 if end > limit:
@@ -205,29 +169,25 @@ class BagReader:
                 region = b""
                 if ci.message_index_length and end + ci.message_index_length <= limit:
                     region = crc.read(end, ci.message_index_length)
-                if not selected:
+                if wanted is not None and offsets and wanted.isdisjoint(offsets):
                     continue
                 if raw[0] != Opcode.CHUNK:
                     raise BagFormatError("no chunk record there")
                 chunk = mcapio.parse(Chunk, memoryview(raw)[9:])
-                if chunk_record_size(chunk) != ci.chunk_length:
+                if mcapio.chunk_record_size(chunk) != ci.chunk_length:
                     raise BagFormatError("the chunk record does not have its indexed length")
-                data = mcapio.chunk_data(chunk)
+                view = ChunkView(ci, mcapio.chunk_data(chunk), region, self.integrity.report)
+                for c, p in view.positions.items():  # walks the records: damaged ones raise
+                    counted[c] = counted.get(c, 0) + len(p)
             except BagFormatError as exc:
                 complete = False
                 self.integrity.chunk_damaged(ci.chunk_start_offset, exc)
                 continue
             self.integrity.chunk_ok(ci.chunk_start_offset, bool(chunk.uncompressed_crc))
-            view = ChunkView(ci, chunk, data, region, self.integrity.report)
             yield view
-            if view.counted is None:
-                complete = False
-            else:
-                for c, n in view.counted.items():
-                    counted[c] = counted.get(c, 0) + n
         if order == "file" or crc.in_order:
             self._check_data_crc(crc)
-        if complete and cat.stat_counts is not None and not cat.loose:
+        if complete and self.stat_counts is not None and not self.loose:
             self._check_counts(counted, wanted)
 
     def _check_data_crc(self, crc: mcapio.DataSectionCrc) -> None:
@@ -240,40 +200,32 @@ class BagReader:
             return
         if value is None:
             return
-        if value == self._cat.data_crc:
+        if value == self.data_crc:
             self.integrity.data_section = Check.OK
-        else:
-            self.integrity.data_section = Check.MISMATCH
-            where = (
-                "" if self.integrity.chunks_damaged else ": bytes outside the chunks are damaged"
-            )
-            self.integrity.report(f"data-section CRC mismatch{where}")
+            return
+        self.integrity.data_section = Check.MISMATCH
+        where = "" if self.integrity.chunks_damaged else ": bytes outside the chunks are damaged"
+        self.integrity.report(f"data-section CRC mismatch{where}")
 
     def _check_counts(self, counted: dict[int, int], wanted: set[int] | None) -> None:
-        expected = self._cat.stat_counts or {}
+        expected = self.stat_counts or {}
         for cid in sorted(set(expected) | set(counted)):
-            if wanted is not None and cid not in wanted:
-                continue
-            if expected.get(cid, 0) != counted.get(cid, 0):
-                info = self._cat.channels.get(cid)
+            want, got = expected.get(cid, 0), counted.get(cid, 0)
+            if (wanted is None or cid in wanted) and want != got:
+                info = self.channels.get(cid)
                 name = info.name if info else f"channel {cid}"
                 self.integrity.report(
-                    f"the summary counts {expected.get(cid, 0)} messages on {name}, the chunks "
-                    f"hold {counted.get(cid, 0)}"
+                    f"the summary counts {want} messages on {name}, the chunks hold {got}"
                 )
 
     def verify(self) -> Integrity:
         """Read every chunk and check its CRC, its message indexes, the data-section CRC and
         the summary's counts; returns :attr:`integrity`."""
-        if self._cat.loose:
+        if self.loose:
             for _ in self._loose_messages(None):
                 pass
         for chunk in self.chunks():
-            if chunk.message_positions(chunk.channel_ids) is None:
-                try:
-                    chunk.records()
-                except BagFormatError as exc:
-                    self.integrity.chunk_damaged(chunk.offset, exc)
+            chunk.check_indexes()
         return self.integrity
 
     # ------------------------------------------------------------------ messages
@@ -291,30 +243,29 @@ class BagReader:
         Damaged chunks are skipped with a warning (:attr:`integrity` lists them).
         """
         wanted = None if topics is None else set(topics)
-        if wanted is not None:
-            unknown = wanted - set(self.topics)
-            if unknown:
-                raise BagError(f"topic(s) not in bag: {', '.join(sorted(unknown))}")
-        channels = self._cat.channels
-        cids = {c for c, info in channels.items() if wanted is None or info.name in wanted}
+        if wanted is not None and wanted - set(self.topics):
+            raise BagError(f"topic(s) not in bag: {', '.join(sorted(wanted - set(self.topics)))}")
+        cids = {c for c, info in self.channels.items() if wanted is None or info.name in wanted}
         decoders: dict[int, Any] = {}
         if not raw:
             from fuzzy_hdc_ros.bag.rclpy_serialization import deserializer
 
             for cid in cids:
                 try:
-                    decoders[cid] = deserializer(channels[cid].type)
+                    decoders[cid] = deserializer(self.channels[cid].type)
                 except TypeNotFoundError:
-                    self._warn_type(channels[cid].type)
-        if self._cat.loose:
+                    self._warn_type(self.channels[cid].type)
+        if self.loose:
             rows: Iterable[Row] = self._loose_messages(cids)
         else:
-            rows = self._chunk_messages(cids, start_ns)
+            rows = (
+                row
+                for chunk in self.chunks(order="time", channels=cids, start_ns=start_ns)
+                for row in chunk.messages(cids)
+            )
         for cid, log, pub, data in rows:
-            info = channels.get(cid)
-            if info is None or cid not in cids:
-                continue
-            if start_ns is not None and log < start_ns:
+            info = self.channels.get(cid)
+            if info is None or cid not in cids or (start_ns is not None and log < start_ns):
                 continue
             if raw:
                 yield BagMessage(info.name, info.type, log, pub, data)
@@ -327,24 +278,13 @@ class BagReader:
                     ) from exc
                 yield BagMessage(info.name, info.type, log, pub, data, msg)
 
-    def _chunk_messages(self, cids: set[int], start_ns: int | None) -> Iterator[Row]:
-        """Messages sorted by log time within each chunk; chunks by start time."""
-        for chunk in self.chunks(order="time", channels=cids, start_ns=start_ns):
-            try:
-                rows = chunk.messages(cids)
-            except BagFormatError as exc:
-                self.integrity.chunk_damaged(chunk.offset, exc)
-                continue
-            yield from rows
-
     def _loose_messages(self, cids: set[int] | None) -> Iterator[Row]:
         """Every message in file order, with mcap's StreamReader (chunk and data CRCs checked)."""
         _strict, records = mcapio.stream_records(self._fh, 0, self.size, validate_crcs=True)
         try:
             for r in records:
-                if isinstance(r, Message):
-                    if cids is None or r.channel_id in cids:
-                        yield r.channel_id, r.log_time, r.publish_time, r.data
+                if isinstance(r, Message) and (cids is None or r.channel_id in cids):
+                    yield r.channel_id, r.log_time, r.publish_time, r.data
                 elif isinstance(r, DataEnd):
                     crc = r.data_section_crc
                     self.integrity.data_section = Check.OK if crc else Check.ABSENT
@@ -372,13 +312,3 @@ class BagReader:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-__all__ = [
-    "BagMessage",
-    "BagReader",
-    "ChunkView",
-    "Recovery",
-    "TopicInfo",
-    "is_service_event",
-]

@@ -1,14 +1,14 @@
-"""Reading a bag's summary section (CRC-checked) into a :class:`~.catalog.Catalog`."""
+"""A bag's summary section through mcap's ``SeekingReader.get_summary``, after checking the
+summary CRC (which mcap does not check), into a :class:`~.catalog.Catalog`."""
 
 from __future__ import annotations
 
 import struct
-from io import BytesIO
 from typing import BinaryIO
 
 from mcap.opcode import Opcode
-from mcap.records import Channel, ChunkIndex, Footer, Metadata, MetadataIndex, Schema, Statistics
-from mcap.stream_reader import StreamReader
+from mcap.reader import SeekingReader
+from mcap.records import Metadata
 
 from fuzzy_hdc_ros.bag import mcapio
 from fuzzy_hdc_ros.bag.catalog import Catalog
@@ -31,29 +31,39 @@ def read_summary(fh: BinaryIO, size: int, cat: Catalog) -> str:
         return "file is truncated"
     if footer.summary_start == 0:
         return "no summary section"
-    footer_at = size - len(mcapio.MAGIC) - mcapio.FOOTER_SIZE
-    if not len(mcapio.MAGIC) < footer.summary_start <= footer_at:
+    if (
+        not len(mcapio.MAGIC)
+        < footer.summary_start
+        <= size - len(mcapio.MAGIC) - mcapio.FOOTER_SIZE
+    ):
         integrity.report("the footer points outside the file; scanning the data section")
         return "damaged footer"
     fh.seek(footer.summary_start)
-    tail = fh.read(size - footer.summary_start)
     if footer.summary_crc == 0:
         integrity.summary = Check.ABSENT
-    elif mcapio.summary_crc(tail) != footer.summary_crc:
+    elif mcapio.summary_crc(fh.read(size - footer.summary_start)) != footer.summary_crc:
         integrity.summary = Check.MISMATCH
         integrity.report("summary CRC mismatch (damaged summary); scanning the data section")
         return "summary CRC mismatch"
     else:
         integrity.summary = Check.OK
     try:
-        stats, meta = _records(tail, footer.summary_start, cat)
+        fh.seek(0)
+        summary = SeekingReader(fh, record_size_limit=size).get_summary()
+        for c in summary.chunk_indexes:
+            end = c.chunk_start_offset + c.chunk_length
+            if c.chunk_start_offset < len(mcapio.MAGIC) or end > footer.summary_start:
+                raise BagFormatError("a chunk index points outside the data section")
     except (BagFormatError, *mcapio.PARSE_ERRORS) as exc:
         integrity.report(f"damaged summary section ({exc}); scanning the data section")
-        cat.reset()
         return "damaged summary"
+    stats = summary.statistics
     if stats is None:
-        cat.reset()
         return "summary without statistics"
+    for record in (*summary.schemas.values(), *summary.channels.values()):
+        cat.add(record)
+    cat.chunk_list = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    integrity.chunks_total = len(cat.chunk_list)
     cat.message_count = stats.message_count
     if stats.message_count:
         cat.start_ns, cat.end_ns = stats.message_start_time, stats.message_end_time
@@ -61,41 +71,18 @@ def read_summary(fh: BinaryIO, size: int, cat: Catalog) -> str:
     for cid, count in cat.stat_counts.items():
         if cid in cat.channels:
             cat.channels[cid].message_count = count
-    cat.loose = stats.message_count > 0 and not cat.chunks
+    cat.loose = stats.message_count > 0 and not cat.chunk_list
     _data_end(fh, footer.summary_start, cat)
-    for index in meta:
-        _metadata(fh, size, index, cat)
-    cat.chunks.sort(key=lambda c: c.chunk_start_offset)
-    integrity.chunks_total = len(cat.chunks)
+    for index in summary.metadata_indexes:
+        if index.name == "rosbag2":
+            try:
+                op, raw = mcapio.read_at(fh, index.offset, size)
+                if op != Opcode.METADATA:
+                    raise BagFormatError("not a metadata record")
+                cat.add(mcapio.parse(Metadata, raw[9:]))
+            except BagFormatError as exc:
+                integrity.report(f"the rosbag2 metadata record is damaged ({exc}); ignored")
     return ""
-
-
-def _records(
-    tail: bytes, summary_start: int, cat: Catalog
-) -> tuple[Statistics | None, list[MetadataIndex]]:
-    """The summary's records, with mcap's StreamReader over the file's tail."""
-    stats = None
-    meta: list[MetadataIndex] = []
-    reader = StreamReader(
-        mcapio.StrictFile(BytesIO(tail)),  # type: ignore[arg-type]
-        skip_magic=True,
-        record_size_limit=len(tail),
-    )
-    for record in reader.records:
-        if isinstance(record, Schema | Channel):
-            cat.add(record)
-        elif isinstance(record, Statistics):
-            stats = record
-        elif isinstance(record, ChunkIndex):
-            end = record.chunk_start_offset + record.chunk_length
-            if record.chunk_start_offset < len(mcapio.MAGIC) or end > summary_start:
-                raise BagFormatError("a chunk index points outside the data section")
-            cat.chunks.append(record)
-        elif isinstance(record, MetadataIndex):
-            meta.append(record)
-        elif isinstance(record, Footer):
-            break
-    return stats, meta
 
 
 def _data_end(fh: BinaryIO, summary_start: int, cat: Catalog) -> None:
@@ -114,15 +101,3 @@ def _data_end(fh: BinaryIO, summary_start: int, cat: Catalog) -> None:
     cat.data_end, cat.data_crc = at, crc
     if crc == 0:
         cat.integrity.data_section = Check.ABSENT
-
-
-def _metadata(fh: BinaryIO, size: int, index: MetadataIndex, cat: Catalog) -> None:
-    if index.name != "rosbag2":
-        return
-    try:
-        op, raw = mcapio.read_at(fh, index.offset, size)
-        if op != Opcode.METADATA:
-            raise BagFormatError("not a metadata record")
-        cat.add(mcapio.parse(Metadata, raw[9:]))
-    except BagFormatError as exc:
-        cat.integrity.report(f"the rosbag2 metadata record is damaged ({exc}); ignored")

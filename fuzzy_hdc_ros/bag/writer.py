@@ -1,64 +1,132 @@
-"""``BagWriter``: MCAP bags as rosbag2's MCAP storage plugin (Jazzy) writes them.
+"""``BagWriter``: wraps mcap's ``Writer`` (public API only) to write MCAP as rosbag2 Jazzy does.
 
-The rosbag2 meaning lives here: profile ``ros2``; one ``ros2msg`` schema per type (definition
-with its dependencies, :mod:`.msgdefs`); ``cdr`` channels with metadata
-``offered_qos_profiles`` and ``topic_type_hash``; log time = receive time, publish time =
-source time (ns); at close the ``rosbag2`` metadata record with ``serialized_metadata``
-(version 9, :mod:`.metadata`) and, for a bag directory, its ``metadata.yaml``
-(:func:`open_bag`). Chunks are uncompressed by default, as the Jazzy plugin writes them. The
-MCAP file itself (chunks, indexes, statistics, what reached
-the disk) is :class:`~.sink.McapSink`.
+Why mcap's ``Writer``, not rosbags' ``rosbag2.Writer``: rosbags' writer stores the log time as
+the publish time, leaves out the channels' ``topic_type_hash`` and every CRC, writes only bag
+directories (its file named ``NAME.mcap``, not rosbag2's ``NAME_0.mcap``) and closes chunks
+only by size; this package's bags need all of these (publish times for ``play``, CRCs for
+checked reading, chunks closed by time for crash safety). Both write at about the same
+speed (``python -m fuzzy_hdc_ros.bench bags``, docs/BENCHMARKS.md), well above the node's
+1 kHz. mcap-ros2-support's writer wraps the same ``Writer`` but sets no channel metadata
+(QoS) and encodes message objects itself.
 
-Crash safety: every chunk goes to the OS as soon as it is closed, and a chunk is closed when it
-reaches ``chunk_size`` bytes or spans ``chunk_interval`` seconds of log time. After a SIGKILL
-the reader recovers every closed chunk (and ``fuzzy-hdc reindex`` finalizes the file), so at
-most the open chunk is lost: at most ``chunk_size`` bytes and ``chunk_interval`` s of data.
+What is added here is the rosbag2 meaning: profile ``ros2``; one ``ros2msg`` schema per type
+(:mod:`.msgdefs`); ``cdr`` channels with metadata ``offered_qos_profiles`` and
+``topic_type_hash``; log time = receive time, publish time = source time (ns); at close the
+``rosbag2`` metadata record (:mod:`.metadata`) and, for a bag directory, ``metadata.yaml``
+(:func:`open_bag`). Chunks are uncompressed by default (the Jazzy plugin's default); chunk,
+data-section and summary CRCs are on.
+
+Crash safety: a chunk closes when it reaches ``chunk_size`` bytes (mcap) or spans
+``chunk_interval`` seconds of log time (``Writer.flush``) and goes to the OS at once (the file
+is unbuffered). After a SIGKILL at most the open chunk is lost, and :mod:`.reindex` finalizes
+the rest. :class:`TrackedFile` follows the record framing of what mcap writes, so ``flushed``
+is exactly the number of messages a reader finds, also after a partial write.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import os
 import threading
 import warnings
+from collections import deque
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from fuzzy_hdc_ros.bag import layout, msgdefs, yamlcpp
+from fuzzy_hdc_ros.bag import layout, msgdefs
 from fuzzy_hdc_ros.bag import metadata as md
 from fuzzy_hdc_ros.bag.errors import BagError, BagExistsError, BagWriteError
 from fuzzy_hdc_ros.bag.qos import QosProfile, dump_profiles
-from fuzzy_hdc_ros.bag.sink import COMPRESSIONS, McapSink
 
 #: libmcap's default chunk size, which rosbag2 uses
 DEFAULT_CHUNK_SIZE = 768 * 1024
 DEFAULT_CHUNK_INTERVAL = 1.0
 #: rosbag2_storage_mcap (Jazzy) writes uncompressed chunks unless a preset or config says so
 DEFAULT_COMPRESSION = "none"
-PROFILE = "ros2"
+COMPRESSIONS = ("zstd", "lz4", "none")
+_CHUNK, _FOOTER, _MAGIC_SIZE = 6, 2, 8
 
 
-def library_string() -> str:
-    """The MCAP header ``library`` (rosbag2 writes ``libmcap <version>``)."""
-    from importlib.metadata import PackageNotFoundError, version
+class TrackedFile:
+    """The bag file for mcap's ``Writer``, unbuffered: counts the bytes that reached it and
+    reads the record headers going through, to know when a chunk record is in the file."""
 
-    try:
-        mcap_version = version("mcap")
-    except PackageNotFoundError:
-        mcap_version = "unknown"
-    return f"mcap-python {mcap_version}; fuzzy_hdc_ros rosbag2-compatible writer"
+    def __init__(self, path: Path, overwrite: bool) -> None:
+        self.raw = open(path, "wb" if overwrite else "xb", buffering=0)  # noqa: SIM115
+        self.position = 0  # bytes that reached the file
+        self.attempted = 0  # bytes handed to write (mcap's offsets)
+        self._next = _MAGIC_SIZE  # offset of the next record header
+        self._head = bytearray()
+        self._done = False
+        self._chunks: deque[tuple[int, int]] = deque()  # (record end, messages) not in file
+        #: messages of the chunk that a write now would close (set before each call)
+        self.closing = 0
+        self.chunks_seen = 0
+        self.messages_in_file = 0
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        view = memoryview(data).cast("B")
+        self._follow(view)
+        done = 0
+        while done < len(view):
+            n = self.raw.write(view[done:])  # a partial write, then OSError (full disk)
+            if not n:
+                raise OSError(errno.EIO, f"writing {self.raw.name} made no progress")
+            done += n
+            self.position += n
+            while self._chunks and self._chunks[0][0] <= self.position:
+                self.messages_in_file += self._chunks.popleft()[1]
+        return done
+
+    def _follow(self, data: memoryview) -> None:
+        """Read the record headers in ``data`` (the stream from ``attempted`` on)."""
+        start = self.attempted
+        end = self.attempted = start + len(data)
+        pos = self._next
+        while not self._done and pos + len(self._head) < end:
+            i = pos + len(self._head) - start
+            self._head += data[i : i + 9 - len(self._head)]
+            if len(self._head) < 9:
+                break
+            op, length = self._head[0], int.from_bytes(self._head[1:9], "little")
+            self._head.clear()
+            pos += 9 + length
+            if op == _CHUNK:
+                self._chunks.append((pos, self.closing))
+                self.chunks_seen += 1
+            elif op == _FOOTER:
+                self._done = True
+        self._next = pos
+
+    def tell(self) -> int:
+        return self.attempted
+
+    def flush(self) -> None:
+        """Nothing is buffered."""
+
+    def close(self) -> None:
+        self.raw.close()
+
+
+@dataclass
+class _Topic:
+    """A registered topic: its channel, its ``topic_metadata`` entry and its count."""
+
+    channel: int
+    metadata: dict[str, Any]
+    count: int = 0
 
 
 def _as_profiles(qos: Any, latched: bool) -> list[QosProfile]:
     if qos is None:
         return [QosProfile.latched() if latched else QosProfile()]
-    if isinstance(qos, QosProfile):
-        return [qos]
-    if isinstance(qos, list | tuple):
-        return [q if isinstance(q, QosProfile) else QosProfile.from_rclpy(q) for q in qos]
-    return [QosProfile.from_rclpy(qos)]
+    qos = qos if isinstance(qos, list | tuple) else [qos]
+    return [q if isinstance(q, QosProfile) else QosProfile.from_rclpy(q) for q in qos]
 
 
 def _reason(exc: OSError) -> str:
@@ -68,20 +136,19 @@ def _reason(exc: OSError) -> str:
 class BagWriter:
     """Write one MCAP bag. Thread-safe; use as a context manager or call :meth:`close`.
 
-    ``overwrite=False`` (the default) refuses an existing file with
-    :class:`~.errors.BagExistsError`, as ``ros2 bag record`` does. ``on_error="raise"``: an
-    I/O error raises :class:`BagWriteError` (and the writer is failed from then on; later
-    writes raise again). ``on_error="drop"``: after the first I/O error the writer is failed
-    (``failed``, ``error``), stops writing, never raises from :meth:`write` and counts the
-    messages it refuses in ``dropped``. Creating the file always raises BagWriteError when the
-    path is unwritable.
+    ``overwrite=False`` refuses an existing file (:class:`BagExistsError`), as ``ros2 bag
+    record`` does. ``on_error="raise"``: an I/O error raises :class:`BagWriteError` (and the
+    writer is failed from then on; later writes raise again). ``on_error="drop"``: after the
+    first I/O error the writer is failed (``failed``, ``error``), stops writing, never raises
+    from the writes and counts the messages it refuses in ``dropped``. Creating the file
+    always raises BagWriteError when the path is unwritable.
 
     Counters: ``written`` messages were accepted; ``flushed`` of them are in chunks that are
     completely in the file (what a reader finds, also after a write error); ``pending`` wait in
     the open chunk; ``lost`` were accepted but can no longer reach the file (after an error).
 
-    ``metadata_file``: also write this ``metadata.yaml`` (rosbag2's bag directory) when the bag
-    is closed and finalized; :func:`open_bag` sets it for a directory name.
+    ``metadata_file``: also write this ``metadata.yaml`` when the bag is closed and finalized
+    (:func:`open_bag` sets it for a bag directory).
     """
 
     def __init__(
@@ -98,52 +165,55 @@ class BagWriter:
         custom_data: dict[str, str] | None = None,
         metadata_file: str | Path | None = None,
     ) -> None:
+        from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+
         if compression not in COMPRESSIONS:
             raise BagError(f"unknown compression {compression!r} (choose from {COMPRESSIONS})")
         if chunk_size <= 0:
             raise BagError("chunk_size must be positive")
         if on_error not in ("raise", "drop"):
             raise BagError("on_error must be 'raise' or 'drop'")
-        self.path = Path(path)
-        self.compression = compression
-        self.chunk_size = int(chunk_size)
-        self._on_error = on_error
-        self._ros_distro = ros_distro
-        self._custom_data = custom_data
+        self.path, self.compression, self.chunk_size = Path(path), compression, int(chunk_size)
         self.metadata_file = None if metadata_file is None else Path(metadata_file)
+        self._on_error, self._fsync = on_error, fsync
+        self._ros_distro, self._custom_data = ros_distro, custom_data
+        self._interval = int(chunk_interval * 1e9) if chunk_interval else None
         self._lock = threading.RLock()
-        self._topics: dict[str, md.TopicRecord] = {}
-        self._by_channel: dict[int, md.TopicRecord] = {}
-        self._channels: dict[str, int] = {}
+        self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self._start: int | None = None
         self._end: int | None = None
-        self.failed = False
-        self.closed = False
+        self._open = 0  # messages in the open chunk
+        self._t0: int | None = None  # log time of the open chunk's first message
+        self.failed = self.closed = False
         self.error: BaseException | None = None
-        self.dropped = 0
-        self.written = 0
+        self.dropped = self.written = 0
         try:
-            self.sink = McapSink(
-                self.path,
-                profile=PROFILE,
-                library=library_string(),
-                compression=compression,
-                chunk_size=self.chunk_size,
-                chunk_interval=chunk_interval,
-                fsync=fsync,
-                overwrite=overwrite,
-            )
+            self.file = TrackedFile(self.path, overwrite)
         except FileExistsError as exc:
             raise BagExistsError(f"bag {self.path} exists already; not overwriting it") from exc
         except OSError as exc:
+            raise BagWriteError(f"cannot create bag {self.path}: {_reason(exc)}") from exc
+        ctype = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+        self._mcap = Writer(
+            self.file,  # type: ignore[arg-type]
+            chunk_size=self.chunk_size,
+            compression=ctype.get(compression, CompressionType.NONE),
+            enable_data_crcs=True,
+        )
+        try:
+            self._mcap.start("ros2", f"{LIBRARY_IDENTIFIER}; fuzzy_hdc_ros")
+        except OSError as exc:
+            self.file.close()
+            if not overwrite:  # the file is ours, and holds not even a header
+                self.path.unlink(missing_ok=True)
             raise BagWriteError(f"cannot create bag {self.path}: {_reason(exc)}") from exc
 
     # ------------------------------------------------------------------ counters
     @property
     def flushed(self) -> int:
         """Messages in chunks that are completely in the file."""
-        return self.sink.messages_in_file
+        return self.file.messages_in_file
 
     @property
     def pending(self) -> int:
@@ -170,160 +240,157 @@ class BagWriter:
 
         ``qos``: a :class:`QosProfile`, an rclpy ``QoSProfile`` or a list of them (the
         offered profiles); default reliable/volatile keep-last 10, or transient-local depth 1
-        when ``latched``. ``definition``: ``(encoding, text)`` when the type is not installed
-        (the recorder copies it from elsewhere). Raises BagError for a type conflict or an
-        uninstalled type without ``definition``.
+        when ``latched``. ``definition``: ``(encoding, text)`` instead of the installed one
+        (reindex copies it). BagError for a type conflict or a type without definition.
         """
         type_name = msgdefs.normalize_type_name(type_name)
         with self._lock:
-            if name in self._channels:
-                if self._topics[name].type != type_name:
-                    raise BagError(
-                        f"topic {name} already has type {self._topics[name].type}, not {type_name}"
-                    )
-                return self._channels[name]
+            known = self._topics.get(name)
+            if known is not None:
+                if known.metadata["type"] != type_name:
+                    was = known.metadata["type"]
+                    raise BagError(f"topic {name} already has type {was}, not {type_name}")
+                return known.channel
             if self.closed:
                 raise BagError("bag writer is closed")
             encoding, text = definition or msgdefs.message_definition(type_name)
             thash = msgdefs.type_hash(type_name) if type_hash is None else type_hash
             profiles = _as_profiles(qos, latched)
-            record = md.TopicRecord(name, type_name, profiles, thash)
             try:
-                schema_id = self._schemas.get(type_name)
-                if schema_id is None:
-                    schema_id = self.sink.register_schema(type_name, encoding, text.encode())
-                    self._schemas[type_name] = schema_id
-                channel_id = self.sink.register_channel(
-                    name,
-                    "cdr",
-                    schema_id,
-                    {"offered_qos_profiles": dump_profiles(profiles), "topic_type_hash": thash},
-                )
+                schema = self._schemas.get(type_name)
+                if schema is None:
+                    schema = self._mcap.register_schema(type_name, encoding, text.encode())
+                    self._schemas[type_name] = schema
+                meta = {"offered_qos_profiles": dump_profiles(profiles), "topic_type_hash": thash}
+                channel = self._mcap.register_channel(name, "cdr", schema, meta)
             except OSError as exc:
                 self._io_error(exc)
                 return -1
-            self._topics[name] = record
-            self._channels[name] = channel_id
-            self._by_channel[channel_id] = record
-            return channel_id
+            self._topics[name] = _Topic(
+                channel,
+                {
+                    "name": name,
+                    "type": type_name,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": [q.to_yaml_node() for q in profiles],
+                    "type_description_hash": thash,
+                },
+            )
+            return channel
 
     @property
     def topics(self) -> dict[str, str]:
         """Topic name -> type name of the registered topics."""
         with self._lock:
-            return {n: t.type for n, t in self._topics.items()}
+            return {n: t.metadata["type"] for n, t in self._topics.items()}
 
     def message_counts(self) -> dict[str, int]:
         """Topic name -> messages accepted so far."""
         with self._lock:
-            return {n: t.message_count for n, t in self._topics.items()}
+            return {n: t.count for n, t in self._topics.items()}
 
     # ------------------------------------------------------------------ writing
     def write(
-        self,
-        topic: str,
-        msg: Any,
-        log_time_ns: int,
-        publish_time_ns: int | None = None,
+        self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None
     ) -> bool:
-        """Write one message (an rclpy message object or its CDR bytes) through mcap's own
-        ``add_message``; :meth:`write_batch` costs less per message
-        (``python -m fuzzy_hdc_ros.bench bags``).
-
-        A message object on an unknown topic registers the topic with default QoS; bytes
-        need :meth:`add_topic` first. Returns False when the message was dropped (failed
-        writer in ``drop`` mode).
-        """
-        if isinstance(msg, bytes | bytearray | memoryview):
-            data = bytes(msg)
-        else:
+        """Write one message (an rclpy message object or its CDR bytes). A message object on
+        an unknown topic registers the topic with default QoS; bytes need :meth:`add_topic`
+        first. Returns False when the message was dropped (a failed writer in ``drop``
+        mode)."""
+        if not isinstance(msg, bytes | bytearray | memoryview):
             from fuzzy_hdc_ros.bag.rclpy_serialization import serialize
 
-            if topic not in self._channels:
+            if topic not in self._topics:
                 self.add_topic(topic, msgdefs.type_name_of(msg))
-            data = serialize(msg)
-        log_time = int(log_time_ns)
-        pub_time = log_time if publish_time_ns is None else int(publish_time_ns)
-        with self._lock:
-            if self.failed:
-                return self._failed_write(1) == 1
-            if self.closed:
-                raise BagError("bag writer is closed")
-            channel = self._channels.get(topic)
-            if channel is None:
-                raise BagError(f"unknown topic {topic}: call add_topic first")
-            try:
-                self.sink.add(channel, data, log_time, pub_time)
-            except OSError as exc:
-                self._io_error(exc)
-                return False
-            self._topics[topic].message_count += 1
-            self._span(1, log_time, log_time)
-            return True
+            msg = serialize(msg)
+        log = int(log_time_ns)
+        pub = log if publish_time_ns is None else int(publish_time_ns)
+        return self._write((topic,), (msg,), (log,), (pub,)) == 1
 
     def write_batch(
         self,
         topics: Sequence[str],
-        data: Sequence[bytes],
+        data: Sequence[bytes | memoryview],
         log_times: Sequence[int] | np.ndarray,
         publish_times: Sequence[int] | np.ndarray | None = None,
     ) -> int:
         """Write serialized messages (CDR bytes; times in ns, publish time = log time when
         not given) in order under one lock; returns how many were accepted. Topics need
         :meth:`add_topic` first (BagError before anything is written otherwise). Same error
-        rules as :meth:`write`. Framed in bulk (:mod:`.framing`) where mcap allows it."""
-        n = len(data)
-        logs = np.asarray(log_times, np.int64)
-        pubs = logs if publish_times is None else np.asarray(publish_times, np.int64)
-        if not len(topics) == len(logs) == len(pubs) == n:
+        rules as :meth:`write`."""
+        logs = np.asarray(log_times, np.int64).tolist()
+        pubs = logs if publish_times is None else np.asarray(publish_times, np.int64).tolist()
+        if not len(topics) == len(logs) == len(pubs) == len(data):
             raise BagError("write_batch needs one topic, log time and publish time per message")
-        if n == 0:
-            return 0
+        return self._write(topics, data, logs, pubs) if data else 0
+
+    def _write(
+        self, topics: Sequence[str], data: Sequence[Any], logs: Sequence[int], pubs: Sequence[int]
+    ) -> int:
         with self._lock:
             if self.failed:
-                return self._failed_write(n)
+                return self._failed_write(len(data))
             if self.closed:
                 raise BagError("bag writer is closed")
             try:
-                channels = np.fromiter(map(self._channels.__getitem__, topics), np.uint16, n)
+                targets = [self._topics[t] for t in topics]
             except KeyError as exc:
                 raise BagError(f"unknown topic {exc.args[0]}: call add_topic first") from None
-            before = self.sink.accepted
+            before = self.written
             try:
-                self.sink.add_run(data, channels, logs, pubs)
+                for t, d, log, pub in zip(targets, data, logs, pubs, strict=True):
+                    self._add(t, d, log, pub)
             except OSError as exc:
-                done = self.sink.accepted - before
-                self._count(channels[:done], logs[:done])
-                self._io_error(exc, refused=n - done)
-                return done
-            self._count(channels, logs)
-            return n
+                self._io_error(exc, refused=len(data) - (self.written - before))
+            return self.written - before
 
-    def _count(self, channels: np.ndarray, log_times: np.ndarray) -> None:
-        """Book messages that went in: per-topic counts and the time span."""
-        if not len(channels):
-            return
-        counts = np.bincount(channels)
-        for channel in np.flatnonzero(counts).tolist():
-            self._by_channel[channel].message_count += int(counts[channel])
-        self._span(len(channels), int(log_times.min()), int(log_times.max()))
+    def _add(self, topic: _Topic, data: bytes | memoryview, log: int, pub: int) -> None:
+        """One message through ``Writer.add_message`` (which closes a full chunk itself);
+        then close the chunk if it now spans ``chunk_interval``."""
+        f = self.file
+        f.closing, seen = self._open + 1, f.chunks_seen
+        try:
+            self._mcap.add_message(topic.channel, log, data, pub)  # type: ignore[arg-type]
+        except OSError:
+            if f.messages_in_file > self.written:  # its chunk reached the file after all
+                self._book(topic, log)
+            raise
+        self._book(topic, log)
+        self._open += 1
+        if f.chunks_seen != seen:
+            self._chunk_closed()
+        elif self._t0 is None:
+            self._t0 = log
+        elif self._interval is not None and log - self._t0 >= self._interval:
+            self._close_chunk()
 
-    def _span(self, n: int, lo: int, hi: int) -> None:
-        self.written += n
-        if self._start is None or lo < self._start:
-            self._start = lo
-        if self._end is None or hi > self._end:
-            self._end = hi
+    def _book(self, topic: _Topic, log: int) -> None:
+        topic.count += 1
+        self.written += 1
+        if self._start is None or log < self._start:
+            self._start = log
+        if self._end is None or log > self._end:
+            self._end = log
+
+    def _close_chunk(self) -> None:
+        self.file.closing, seen = self._open, self.file.chunks_seen
+        self._mcap.flush()
+        if self.file.chunks_seen != seen:
+            self._chunk_closed()
+
+    def _chunk_closed(self) -> None:
+        self._open, self._t0 = 0, None
+        if self._fsync:
+            os.fsync(self.file.raw.fileno())
 
     def flush(self) -> None:
         """Close the open chunk and push it to the OS (smaller chunks if used often)."""
         with self._lock:
-            if self.failed or self.closed:
-                return
-            try:
-                self.sink.flush()
-            except OSError as exc:
-                self._io_error(exc, refused=0)
+            if not (self.failed or self.closed):
+                try:
+                    self._close_chunk()
+                except OSError as exc:
+                    self._io_error(exc, refused=0)
 
     def _failed_write(self, n: int) -> int:
         self.dropped += n
@@ -331,34 +398,31 @@ class BagWriter:
             raise BagWriteError(f"bag {self.path} is not writable any more: {self.error}")
         return 0
 
-    def _io_error(self, exc: OSError, refused: int = 1) -> None:
+    def _io_error(self, exc: OSError, refused: int = 1, doing: str = "writing") -> None:
         self.failed, self.error = True, exc
         self.dropped += refused
-        self._close_quietly()
-        text = f"writing bag {self.path} failed: {_reason(exc)}"
+        with contextlib.suppress(OSError):
+            self.file.close()
+        text = f"{doing} bag {self.path} failed: {_reason(exc)}"
         if self._on_error == "raise":
             raise BagWriteError(text) from exc
-        warnings.warn(text + "; further messages are dropped", RuntimeWarning, stacklevel=3)
-
-    def _close_quietly(self) -> None:
-        with contextlib.suppress(OSError):
-            self.sink.close()
+        more = "; further messages are dropped" if doing == "writing" else ""
+        warnings.warn(text + more, RuntimeWarning, stacklevel=4)
 
     # ------------------------------------------------------------------ closing
     def _metadata(self) -> dict[str, Any]:
         with self._lock:
             return md.build(
                 file_name=self.path.name,
-                topics=list(self._topics.values()),
+                topics=[
+                    {"topic_metadata": t.metadata, "message_count": t.count}
+                    for t in self._topics.values()
+                ],
                 start_ns=self._start,
                 end_ns=self._end,
                 ros_distro=self._ros_distro,
                 custom_data=self._custom_data,
             )
-
-    def serialized_metadata(self) -> str:
-        """The ``serialized_metadata`` YAML for the messages written so far."""
-        return yamlcpp.dump(self._metadata())
 
     def close(self) -> None:
         """Write the ``rosbag2`` metadata record and the summary, and close the file.
@@ -370,21 +434,21 @@ class BagWriter:
                 return
             self.closed = True
             if self.failed:
-                self._close_quietly()
+                with contextlib.suppress(OSError):
+                    self.file.close()
                 return
             try:
                 node = self._metadata()
-                self.sink.add_metadata("rosbag2", {"serialized_metadata": yamlcpp.dump(node)})
-                self.sink.finish()
+                self._mcap.add_metadata("rosbag2", {"serialized_metadata": md.dump(node)})
+                self.file.closing = self._open
+                self._mcap.finish()
+                if self._fsync:
+                    os.fsync(self.file.raw.fileno())
+                self.file.close()
                 if self.metadata_file is not None:
                     layout.write_metadata_file(self.metadata_file, node)
             except OSError as exc:
-                self.failed, self.error = True, exc
-                self._close_quietly()
-                text = f"finishing bag {self.path} failed: {_reason(exc)}"
-                if self._on_error == "raise":
-                    raise BagWriteError(text) from exc
-                warnings.warn(text, RuntimeWarning, stacklevel=2)
+                self._io_error(exc, refused=0, doing="finishing")
 
     def __enter__(self) -> BagWriter:
         return self

@@ -8,7 +8,7 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--no-bag", action="store_true", help="skip the bag writer's kernels (no mcap needed)"
+        "--no-bag", action="store_true", help="skip writing a first bag (no mcap needed)"
     )
 
 

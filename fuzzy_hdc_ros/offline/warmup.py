@@ -39,8 +39,8 @@ def _stderr(text: str) -> None:
 
 def load(bag: bool = True, bytecode: bool = False) -> list[str]:
     """Run every compiled path once (both models, each with both solutions, the held inputs
-    of a node tick and the signals of the CLI, a profile evaluated in Python, the bag
-    framing when ``bag``), and with ``bytecode`` the package byte-compiled (see
+    of a node tick and the signals of the CLI, a profile evaluated in Python, a first bag
+    written when ``bag``), and with ``bytecode`` the package byte-compiled (see
     :func:`compile_bytecode`); returns what was done. One kernel signature serves every
     method, choice rule and fallback (they are run-time codes), so one run per model and
     solution compiles all of them."""
@@ -63,7 +63,7 @@ def load(bag: bool = True, bytecode: bool = False) -> list[str]:
     done.append("input profiles")
     if bag:
         _bag()
-        done.append("bag framing")
+        done.append("bag writer")
     if bytecode and compile_bytecode():
         done.append("bytecode")
     return done

@@ -72,6 +72,7 @@ def test_directory_layout_and_metadata_yaml_as_rosbag2_writes_them(tmp_path: Pat
         "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
     )
     assert not text.endswith("\n")
+    assert "&id" not in text and "*id" not in text  # no YAML anchors or aliases
     doc = yaml.safe_load(text)["rosbag2_bagfile_information"]
     assert list(doc) == BAG_KEYS
     assert doc["message_count"] == 31

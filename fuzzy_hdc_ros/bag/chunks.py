@@ -1,5 +1,6 @@
-"""``ChunkView``: one chunk of a bag, decompressed and CRC-checked, its records walked once into
-arrays (:func:`.mcapio.walk`), and its message indexes checked against them."""
+"""``ChunkView``: one chunk of a bag, decompressed and CRC-checked by mcap, its records walked
+once into arrays (:func:`.mcapio.walk`) and its message indexes checked against them, which
+mcap's reader does not do."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Errors and warnings of the bag layer (the errors are ``FuzzyHdcError``)."""
+"""The bag layer's own errors and warnings (the errors are ``FuzzyHdcError``, one line each)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""``ros2 bag info`` text for an MCAP bag, from its summary (no scan when present)."""
+"""The text ``ros2 bag info`` prints (rosbag2's ``format_bag_meta_data``, which no Python
+library prints) for an MCAP bag, from its summary (no scan when present)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""What a reader checked of a bag, what it could not check, and what it found damaged."""
+"""What a reader checked of a bag, what it could not check and what it found damaged: the
+report no library's reader gives."""
 
 from __future__ import annotations
 

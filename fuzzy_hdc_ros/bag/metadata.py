@@ -22,10 +22,13 @@ NO_START = 2**63 - 1
 
 
 class _Dumper(yaml.SafeDumper):
-    """yaml-cpp's block style: a sequence is indented under its key."""
+    """yaml-cpp's block style: a sequence is indented under its key; no anchors."""
 
     def increase_indent(self, flow: bool = False, indentless: bool = False) -> Any:
         return super().increase_indent(flow, False)
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
 
 
 _Dumper.add_representer(type(None), lambda d, _: d.represent_scalar("tag:yaml.org,2002:null", "~"))

@@ -1,4 +1,4 @@
-"""Render alpha-level bands (support lightest, core darkest) with matplotlib's Agg backend."""
+"""Alpha-level bands as a figure: wraps matplotlib (Agg backend); support lightest, core darkest."""
 
 from __future__ import annotations
 

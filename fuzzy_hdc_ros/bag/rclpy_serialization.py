@@ -1,4 +1,5 @@
-"""The bag layer's only use of rclpy: message objects to CDR bytes and back.
+"""Wraps rclpy's serialization, the bag layer's only use of rclpy: message objects to CDR bytes
+and back.
 
 Everything else in :mod:`fuzzy_hdc_ros.bag` handles serialized bytes and needs no ROS graph.
 """

@@ -1,4 +1,5 @@
-"""A finalized copy of a bag that was not closed (SIGKILL, full disk, truncated copy).
+"""A finalized copy of a bag that was not closed (SIGKILL, full disk, truncated copy), which no
+library makes: mcap's and rosbags' readers refuse such a file.
 
 Like ``ros2 bag reindex``, but for one MCAP file (alone or in a bag directory) and into a new
 bag (a ``.mcap`` file or a bag directory, :func:`~.writer.open_bag`): the messages
@@ -13,16 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from fuzzy_hdc_ros.bag import layout
 from fuzzy_hdc_ros.bag.errors import BagError
 from fuzzy_hdc_ros.bag.reader import BagReader
 from fuzzy_hdc_ros.bag.scan import Recovery
-from fuzzy_hdc_ros.bag.writer import BagWriter, open_bag
-
-#: messages per write_batch call
-BATCH = 4096
+from fuzzy_hdc_ros.bag.writer import open_bag
 
 
 @dataclass
@@ -99,24 +95,7 @@ def reindex_bag(
                     type_hash=info.type_hash,
                 )
             result.topics = len(writer.topics)
-            batch: tuple[list[str], list[bytes], list[int], list[int]] = ([], [], [], [])
             for m in reader.messages(raw=True):
-                for column, value in zip(
-                    batch, (m.topic, m.data, m.log_time_ns, m.publish_time_ns), strict=True
-                ):
-                    column.append(value)
-                if len(batch[0]) >= BATCH:
-                    result.messages += _flush(writer, batch)
-            result.messages += _flush(writer, batch)
+                result.messages += writer.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
         result.damage = list(reader.integrity.damage)
     return result
-
-
-def _flush(writer: BagWriter, batch: tuple[list, list, list, list]) -> int:
-    topics, data, logs, pubs = batch
-    if not topics:
-        return 0
-    n = writer.write_batch(topics, data, np.array(logs, np.int64), np.array(pubs, np.int64))
-    for column in batch:
-        column.clear()
-    return n

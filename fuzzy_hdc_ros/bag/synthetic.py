@@ -1,4 +1,5 @@
-"""Synthetic bags with the node's topics (tests and benchmarks; no ROS graph needed)."""
+"""Synthetic bags with the node's topics, written by :class:`~.writer.BagWriter` (tests and
+benchmarks; no ROS graph needed)."""
 
 from __future__ import annotations
 

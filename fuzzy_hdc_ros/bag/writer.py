@@ -4,10 +4,11 @@ Why mcap's ``Writer``, not rosbags' ``rosbag2.Writer``: rosbags' writer stores t
 the publish time, leaves out the channels' ``topic_type_hash`` and every CRC, writes only bag
 directories (its file named ``NAME.mcap``, not rosbag2's ``NAME_0.mcap``) and closes chunks
 only by size; this package's bags need all of these (publish times for ``play``, CRCs for
-checked reading, chunks closed by time for crash safety). Both write at about the same
-speed (``python -m fuzzy_hdc_ros.bench bags``, docs/BENCHMARKS.md), well above the node's
-1 kHz. mcap-ros2-support's writer wraps the same ``Writer`` but sets no channel metadata
-(QoS) and encodes message objects itself.
+checked reading, chunks closed by time for crash safety). Speed does not decide it: both
+frame each message in Python at about the same rate, far above the node's 1 kHz (this
+writer's throughput: ``make bench WORKLOAD=bags``, docs/BENCHMARKS.md). mcap-ros2-support's
+writer wraps the same ``Writer`` but sets no channel metadata (QoS) and encodes message
+objects itself.
 
 What is added here is the rosbag2 meaning: profile ``ros2``; one ``ros2msg`` schema per type
 (:mod:`.msgdefs`); ``cdr`` channels with metadata ``offered_qos_profiles`` and

@@ -42,14 +42,17 @@ def test_uncertain_cases_cover_every_rule_and_the_extension_method():
 def test_extension_closed_loop_without_uncertainty_is_the_crisp_loop():
     """config/hdc.yaml (crisp parameters and state): the samples differ only in the picks of
     the fuzzy signs, so the envelope's core tracks as the gH loop of rule certain (whose band
-    stays below a nanometre) and settles within 10 % of the first-order prediction."""
+    stays below a nanometre) and settles within 10 % of the first-order prediction. The two
+    integrate the same loop with different steps (Euler at 1e-5 s, the samples' Strang step at
+    1e-4 s, each within 1e-4 of the position's range of the stiff reference: docs/HDC.md), so
+    their cores agree to that: 2e-5 m over the 50 mm step."""
     sp = "step:0.05,0.15,0.1"
     ext = study.run(study.Case("ext", None, "extension", "config/hdc.yaml"), sp, 0.3, k=2)
     crisp = study.run(study.Case("certain", "certain"), sp, 0.3, k=2)
     assert crisp.solution.width("position").max() < 1e-9
     assert ext.solution.t == pytest.approx(crisp.solution.t)
     y_ext = ext.solution.core_mid("position")
-    assert np.max(np.abs(y_ext - crisp.solution.core_mid("position"))) < 1e-6
+    assert np.max(np.abs(y_ext - crisp.solution.core_mid("position"))) < 2e-5
     kv = study.velocity_gains()[0]
     knee = 1 / study.KP
     predicted = (0.05 - knee) / kv + math.log(knee / study.BAND) / (kv * study.KP)

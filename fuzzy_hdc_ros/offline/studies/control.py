@@ -58,9 +58,9 @@ T_STEP = 0.05
 @dataclass(frozen=True)
 class Case:
     """One row group of the band study: an integration method (``gH``: the generalized
-    Hukuhara Euler step with a choice rule; ``extension``: the extension-principle solution,
-    the envelope of ``samples`` Sobol points plus the cut box vertices per level) with a
-    params file and its setpoint profiles."""
+    Hukuhara Euler step with a choice rule; ``extension``: the attainable set, the envelope
+    of the cut boxes' vertices plus ``edge_points`` points per box edge and ``samples``
+    Sobol points per level) with a params file and its setpoint profiles."""
 
     name: str
     rule: str | None
@@ -68,6 +68,7 @@ class Case:
     params_file: str = "config/hdc.yaml"
     samples: int = 0
     profiles: dict = field(default_factory=lambda: PROFILES)
+    edge_points: int = 0
 
     def missing(self) -> str | None:
         """Why this case cannot run on this checkout (None: it can)."""
@@ -81,13 +82,15 @@ class Case:
         """The factory's keywords for the method (none for gH)."""
         if self.solution.lower() == "gh":
             return {}
-        return {"solution": self.solution.lower(), "samples": self.samples}
+        return {"solution": self.solution.lower(), "samples": self.samples,
+                "edge_points": self.edge_points}  # fmt: skip
 
 
 FLOOR = Case("gH, floor", "floor")
 UNCERTAIN = "config/hdc_uncertain.yaml"
-#: the extension method's Sobol points per level on top of the 2^7 cut box vertices (N = 0:
-#: the vertices alone, 1408 crisp runs at K = 11; docs/UNCERTAINTY.md: within 1 % of N = 256)
+#: the extension method's Sobol points per level on top of the 2^7 cut box vertices (with no
+#: edge points: the vertices alone, 1408 crisp runs at K = 11; docs/UNCERTAINTY.md, "The
+#: designs against a dense reference": up to 4 % of a band short)
 EXT_SAMPLES = 0
 #: the profiles of the uncertain cases, shorter than PROFILES (the extension method runs 1408
 #: crisp cylinders): the step's steady state 0.4 to 0.6 s, the sine's second period
@@ -132,8 +135,8 @@ def run(
     kp, ki, kd = gains
     vals = loop_values(kp=kp, ki=ki, kd=kd, setpoint=setpoint)
     vals["pid.delay_ticks"] = delay_ticks
-    substeps = closed_loop.substeps_per_tick(rate_hz, DT)
-    loop = cl.ControlLoop(cl.device_settings(vals), substeps * DT, 0.0, float(st.params.stroke))
+    substeps = closed_loop.substeps_per_tick(rate_hz, st.dt)  # the solution's own step
+    loop = cl.ControlLoop(cl.device_settings(vals), substeps * st.dt, 0.0, float(st.params.stroke))
     try:
         return closed_loop.run(st, loop, substeps, t_end)
     finally:

@@ -5,7 +5,7 @@ STAMP   := $(VENV)/.installed
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export PYTHONUNBUFFERED := 1
 
-.PHONY: demo test bench soak figures lint clean
+.PHONY: demo test check bench soak figures lint clean
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -16,8 +16,13 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc demo -o out/demo
 
+# both lanes, test/unit and test/integration (what CI runs)
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# the fast answer: lint, then the unit lane (no process, no ROS graph, no network)
+check: lint
+	$(PY) -m pytest -q test/unit
 
 bench: $(STAMP)
 	$(PY) -m fuzzy_hdc_ros.bench

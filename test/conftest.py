@@ -1,10 +1,15 @@
-"""Shared test set-up: ROS discovery stays on this machine; the package imports from the tree."""
+"""Shared test set-up: ROS discovery stays on this machine; the package imports from the tree;
+every test is in one of the two lanes, marked by its directory (test/unit: ``unit``,
+test/integration: ``integration``)."""
 
 import os
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
+LANES = ("unit", "integration")
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 if str(ROOT) not in sys.path:
@@ -16,3 +21,21 @@ from hypothesis import settings  # noqa: E402
 
 settings.register_profile("project", deadline=None)
 settings.load_profile("project")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark each test with its lane; a test outside test/unit and test/integration is an
+    error (the lane says what a test may do: test/unit/conftest.py)."""
+    here = Path(__file__).parent
+    stray = []
+    for item in items:
+        parts = item.path.relative_to(here).parts if item.path.is_relative_to(here) else ()
+        lane = parts[0] if len(parts) > 1 else None
+        if lane in LANES:
+            item.add_marker(lane)
+        else:
+            stray.append(item.nodeid)
+    if stray:
+        raise pytest.UsageError(
+            f"tests outside test/unit and test/integration: {', '.join(sorted(set(stray)))}"
+        )

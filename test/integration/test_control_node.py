@@ -17,10 +17,11 @@ from typing import Any
 import node_helpers  # noqa: F401  (discovery range)
 import numpy as np
 import pytest
+from control_reference import predicted_settling as _predicted_settling
+from control_reference import steady_speeds as _kv
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
-from test_control_loop import _kv, _predicted_settling
 
 RATE = 200.0
 #: lock step: the clock is published again after this long without progress (s)

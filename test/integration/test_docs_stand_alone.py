@@ -4,7 +4,7 @@ import re
 import subprocess
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: an absolute path of this machine, or a relative step out of the repository
 OUTSIDE = re.compile(r"/work/|\.\./shared|(?<![\w.])\.\./\.\.")
 
@@ -21,6 +21,6 @@ def test_no_file_names_a_path_outside_the_repo():
         if not path.is_file():
             continue
         for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-            if OUTSIDE.search(line) and name != "test/test_docs_stand_alone.py":
+            if OUTSIDE.search(line) and name != "test/integration/test_docs_stand_alone.py":
                 hits.append(f"{name}:{n}: {line.strip()}")
     assert not hits, "\n".join(hits)

@@ -25,7 +25,7 @@ from rclpy.qos import QoSProfile  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _node(ns: str, *params: str) -> list[str]:
@@ -234,34 +234,3 @@ def test_a_full_disk_stops_the_recording_not_the_device(tmp_path):
             with BagReader(bag) as r:
                 held = sum(1 for _ in r.messages(raw=True))
         assert held == int(last["recorded"]) > 0
-
-
-def test_the_soak_reports_late_ticks_per_minute_of_diagnostics_windows():
-    from fuzzy_hdc_ros.bench.soak import _late_per_minute
-
-    late = [0] + [10] * 60 + [0] * 60 + [20] * 9  # one diagnostics message per second
-    vals = [{"ticks": 1000 * i, "late_ticks_window": n} for i, n in enumerate(late)]
-    # 600 of 60 000, 0 of 60 000, then the last 9 s: 180 of 9 000
-    assert _late_per_minute(vals) == "1.00 0.00 2.00"
-
-
-def test_the_flood_benchmark_separates_the_flooders_stalls_from_the_nodes_part():
-    """A flood at 10 kHz that stalls for 5 ms once: the ticks during the stall applied the
-    newest command there was (nothing is behind), the tick after it a command 0.5 ms
-    behind the newest; the gaps are the flooder's own."""
-    import numpy as np
-
-    from fuzzy_hdc_ros.bench.flood import flood_timing
-
-    origin = 1000.0
-    sent = np.concatenate([np.arange(0, 10) * 1e-4, 0.0059 + np.arange(0, 10) * 1e-4])
-    # (published at, applied): in the stall at 2 ms and 4 ms the last command before it;
-    # at 6.55 ms one sent at 6.0 ms while 6.5 ms was the newest sent
-    ticks = [(0.00095, sent[9]), (0.002, sent[9]), (0.004, sent[9]), (0.00655, sent[11])]
-    published = np.array([((origin + t) * 1e9, v) for t, v in ticks])
-    got = flood_timing(sent, published, origin)
-    assert got["flood_gap_max_ms"] == pytest.approx(5.0)
-    assert got["flood_gap_p99_ms"] == pytest.approx(5.0, rel=0.1)  # 1 of 7 gaps
-    assert got["behind_p50_ms"] == pytest.approx(0.0, abs=1e-9)
-    # behind = 0, 0, 0, 0.5 ms; numpy's p99 interpolates 97 % of the way to the largest
-    assert got["behind_p99_ms"] == pytest.approx(0.97 * 0.5)

@@ -14,43 +14,15 @@ import threading
 import node_helpers
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from node_helpers import needs_fifo
+from node_helpers import sched_policy as _policy
 from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-from fuzzy_hdc_ros.node import realtime
 
 LIGHT = {"model": "dry_friction", "rate_hz": 100.0, "dt": 1e-4, "alpha_levels": 3}
 ROSOUT = QoSProfile(
     depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
 )
-
-
-def _fifo_allowed() -> bool:
-    """Whether this process may set SCHED_FIFO (tried in a throwaway thread)."""
-    ok: list[bool] = []
-
-    def probe() -> None:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-            ok.append(True)
-        except (AttributeError, OSError):
-            ok.append(False)
-
-    th = threading.Thread(target=probe)
-    th.start()
-    th.join()
-    return ok[0]
-
-
-needs_fifo = pytest.mark.skipif(
-    not _fifo_allowed(), reason="this process may not use SCHED_FIFO (no CAP_SYS_NICE/rtprio)"
-)
-
-
-def _policy(tid: int) -> tuple[int, int]:
-    """(policy without the reset-on-fork flag, real-time priority) the OS reports for tid."""
-    policy = os.sched_getscheduler(tid) & ~os.SCHED_RESET_ON_FORK
-    return policy, os.sched_getparam(tid).sched_priority
 
 
 def _tick_thread_ids() -> set[int]:
@@ -140,38 +112,6 @@ def test_hdc_multi_tick_threads_get_the_priority(ticks):
     finally:
         inst.close()
         ctx.try_shutdown()
-
-
-@needs_fifo
-def test_a_thread_started_by_a_real_time_thread_gets_normal_scheduling():
-    """The attainable set's worker pool is started from the tick thread: it must not
-    inherit SCHED_FIFO."""
-    seen: dict[str, tuple[int, int]] = {}
-
-    def child() -> None:
-        seen["child"] = _policy(threading.get_native_id())
-
-    def parent() -> None:
-        got = realtime.configure_sched_fifo(3)
-        seen["parent"] = _policy(got.native_id)
-        th = threading.Thread(target=child)
-        th.start()
-        th.join()
-
-    th = threading.Thread(target=parent)
-    th.start()
-    th.join()
-    assert seen == {"parent": (os.SCHED_FIFO, 3), "child": (os.SCHED_OTHER, 0)}
-
-
-def test_a_real_time_thread_always_rests_between_passes():
-    """A normal thread sleeps until the next tick; a real-time one also when it is behind
-    (at least MIN_REST_S, and a tenth of the pass it ran)."""
-    assert realtime.rest_s(0.0, 0.05, realtime=False) == 0.0
-    assert realtime.rest_s(0.0007, 0.0003, realtime=False) == 0.0007
-    assert realtime.rest_s(0.0007, 0.0003, realtime=True) == 0.0007  # on time: unchanged
-    assert realtime.rest_s(0.0, 0.0, realtime=True) >= realtime.MIN_REST_S > 0
-    assert realtime.rest_s(0.0, 2.0, realtime=True) >= 0.2
 
 
 def _dds_threads(pid: int) -> dict[str, tuple[int, int]]:

@@ -15,7 +15,7 @@ from node_helpers import Graph  # noqa: F401 - sets ROS_AUTOMATIC_DISCOVERY_RANG
 
 rclpy = pytest.importorskip("rclpy")
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from bag_helpers import ros_env
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: processes started at once (the machine has two cores)
 BATCH = 6
 

@@ -11,7 +11,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 REFERENCE_NAMES = {
     "only_topics": "rosbag2_cpp_test_rosbag2_cpp_bags_only_topics.mcap",
     "services": "rosbag2_cpp_test_rosbag2_cpp_bags_topics_and_services.mcap",
@@ -22,9 +22,10 @@ REFERENCE_NAMES = {
 
 
 def reference_dir() -> Path:
-    """``$FUZZY_HDC_REFERENCE_BAGS``, else the copies in test/data (bags written by rosbag2)."""
+    """``$FUZZY_HDC_REFERENCE_BAGS``, else the copies in test/support/data (bags written by
+    rosbag2)."""
     env = os.environ.get("FUZZY_HDC_REFERENCE_BAGS")
-    path = Path(env) if env else REPO / "test" / "data" / "rosbag2-reference-bags"
+    path = Path(env) if env else REPO / "test" / "support" / "data" / "rosbag2-reference-bags"
     assert path.is_dir() and any(path.glob("*.mcap")), f"rosbag2 reference bags missing: {path}"
     return path
 
@@ -110,3 +111,64 @@ def spin_until(executor: Any, cond: Callable[[], bool], limit: float = 30.0) -> 
             return True
         executor.spin_once(timeout_sec=0.05)
     return cond()
+
+
+def raw_set(path: Path) -> set[tuple[str, int, int, bytes]]:
+    """``(topic, log time, publish time, bytes)`` of every message our reader finds (a
+    damaged or truncated file's warnings silenced)."""
+    import warnings
+
+    from fuzzy_hdc_ros.bag.reader import BagReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with BagReader(path) as r:
+            return {
+                (m.topic, m.log_time_ns, m.publish_time_ns, m.data) for m in r.messages(raw=True)
+            }
+
+
+def mcap_reader_set(path: Path) -> set[tuple[str, int, int, bytes]]:
+    """The same through mcap's own reader (summary required, every CRC checked)."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        got = [
+            (c.topic, m.log_time, m.publish_time, bytes(m.data))
+            for _s, c, m in reader.iter_messages()
+        ]
+    assert summary.statistics.message_count == len(got)
+    return set(got)
+
+
+def rosbags_values(path: Path) -> dict[str, list]:
+    """Decoded values per topic, by rosbags (an independent reader and deserializer)."""
+    import numpy as np
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list] = {}
+    with AnyReader([path]) as reader:
+        for conn, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            out.setdefault(conn.topic, []).append(np.asarray(msg.data).tolist())
+    return out
+
+
+def small_bag(path: Path, compression: str) -> Path:
+    """A synthetic device bag of 0.4 s at 200 Hz, K = 3, in chunks of 3000 bytes."""
+    from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
+
+    write_synthetic_bag(
+        path, duration=0.4, rate_hz=200, k=3, chunk_size=3000, compression=compression
+    )
+    return path
+
+
+def summary_start(data: bytes) -> int:
+    """The summary section's offset, from the footer of an MCAP file's bytes."""
+    import struct
+
+    return struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]

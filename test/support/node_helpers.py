@@ -92,3 +92,47 @@ def hdc_or_skip() -> Any:
         return registry.get("hdc")
     except Exception as exc:
         pytest.skip(f"hdc model is not registered yet ({exc}); runs after the merge")
+
+
+def nested(x: Any) -> bool:
+    """Whether the cuts in ``x`` (``(..., K, 2)``: lower and upper bound per level) are
+    ordered and nested, each inside the one below it."""
+    import numpy as np
+
+    lo, hi = x[..., 0], x[..., 1]
+    return bool(
+        np.all(lo <= hi) and np.all(np.diff(lo, axis=-1) >= 0) and np.all(np.diff(hi, axis=-1) <= 0)
+    )
+
+
+def fifo_allowed() -> bool:
+    """Whether this process may set SCHED_FIFO (tried in a throwaway thread)."""
+    import threading
+
+    ok: list[bool] = []
+
+    def probe() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            ok.append(True)
+        except (AttributeError, OSError):
+            ok.append(False)
+
+    th = threading.Thread(target=probe)
+    th.start()
+    th.join()
+    return ok[0]
+
+
+def needs_fifo(test: Callable) -> Callable:
+    """Skip ``test`` where this process may not use SCHED_FIFO."""
+    import pytest
+
+    reason = "this process may not use SCHED_FIFO (no CAP_SYS_NICE/rtprio)"
+    return pytest.mark.skipif(not fifo_allowed(), reason=reason)(test)
+
+
+def sched_policy(tid: int) -> tuple[int, int]:
+    """(policy without the reset-on-fork flag, real-time priority) the OS reports for tid."""
+    policy = os.sched_getscheduler(tid) & ~os.SCHED_RESET_ON_FORK
+    return policy, os.sched_getparam(tid).sched_priority

@@ -6,7 +6,7 @@ import yaml
 
 from fuzzy_hdc_ros.offline.sweep import spec
 
-DIR = Path(__file__).resolve().parents[1] / "config" / "sweeps"
+DIR = Path(__file__).resolve().parents[2] / "config" / "sweeps"
 #: the study specs (each regenerates a docs table) and the spec of docs/SWEEPS.md's example
 STUDIES = (
     "paper_measurements",

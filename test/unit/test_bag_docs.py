@@ -11,7 +11,7 @@ import pytest
 from fuzzy_hdc_ros.cli.main import build_parser
 from fuzzy_hdc_ros.cli.ros_graph import split_ros_args
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BAG_COMMANDS = {"record", "play", "info", "plot", "reindex", "command", "simulate"}
 
 

@@ -8,7 +8,6 @@ must be one the intact file holds, or the damage must have been reported.
 from __future__ import annotations
 
 import random
-import struct
 import sys
 import time
 import warnings
@@ -17,24 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bag_helpers import cli
+from bag_helpers import small_bag as _small_bag
+from bag_helpers import summary_start as _summary_start
 
 from fuzzy_hdc_ros.bag.bands import load_bands
 from fuzzy_hdc_ros.bag.errors import BagDamageWarning, BagError
 from fuzzy_hdc_ros.bag.integrity import Check
 from fuzzy_hdc_ros.bag.reader import BagReader
-from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
 from fuzzy_hdc_ros.interface.topics import STATES
-
-
-def _small_bag(path: Path, compression: str) -> Path:
-    write_synthetic_bag(
-        path, duration=0.4, rate_hz=200, k=3, chunk_size=3000, compression=compression
-    )
-    return path
-
-
-def _summary_start(data: bytes) -> int:
-    return struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]
 
 
 def _flipped(src: Path, dst: Path, offset: int, mask: int = 0x40) -> Path:
@@ -213,39 +202,6 @@ def test_unchunked_file_is_read_with_crcs(tmp_path: Path):
         got = [cdr.decode_float64(m.data) for m in r.messages(raw=True)]
         assert r.verify().data_section is Check.OK
     assert got == [0.0, 0.5, 1.0, 1.5, 2.0]
-
-
-def test_play_reads_a_damaged_bag_without_traceback(tmp_path: Path):
-    """``play`` on a bag whose summary and one chunk are damaged: warnings, exit 0."""
-    import os
-    import random as rnd
-    import subprocess
-
-    from bag_helpers import cli_command, ros_env
-
-    bag = _small_bag(tmp_path / "b.mcap", "zstd")
-    with BagReader(bag) as r:
-        chunk = r.chunk_indexes[1]
-    data = bytearray(bag.read_bytes())
-    data[chunk.chunk_start_offset + 100] ^= 0xFF
-    data[_summary_start(bytes(data)) + 30] ^= 0xFF
-    bad = tmp_path / "bad.mcap"
-    bad.write_bytes(data)
-    env = ros_env(rnd.randint(1, 200))
-    proc = subprocess.run(
-        cli_command("play", str(bad), "-r", "50"),
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert (
-        "summary CRC mismatch" in proc.stderr
-        and f"chunk at offset {chunk.chunk_start_offset}" in proc.stderr
-    )
-    assert os.path.getsize(bad) == len(data)
 
 
 # ---------------------------------------------------------------------- fuzz

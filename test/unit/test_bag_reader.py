@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
-import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -145,51 +141,3 @@ def test_cli_exit_codes(tmp_path: Path, capsys):
     assert cli(["record", "-o", str(tmp_path / "r.mcap")]) == 2  # no topics, no --all
     assert cli(["record", "-o", str(good), "--all"]) == 2  # exists, no --overwrite
     assert cli(["plot", str(reference_bag("talker")), "-o", str(tmp_path / "q.png")]) == 2
-
-
-WRITER = r"""
-import sys, time
-from fuzzy_hdc_ros.bag.writer import BagWriter
-from fuzzy_hdc_ros.interface import cdr
-w = BagWriter(sys.argv[1], chunk_size=4096, chunk_interval=None)
-w.add_topic("/position", "std_msgs/msg/Float64MultiArray")
-layout = cdr.bounds_layout(3)
-i = 0
-while True:
-    w.write("/position", cdr.encode_multiarray(layout, [float(i)] * 6), 10**18 + i * 10**6)
-    i += 1
-    if i % 50 == 0:
-        print(i, flush=True)
-        time.sleep(0.01)
-"""
-
-
-def test_sigkill_during_writing_keeps_completed_chunks(tmp_path: Path):
-    path = tmp_path / "killed.mcap"
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    proc = subprocess.Popen(
-        [sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, env=env, text=True
-    )
-    try:
-        written = 0
-        while written < 1000:
-            line = proc.stdout.readline()
-            assert line, "writer exited early"
-            written = int(line)
-        size_seen = path.stat().st_size
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL
-    with pytest.warns(UserWarning, match="no usable summary"):
-        r = BagReader(path)
-    with r:
-        assert r.recovery.complete_chunks >= 1
-        values = [m.msg.data[0] for m in r.messages(["/position"])]
-        # messages (not chunks) are counted: every complete chunk is there, in order
-        assert values == [float(i) for i in range(len(values))]
-        # a 4096-byte chunk holds fewer than 40 of these messages; each was flushed
-        assert len(values) >= written - 40 - 50
-        assert r.recovery.lost_bytes < 4096 + 200
-    assert size_seen > 0
-    time.sleep(0)

@@ -5,11 +5,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import re
 import shlex
-import subprocess
-import sys
 from importlib.metadata import version
 
 import pytest
@@ -89,31 +86,3 @@ def test_help_command_prints_a_command_help(capsys):
         main(["help", "simulate"])
     assert exc.value.code == 0
     assert "examples:" in capsys.readouterr().out
-
-
-def _complete(line: str, tmp_path) -> list[str]:
-    out = tmp_path / "completions"
-    env = {
-        **os.environ,
-        "_ARGCOMPLETE": "1",
-        "_ARGCOMPLETE_IFS": "\n",
-        "_ARGCOMPLETE_STDOUT_FILENAME": str(out),
-        "COMP_LINE": line,
-        "COMP_POINT": str(len(line)),
-        "COMP_TYPE": "9",
-    }
-    code = "from fuzzy_hdc_ros.cli.main import main; main()"
-    proc = subprocess.run(
-        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
-    )
-    assert proc.returncode == 0, proc.stderr
-    return out.read_text().split("\n")
-
-
-def test_shell_completion_lists_the_commands_and_options(tmp_path):
-    pytest.importorskip("argcomplete")
-    words = {w.strip() for w in _complete("fuzzy-hdc ", tmp_path)}
-    assert set(COMMANDS) <= words
-    assert {w.strip() for w in _complete("fuzzy-hdc sim", tmp_path)} == {"simulate"}
-    options = {w.strip() for w in _complete("fuzzy-hdc simulate --para", tmp_path)}
-    assert options == {"--param", "--params-file"}

@@ -1,11 +1,8 @@
 """``fuzzy-hdc simulate`` and ``figures``: output formats and one-line errors for bad input."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.models import registry
@@ -14,7 +11,7 @@ from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import simulate
 from fuzzy_hdc_ros.solver.signals import parse
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_csv_has_the_interface_columns_and_the_api_values(tmp_path):
@@ -52,49 +49,6 @@ def test_csv_has_the_interface_columns_and_the_api_values(tmp_path):
     np.testing.assert_array_equal(data[:, 0], sol.t)
     np.testing.assert_array_equal(data[:, 1:], sol.x.reshape(len(sol.t), -1))
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-BAD = [
-    (["-K", "1"], "alpha levels"),
-    (["-K", "x"], "invalid int"),
-    (["--eps", "0"], "eps must be > 0"),
-    (["--eps=-1e-4"], "eps must be > 0"),
-    (["--delta", "1.5"], "delta must be in [0, 1]"),
-    (["--dt", "nan"], "dt must be"),
-    (["--dt", "0"], "dt must be"),
-    (["--dt", "inf"], "dt must be"),
-    (["--t-end", "-1"], "end time"),
-    (["--init", "position=1,0,2,3"], "trapezoid"),
-    (["--init", "position=1,2"], "trapezoid"),
-    (["--init", "nonsense=1"], "unknown state"),
-    (["--choice", "bogus"], "unknown choice"),
-    (["--input", "warble:1"], "unknown input profile"),
-    (["--param", "mu"], "NAME=VALUE"),
-    (["--model", "steam_engine"], "unknown model"),
-]
-
-
-@pytest.mark.parametrize(("args", "message"), BAD)
-def test_bad_input_is_one_line_and_exit_code_2(args, message):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "fuzzy_hdc_ros.cli.main",
-            "simulate",
-            "-q",
-            "--t-end",
-            "0.01",
-            *args,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], proc.stderr
-    assert "Traceback" not in proc.stderr
 
 
 def test_crisp_friction_is_accepted_and_stays_crisp(tmp_path, capsys):

@@ -13,7 +13,7 @@ from fuzzy_hdc_ros.cli.simulate_control import _values
 from fuzzy_hdc_ros.device.control_spec import controller_specs
 from fuzzy_hdc_ros.device.spec import specs_table
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "CONTROL.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "CONTROL.md"
 
 
 def test_controller_parameter_table_is_current():

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from control_reference import predicted_settling as _predicted_settling
+from control_reference import steady_speeds as _kv
 
 from fuzzy_hdc_ros.device import control_loop as cl
 from fuzzy_hdc_ros.device.control_spec import DEVICE_PREFIX, device_specs
@@ -143,26 +145,6 @@ def test_offline_closed_loop_equals_the_devices_in_tick_controller():
     np.testing.assert_array_equal(run.solution.x[1:, 0], pos)
     np.testing.assert_array_equal(run.u[1:], us)
     assert np.max(np.abs(us)) == 0.8  # the amplitude needs the full valve: saturated
-
-
-def _kv(p: HdcParams) -> tuple[float, float]:
-    """Steady no-load speed per unit U (m/s), extending and retracting, from the orifice
-    equations: flows G sqrt(dp) |U| into one chamber and out of the other, A_A v and A_B v,
-    and the force balance A_A pA = A_B pB (docs/CONTROL.md)."""
-    phi, p0, pt, g, a = (
-        p.area_ratio, p.supply_pressure, p.tank_pressure, p.valve_flow_gain, p.piston_area_a
-    )  # fmt: skip
-    pa_ext = (p0 + phi**2 * pt) / (1 + phi**3)
-    pa_ret = (phi**2 * p0 + pt) / (1 + phi**3)
-    return g * math.sqrt(p0 - pa_ext) / a, g * math.sqrt(pa_ret - pt) / a
-
-
-def _predicted_settling(step: float, kp: float, kv: float, band: float, u_max=1.0) -> float:
-    """First-order loop y' = kv U, U = sat(kp e): saturated travel, then e^(-kv kp t)."""
-    knee = u_max / kp
-    if abs(step) <= knee:
-        return math.log(abs(step) / band) / (kv * kp)
-    return (abs(step) - knee) / (kv * u_max) + math.log(knee / band) / (kv * kp)
 
 
 def _settling_time(t: np.ndarray, y: np.ndarray, r: float, band: float) -> float:

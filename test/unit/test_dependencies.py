@@ -15,7 +15,7 @@ import pytest
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: runtime import -> package.xml key; None: no rosdep key (pip only, named in package.xml)
 RUNTIME = {
     "rclpy": "rclpy",
@@ -54,8 +54,8 @@ TEST_ONLY = {
     "packaging": "python3-packaging",
     "cloudpickle": None,  # no rosdep key; installed with dask (pip)
 }
-#: the tests' own helper modules (test/*.py)
-LOCAL_TEST_MODULES = {p.stem for p in (REPO / "test").glob("*.py")}
+#: the tests' own modules (test/**/*.py)
+LOCAL_TEST_MODULES = {p.stem for p in (REPO / "test").rglob("*.py")}
 
 
 def imports(paths: list[Path]) -> set[str]:
@@ -105,7 +105,7 @@ def test_package_imports_are_exec_depends():
 
 def test_test_imports_are_test_or_exec_depends():
     deps = package_xml()
-    found = imports(list((REPO / "test").glob("*.py"))) - LOCAL_TEST_MODULES
+    found = imports(list((REPO / "test").rglob("*.py"))) - LOCAL_TEST_MODULES
     known = RUNTIME | TEST_ONLY
     unknown = found - set(known)
     assert not unknown, f"add {sorted(unknown)} to package.xml and TEST_ONLY here"

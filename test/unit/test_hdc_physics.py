@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -348,25 +345,6 @@ def test_fast_tick_path_is_bitwise_the_dispatcher_path_with_valve_and_leakage():
         a.advance_held(1000, [u, 300.0])
         assert b.advance(1000, [constant(u), constant(300.0)]) is None
     assert np.array_equal(a.x, b.x) and np.array_equal(a.aux, b.aux) and a.aux[0] != 0.0
-
-
-def test_hdc_with_valve_and_leakage_runs_as_plain_python_with_jit_disabled():
-    values = {"valve_order": 2.0, "valve_leakage": 1e-12, "piston_leakage": 1e-13}
-    code = (
-        "from fuzzy_hdc_ros.solver.factory import make_stepper\n"
-        f"s = make_stepper('hdc', 3, dt=1e-5, params={values!r})\n"
-        "s.advance_held(300, [1.0, 0.0])\n"
-        "print(s.x.ravel().tolist() + s.aux.tolist())\n"
-    )
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         check=True, cwd=os.path.dirname(os.path.dirname(__file__)))  # fmt: skip
-    from fuzzy_hdc_ros.solver.factory import make_stepper
-
-    st = make_stepper("hdc", 3, dt=1e-5, params=values)
-    st.advance_held(300, [1.0, 0.0])
-    want = np.concatenate([st.x.ravel(), st.aux])
-    np.testing.assert_allclose(eval(out.stdout), want, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize(

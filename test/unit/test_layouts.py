@@ -18,7 +18,7 @@ from fuzzy_hdc_ros.interface import topics
 from fuzzy_hdc_ros.interface.cdr import bounds_layout
 from fuzzy_hdc_ros.models import registry
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FOXGLOVE = REPO / "config" / "foxglove" / "hdc_layout.json"
 PLOTJUGGLER = REPO / "config" / "plotjuggler" / "hdc_layout.xml"
 MODEL = registry.get("hdc")

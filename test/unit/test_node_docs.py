@@ -9,7 +9,7 @@ from pathlib import Path
 from fuzzy_hdc_ros.device.spec import all_specs, markdown_table
 from fuzzy_hdc_ros.models import registry
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "NODE.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "NODE.md"
 
 
 def _rows(text: str) -> dict[str, tuple[str, str]]:

@@ -2,9 +2,6 @@
 the core-midpoint recursion, linear width recursions, fallbacks and divergence."""
 
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -247,70 +244,3 @@ def test_bad_solver_input():
         DryFrictionParams(delta=1.5)
     with pytest.raises(InvalidInputError):
         simulate(make_stepper("dry_friction"), -1.0, [parse("sin")])
-
-
-def test_kernel_runs_as_plain_python_with_jit_disabled():
-    code = (
-        "from fuzzy_hdc_ros.solver.factory import make_stepper\n"
-        "from fuzzy_hdc_ros.solver.signals import parse\n"
-        "s = make_stepper('dry_friction', 3, 'friction', 1e-3)\n"
-        "s.advance(300, [parse('sin')])\n"
-        "print(repr(s.x.ravel().tolist()))\n"
-    )
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-        cwd=os.path.dirname(os.path.dirname(__file__)),
-    )
-    st = make_stepper("dry_friction", 3, "friction", 1e-3)
-    st.advance(300, [parse("sin")])
-    np.testing.assert_allclose(eval(out.stdout), st.x.ravel(), rtol=1e-13, atol=1e-15)
-
-
-def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
-    """With the numba internals switched off (no borrowed views, no direct entry point; a
-    fresh JIT cache so the kernel is compiled without them) every result is bit-identical."""
-    from fuzzy_hdc_ros.solver import numba_internals
-
-    assert numba_internals.ENABLED  # this machine's numba is a checked version
-    code = (
-        "import numpy as np\n"
-        "from fuzzy_hdc_ros.solver import numba_internals\n"
-        "from fuzzy_hdc_ros.solver.factory import make_stepper\n"
-        "from fuzzy_hdc_ros.solver.signals import parse\n"
-        "assert not numba_internals.ENABLED and numba_internals.borrowed(1) == 1\n"
-        "a = make_stepper('hdc', 5, 'floor')\n"
-        "assert a._fast is None\n"
-        "for _ in range(20):\n"
-        "    a.advance_held(50, [0.4, 50.0])\n"
-        "b = make_stepper('dry_friction', 5, 'friction', 1e-4)\n"
-        "b.advance(3000, [parse('sin')])\n"
-        "print(repr(np.concatenate([a.x.ravel(), b.x.ravel()]).tolist()))\n"
-    )
-    env = {
-        **os.environ,
-        "FUZZY_HDC_NUMBA_INTERNALS": "0",
-        "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache"),
-    }
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=240,
-        cwd=os.path.dirname(os.path.dirname(__file__)),
-    )
-    assert out.returncode == 0, out.stderr[-2000:]
-    a = make_stepper("hdc", 5, "floor")
-    assert a._fast is not None
-    for _ in range(20):
-        a.advance_held(50, [0.4, 50.0])
-    b = make_stepper("dry_friction", 5, "friction", 1e-4)
-    b.advance(3000, [parse("sin")])
-    np.testing.assert_array_equal(
-        np.array(eval(out.stdout)), np.concatenate([a.x.ravel(), b.x.ravel()])
-    )

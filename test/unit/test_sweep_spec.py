@@ -208,7 +208,7 @@ def test_yaml_exponents_without_a_dot_are_numbers(tmp_path):
 def test_the_example_spec_is_valid():
     from pathlib import Path
 
-    sw = spec.load(Path(__file__).resolve().parents[1] / "config/sweeps/dry_friction_rules.yaml")
+    sw = spec.load(Path(__file__).resolve().parents[2] / "config/sweeps/dry_friction_rules.yaml")
     assert {s["choice"] for s in sw.scenarios} == {
         "hukuhara", "core_growth", "certain", "floor", "friction"
     }  # fmt: skip

@@ -19,7 +19,7 @@ from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import simulate
 from fuzzy_hdc_ros.solver.signals import parse
 
-CONFIG = Path(__file__).resolve().parents[1] / "config"
+CONFIG = Path(__file__).resolve().parents[2] / "config"
 FUZZY_INIT = {"position": [-0.05, 0.0, 0.05], "velocity": [0.9, 1.0, 1.1]}
 
 
@@ -141,7 +141,7 @@ def test_every_study_spec_is_valid_and_dry_runs(name, tmp_path, capsys):
 
 
 def _docs_text() -> str:
-    docs = Path(__file__).resolve().parents[1] / "docs"
+    docs = Path(__file__).resolve().parents[2] / "docs"
     return "".join(p.read_text() for p in sorted(docs.glob("*.md")))
 
 

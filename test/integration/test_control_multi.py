@@ -4,36 +4,29 @@ diagnostics tell them apart by fully qualified name."""
 
 from __future__ import annotations
 
-import random
-import time
-
-import node_helpers  # noqa: F401  (discovery range)
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64, Float64MultiArray
+
+from fuzzy_hdc_ros.testing.graph import ProbeGraph, fresh_context, spin_until
 
 LIGHT = {"model": "hdc", "rate_hz": 100.0, "alpha_levels": 3, "command_timeout": 0.0}
 
 
 @pytest.mark.parametrize("ticks", ["per-node", "shared"])
 def test_two_namespaced_devices_run_side_by_side_without_crosstalk(ticks):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from fuzzy_hdc_ros.node.multi import Instances, namespaces
 
     assert namespaces(2, "m") == ["/m1", "/m2"]
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    g = ProbeGraph("probe_multi")
     inst = Instances(
-        ctx, 2, "/m", ticks, overrides=[Parameter(k, value=v) for k, v in LIGHT.items()]
+        g.context, 2, "/m", ticks, overrides=[Parameter(k, value=v) for k, v in LIGHT.items()]
     )
-    probe = rclpy.create_node("probe_multi", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    for n in [*inst.all_nodes, probe]:
-        ex.add_node(n)
+    g.add(*inst.all_nodes, close=inst.close)
+    probe = g.probe
     got: dict[str, list] = {"/m1": [], "/m2": []}
     applied: dict[str, list] = {"/m1": [], "/m2": []}
     diags: list = []
@@ -46,30 +39,20 @@ def test_two_namespaced_devices_run_side_by_side_without_crosstalk(ticks):
         )
     probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
     pubs = {ns: probe.create_publisher(Float64, f"{ns}/valve_voltage", 10) for ns in got}
-
-    def spin_until(cond, limit=30.0):
-        end = time.monotonic() + limit
-        while time.monotonic() < end and not cond():
-            ex.spin_once(timeout_sec=0.02)
-        return cond()
-
     try:
-        assert spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()))
+        assert g.wait_matched(*pubs.values())
         pubs["/m1"].publish(Float64(data=0.5))
         pubs["/m2"].publish(Float64(data=-0.3))
-        assert spin_until(lambda: all(len(a) > 30 and a[-1] != 0.0 for a in applied.values())), {
+        assert g.spin_until(lambda: all(len(a) > 30 and a[-1] != 0.0 for a in applied.values())), {
             k: len(v) for k, v in applied.items()
         }
         names = {}
-        assert spin_until(
+        assert g.spin_until(
             lambda: len(names.update({s.name: s for m in diags for s in m.status}) or names) >= 2
         )
         devices = [n.device for n in inst.nodes]
     finally:
-        ex.shutdown(timeout_sec=1.0)
-        inst.close()
-        probe.destroy_node()
-        ctx.try_shutdown()
+        g.close()
     # each device applied only its own command
     assert set(applied["/m1"]) <= {0.0, 0.5} and set(applied["/m2"]) <= {0.0, -0.3}
     core = {ns: np.array(v)[:, -2:].mean(axis=1) for ns, v in got.items()}  # core midpoints
@@ -93,22 +76,17 @@ def test_a_controller_node_in_each_namespace_closes_its_own_loop():
     """``--controller-node``: each namespace's hdc_position_controller reads its own device's
     position and drives its own valve: two setpoints on opposite sides of mid-stroke (0.1 m)
     settle each cylinder into the 2 % band (4 mm) of its own setpoint at the same time."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from fuzzy_hdc_ros.node.multi import Instances
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    g = ProbeGraph("probe_multi_ctl")
     inst = Instances(
-        ctx, 2, "/k", "shared", controller_node=True,
+        g.context, 2, "/k", "shared", controller_node=True,
         overrides=[Parameter(k, value=v) for k, v in LIGHT.items()],
     )  # fmt: skip
-    probe = rclpy.create_node("probe_multi_ctl", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    for n in [*inst.all_nodes, probe]:
-        ex.add_node(n)
+    g.add(*inst.all_nodes, close=inst.close)
+    probe = g.probe
     target = {"/k1": 0.15, "/k2": 0.05}
     core: dict[str, list] = {ns: [] for ns in target}
     for ns in target:
@@ -120,29 +98,20 @@ def test_a_controller_node_in_each_namespace_closes_its_own_loop():
         )
     pubs = {ns: probe.create_publisher(Float64, f"{ns}/position_setpoint", 10) for ns in target}
 
-    def spin_until(cond, limit=30.0):
-        end = time.monotonic() + limit
-        while time.monotonic() < end and not cond():
-            ex.spin_once(timeout_sec=0.02)
-        return cond()
-
     def settled():
         return all(len(v) > 5 and abs(v[-1] - target[ns]) < 4e-3 for ns, v in core.items())
 
     try:
         names = [n.get_fully_qualified_name() for n in inst.all_nodes]
-        assert spin_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()))
-        assert spin_until(lambda: all(c.controller.period for c in inst.controllers))
+        assert g.wait_matched(*pubs.values())
+        assert g.spin_until(lambda: all(c.controller.period for c in inst.controllers))
         for ns, pub in pubs.items():
             pub.publish(Float64(data=target[ns]))
-        assert spin_until(settled), {ns: v[-1:] for ns, v in core.items()}
+        assert g.spin_until(settled), {ns: v[-1:] for ns, v in core.items()}
         received = [c.controller.loop.setpoint.received for c in inst.controllers]
         outputs = [n.device.u_cmd.received for n in inst.nodes]
     finally:
-        ex.shutdown(timeout_sec=1.0)
-        inst.close()
-        probe.destroy_node()
-        ctx.try_shutdown()
+        g.close()
     assert names == ["/k1/fuzzy_hdc", "/k2/fuzzy_hdc", "/k1/hdc_position_controller",
                      "/k2/hdc_position_controller"]  # fmt: skip
     # each controller got its own setpoint once and drove its own device (the path there is
@@ -153,24 +122,20 @@ def test_a_controller_node_in_each_namespace_closes_its_own_loop():
 def test_a_global_rate_hz_sets_the_tick_rate_not_the_controllers_period():
     """``-p rate_hz:=`` reaches every node of the process; the controller's own rate is
     ``position_rate_hz``, so with publish_every 2 its period is the device's tick x 2."""
-    import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     from fuzzy_hdc_ros.node.multi import Instances
 
     args = ["hdc_multi", "--ros-args", "-p", "rate_hz:=200.0", "-p", "publish_every:=2",
             "-p", "alpha_levels:=3", "-p", "model:=hdc"]  # fmt: skip
-    ctx = rclpy.Context()
-    rclpy.init(args=args, context=ctx, domain_id=random.randint(1, 200))
+    ctx = fresh_context(args=args)
     inst = Instances(ctx, 1, "/q", "shared", controller_node=True)
     ex = SingleThreadedExecutor(context=ctx)
     for n in inst.all_nodes:
         ex.add_node(n)
     ctl = inst.controllers[0].controller
     try:
-        end = time.monotonic() + 30.0
-        while ctl.period is None and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.02)
+        spin_until(ex, lambda: ctl.period is not None)
         tick = inst.nodes[0].device.cfg.period
     finally:
         ex.shutdown(timeout_sec=1.0)

@@ -14,7 +14,6 @@ import random
 import time
 from typing import Any
 
-import node_helpers  # noqa: F401  (discovery range)
 import numpy as np
 import pytest
 from control_reference import predicted_settling as _predicted_settling
@@ -22,6 +21,8 @@ from control_reference import steady_speeds as _kv
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
+
+from fuzzy_hdc_ros.testing.graph import fresh_context, spin_until
 
 RATE = 200.0
 #: lock step: the clock is published again after this long without progress (s)
@@ -43,8 +44,7 @@ class Loop:
         from fuzzy_hdc_ros.node.controller_node import PositionControllerNode
         from fuzzy_hdc_ros.node.node import HdcNode
 
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=random.randint(1, 200))
+        self.ctx = fresh_context()
 
         def params(d):
             return [Parameter(k, value=v) for k, v in d.items()]
@@ -73,10 +73,7 @@ class Loop:
         self.y.append(0.5 * (d[-1, 0] + d[-1, 1]))
 
     def spin_until(self, cond, limit: float = 30.0) -> bool:
-        end = time.monotonic() + limit
-        while time.monotonic() < end and not cond():
-            self.ex.spin_once(timeout_sec=0.02)
-        return cond()
+        return spin_until(self.ex, cond, limit)
 
     def call(self, srv: type, name: str, request: Any) -> Any:
         client = self.probe.create_client(srv, name)

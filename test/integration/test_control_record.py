@@ -11,17 +11,15 @@ Bags are read with rosbags (an independent reader)."""
 from __future__ import annotations
 
 import json
-import random
-import time
 from pathlib import Path
 
-import node_helpers  # noqa: F401  (discovery range)
 import numpy as np
 import yaml
 
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.offline.output import read_csv
 from fuzzy_hdc_ros.offline.resimulate import resimulate
+from fuzzy_hdc_ros.testing.graph import fresh_context, spin_until
 
 RATE = 200.0
 SETPOINT = "step:0.02,0.15,0.1"
@@ -56,19 +54,10 @@ def _read(bag: Path, times: dict | None = None) -> dict[str, list]:
 
 
 def _context():
-    import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    ctx = fresh_context()
     return ctx, SingleThreadedExecutor(context=ctx)
-
-
-def _spin(ex, cond, limit=30.0) -> bool:
-    end = time.monotonic() + limit
-    while time.monotonic() < end and not cond():
-        ex.spin_once(timeout_sec=0.02)
-    return cond()
 
 
 def test_in_tick_controller_recording_equals_the_offline_closed_loop(tmp_path):
@@ -87,7 +76,7 @@ def test_in_tick_controller_recording_equals_the_offline_closed_loop(tmp_path):
     )
     try:
         ex.add_node(node)
-        assert _spin(ex, lambda: node.device.ticks >= 80)
+        assert spin_until(ex, lambda: node.device.ticks >= 80)
     finally:
         ex.shutdown(timeout_sec=1.0)
         node.close()
@@ -149,7 +138,7 @@ def test_controller_node_recording_equals_the_controller_run_offline(tmp_path):
     try:
         for n in (dev, ctl, probe):
             ex.add_node(n)
-        assert _spin(
+        assert spin_until(
             ex,
             lambda: (
                 ctl.controller.period is not None
@@ -160,14 +149,14 @@ def test_controller_node_recording_equals_the_controller_run_offline(tmp_path):
 
         def call(srv, name, req):
             c = probe.create_client(srv, name)
-            assert _spin(ex, c.service_is_ready)
+            assert spin_until(ex, c.service_is_ready)
             f = c.call_async(req)
-            assert _spin(ex, f.done)
+            assert spin_until(ex, f.done)
             return f.result()
 
         assert call(Trigger, "/g/fuzzy_hdc/reset", Trigger.Request()).success
         call(SetBool, "/g/fuzzy_hdc/pause", SetBool.Request(data=False))
-        assert _spin(ex, lambda: ctl.controller.positions >= 80)
+        assert spin_until(ex, lambda: ctl.controller.positions >= 80)
     finally:
         ex.shutdown(timeout_sec=1.0)
         dev.close()

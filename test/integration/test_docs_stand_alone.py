@@ -1,8 +1,9 @@
 """The repository stands alone: no file names a path outside it."""
 
 import re
-import subprocess
 from pathlib import Path
+
+from repo_files import tracked_files
 
 ROOT = Path(__file__).resolve().parents[2]
 #: an absolute path of this machine, or a relative step out of the repository
@@ -10,11 +11,8 @@ OUTSIDE = re.compile(r"/work/|\.\./shared|(?<![\w.])\.\./\.\.")
 
 
 def test_no_file_names_a_path_outside_the_repo():
-    files = subprocess.run(
-        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
-    ).stdout.split()
     hits = []
-    for name in files:
+    for name in tracked_files():
         path = ROOT / name
         if path.suffix not in {".py", ".md", ".yaml", ".yml", ".cfg", ".toml", ".txt", ".xml", ""}:
             continue

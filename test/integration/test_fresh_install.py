@@ -15,19 +15,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from repo_files import tracked_files
 
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(2400)]
-
-
-def _tracked_files() -> list[str]:
-    try:
-        out = subprocess.run(
-            ["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout
-    except (OSError, subprocess.CalledProcessError):
-        pytest.skip("not a git checkout")
-    return [f for f in out.splitlines() if (REPO / f).is_file()]
 
 
 def _user_env(domain: int) -> dict[str, str]:
@@ -51,7 +42,7 @@ def _compiled(log: str) -> list[str]:
 def venv(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("fresh")
     src = root / "src"
-    for f in _tracked_files():
+    for f in tracked_files():
         (src / f).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / f, src / f)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "AMENT_"))}

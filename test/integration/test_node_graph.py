@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import random
 from pathlib import Path
 
 import numpy as np
@@ -331,9 +330,9 @@ def test_overrides_integers_for_doubles_accepted_bad_ones_rejected_in_one_line()
 
     from fuzzy_hdc_ros.errors import InvalidInputError
     from fuzzy_hdc_ros.node.node import HdcNode
+    from fuzzy_hdc_ros.testing.graph import fresh_context
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    ctx = fresh_context()
     try:
         over = [Parameter(k, value=v) for k, v in {**LIGHT, "rate_hz": 100}.items()]
         node = HdcNode(context=ctx, parameter_overrides=over)

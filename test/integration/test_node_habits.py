@@ -4,12 +4,11 @@ unknown and absurd parameters, the managed lifecycle. In-process, fresh context 
 
 from __future__ import annotations
 
-import random
-import time
-
 import numpy as np
 import pytest
 from node_helpers import Graph
+
+from fuzzy_hdc_ros.testing.graph import fresh_context, spin_until
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -144,8 +143,7 @@ def test_two_namespaced_instances_are_told_apart():
 
     from fuzzy_hdc_ros.node.node import HdcNode
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    ctx = fresh_context()
     params = [Parameter(k, value=v) for k, v in LIGHT.items()]
     a = HdcNode(context=ctx, namespace="/cyl1", parameter_overrides=params)
     b = HdcNode(
@@ -160,11 +158,13 @@ def test_two_namespaced_instances_are_told_apart():
     for n in (a, b, probe):
         ex.add_node(n)
     try:
-        end = time.monotonic() + 30
         names: dict[str, str] = {}
-        while len(names) < 2 and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
+
+        def both() -> bool:
             names.update({s.name: s.hardware_id for m in got for s in m.status})
+            return len(names) >= 2
+
+        spin_until(ex, both)
         assert names == {
             "/cyl1/fuzzy_hdc: fuzzy dry_friction": "fuzzy_hdc_ros/dry_friction/cyl1/fuzzy_hdc",
             "/cyl2/fuzzy_hdc: fuzzy dry_friction": "rig-7",

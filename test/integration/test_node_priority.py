@@ -92,13 +92,12 @@ def test_a_refused_priority_warns_once_and_the_node_ticks_on(monkeypatch):
 @needs_fifo
 @pytest.mark.parametrize("ticks", ["per-node", "shared"])
 def test_hdc_multi_tick_threads_get_the_priority(ticks):
-    import rclpy
     from rclpy.parameter import Parameter
 
     from fuzzy_hdc_ros.node.multi import Instances
+    from fuzzy_hdc_ros.testing.graph import fresh_context
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(1, 200))
+    ctx = fresh_context()
     over = [Parameter(k, value=v) for k, v in {**LIGHT, "thread_priority": 9}.items()]
     inst = Instances(ctx, 2, "/p", ticks, overrides=over)
     try:

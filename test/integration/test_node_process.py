@@ -11,7 +11,6 @@ from pathlib import Path
 
 import pytest
 from bag_helpers import cli_command, probe_graph, ros_env, spin_until
-from node_helpers import Graph  # noqa: F401 - sets ROS_AUTOMATIC_DISCOVERY_RANGE
 
 rclpy = pytest.importorskip("rclpy")
 

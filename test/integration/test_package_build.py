@@ -7,18 +7,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from repo_files import tracked_files
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _tracked_files() -> list[str]:
-    try:
-        out = subprocess.run(
-            ["git", "ls-files"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout
-    except (OSError, subprocess.CalledProcessError):
-        pytest.skip("not a git checkout")
-    return [f for f in out.splitlines() if (REPO / f).is_file()]
 
 
 def test_colcon_build_installs_scripts_and_share_files(tmp_path):
@@ -26,7 +17,7 @@ def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     if not colcon.exists():
         pytest.skip("colcon is not installed in this environment")
     src = tmp_path / "ws" / "src" / "fuzzy_hdc_ros"
-    for f in _tracked_files():
+    for f in tracked_files():
         (src / f).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / f, src / f)
     env = {**os.environ, "PATH": f"{colcon.parent}{os.pathsep}{os.environ['PATH']}"}

@@ -1,15 +1,17 @@
-"""Helpers for the bag tests: reference bags and the CLI without sibling sub-commands."""
+"""Helpers for the bag tests: reference bags, the CLI without sibling sub-commands, the
+environment of a process on a test graph, and message sets of a bag by three readers."""
 
 from __future__ import annotations
 
 import contextlib
 import importlib
 import os
-import random
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from fuzzy_hdc_ros.testing.graph import ProbeGraph, process_env
+from fuzzy_hdc_ros.testing.graph import spin_until as spin_until  # for the tests
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE_NAMES = {
@@ -73,44 +75,18 @@ def cli_command(*argv: str) -> list[str]:
 
 
 def ros_env(domain: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(
-        ROS_DOMAIN_ID=str(domain),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-        PYTHONPATH=str(REPO) + os.pathsep + env.get("PYTHONPATH", ""),
-    )
+    """The environment of a process on ``domain`` that imports the package from this tree."""
+    env = process_env(domain)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     env.setdefault("AMENT_PREFIX_PATH", os.environ.get("VIRTUAL_ENV", ""))
     return env
 
 
 @contextlib.contextmanager
 def probe_graph(domain: int, name: str = "probe") -> Iterator[tuple[Any, Any]]:
-    """``(node, executor)`` on a fresh rclpy context in ``domain``; shut down on exit."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node(f"{name}_{random.randrange(1 << 16)}", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    try:
-        yield node, executor
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        ctx.try_shutdown()
-
-
-def spin_until(executor: Any, cond: Callable[[], bool], limit: float = 30.0) -> bool:
-    """Spin until ``cond()`` holds or ``limit`` seconds pass; returns ``cond()``."""
-    end = time.monotonic() + limit
-    while time.monotonic() < end:
-        if cond():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return cond()
+    """``(probe node, executor)`` of a :class:`ProbeGraph` on ``domain``; closed on exit."""
+    with ProbeGraph(name, domain_id=domain) as graph:
+        yield graph.probe, graph.executor
 
 
 def raw_set(path: Path) -> set[tuple[str, int, int, bytes]]:

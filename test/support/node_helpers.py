@@ -1,77 +1,36 @@
-"""Helpers for the node tests: a fresh context per test, the node and a test node in one
-executor, and waiting without timing assertions (generous limits only)."""
+"""Helpers for the node tests: ``HdcNode`` beside a probe on a fresh graph
+(fuzzy_hdc_ros.testing.graph), the bounds of a message, and the scheduling the OS reports."""
 
 from __future__ import annotations
 
 import os
-import random
-import time
 from collections.abc import Callable
 from typing import Any
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+from fuzzy_hdc_ros.testing.graph import ProbeGraph
 
 
-class Graph:
-    """``HdcNode`` (namespace ``/t``) and a probe node on one SingleThreadedExecutor."""
+class Graph(ProbeGraph):
+    """``HdcNode`` in namespace ``/t`` (``node``) and a probe there too, on one executor of
+    a fresh context (:class:`ProbeGraph`: ``listen``, ``publisher``, ``call``, waits)."""
 
     def __init__(self, overrides: dict[str, Any] | None = None) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
 
         from fuzzy_hdc_ros.node.node import HdcNode
 
-        self.domain = random.randint(1, 200)
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=self.domain)
+        super().__init__("probe", namespace="/t")
         params = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
-        self.node = HdcNode(context=self.ctx, namespace="/t", parameter_overrides=params)
-        self.probe = rclpy.create_node(
-            f"probe_{random.randrange(1 << 16)}", context=self.ctx, namespace="/t"
-        )
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.probe)
-        self.got: dict[str, list] = {}
+        try:
+            self.node = HdcNode(context=self.context, namespace="/t", parameter_overrides=params)
+        except BaseException:
+            self.close()
+            raise
+        self.add(self.node, close=self._close_node)
 
-    def listen(self, topic: str, msg_type: type, qos: Any = 50) -> list:
-        box: list = []
-        self.got[topic] = box
-        self.probe.create_subscription(msg_type, topic, box.append, qos)
-        return box
-
-    def spin_until(self, cond: Callable[[], bool], limit: float = 20.0) -> bool:
-        end = time.monotonic() + limit
-        while time.monotonic() < end:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return cond()
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def publisher(self, msg_type: type, topic: str) -> Any:
-        pub = self.probe.create_publisher(msg_type, topic, 10)
-        assert self.spin_until(lambda: pub.get_subscription_count() >= 1)
-        return pub
-
-    def call(self, srv_type: type, name: str, request: Any) -> Any:
-        client = self.probe.create_client(srv_type, name)
-        assert self.spin_until(client.service_is_ready)
-        future = client.call_async(request)
-        assert self.spin_until(future.done)
-        return future.result()
-
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
+    def _close_node(self) -> None:
         self.node.close()
         self.node.destroy_node()
-        self.probe.destroy_node()
-        self.ctx.try_shutdown()
 
 
 def bounds(msg: Any) -> Any:

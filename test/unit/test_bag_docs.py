@@ -7,6 +7,7 @@ import shlex
 from pathlib import Path
 
 import pytest
+from repo_files import doc_commands
 
 from fuzzy_hdc_ros.cli.main import build_parser
 from fuzzy_hdc_ros.cli.ros_graph import split_ros_args
@@ -16,23 +17,13 @@ BAG_COMMANDS = {"record", "play", "info", "plot", "reindex", "command", "simulat
 
 
 def _commands(doc: str) -> list[str]:
-    """The doc's lines that start with ``fuzzy-hdc`` (continuations joined, comments and a
-    final ``&`` cut), as the arguments after ``fuzzy-hdc``."""
-    out, joined = [], ""
-    for raw in (ROOT / doc).read_text().splitlines():
-        line = raw.strip()
-        if joined:
-            line, joined = joined + " " + line, ""
-        elif not line.startswith(("fuzzy-hdc ", ".venv/bin/fuzzy-hdc ")):
-            continue
-        if line.endswith("\\"):
-            joined = line[:-1]
-            continue
-        words = shlex.split(line, comments=True)
-        words = words[1:-1] if words[-1] == "&" else words[1:]
-        if words[0] in BAG_COMMANDS and (words[0] != "simulate" or "--input" in words):
-            out.append(shlex.join(words))
-    return out
+    """The doc's bag commands (``simulate`` only with ``--input``), as the arguments after
+    ``fuzzy-hdc``."""
+    return [
+        shlex.join(words)
+        for words in doc_commands((ROOT / doc).read_text())
+        if words[0] in BAG_COMMANDS and (words[0] != "simulate" or "--input" in words)
+    ]
 
 
 CASES = [(doc, c) for doc in ("README.md", "docs/BAGS.md") for c in _commands(doc)]

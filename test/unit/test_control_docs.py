@@ -7,6 +7,7 @@ import shlex
 from pathlib import Path
 
 import pytest
+from repo_files import doc_commands
 
 from fuzzy_hdc_ros.cli.main import build_parser
 from fuzzy_hdc_ros.cli.simulate_control import _values
@@ -22,25 +23,9 @@ def test_controller_parameter_table_is_current():
         assert row in text, f"docs/CONTROL.md lacks or differs in: {row}"
 
 
-def _fuzzy_hdc_lines(text: str) -> list[list[str]]:
-    """The ``fuzzy-hdc`` command lines of a doc (continuations joined, comments cut)."""
-    out, joined = [], ""
-    for raw in text.splitlines():
-        line = raw.strip()
-        if joined:
-            line, joined = joined + " " + line, ""
-        elif not line.startswith("fuzzy-hdc "):
-            continue
-        if line.endswith("\\"):
-            joined = line[:-1]
-            continue
-        out.append(shlex.split(line, comments=True)[1:])
-    return out
-
-
 def test_documented_fuzzy_hdc_commands_parse(monkeypatch):
     monkeypatch.chdir(DOC.parents[1])  # the doc's paths are relative to the repository
-    lines = _fuzzy_hdc_lines(DOC.read_text())
+    lines = doc_commands(DOC.read_text())
     assert sum("--controller" in w for w in lines) >= 2
     for words in lines:
         try:

@@ -79,6 +79,19 @@ def spin_for(executor: Any, seconds: float) -> None:
         executor.spin_once(timeout_sec=min(STEP, max(end - time.monotonic(), 0.0)))
 
 
+def spin_until_quiet(executor: Any, box: list, quiet: float = 0.5, limit: float = LIMIT) -> bool:
+    """Spin until nothing has been appended to ``box`` for ``quiet`` s (what was in flight
+    has arrived; a loaded machine delivers it late), at most ``limit`` s."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        n = len(box)
+        left = min(quiet, max(end - time.monotonic(), 0.0))
+        spin_until(executor, lambda n=n: len(box) > n, left)
+        if len(box) == n:
+            return True
+    return False
+
+
 def matched(endpoint: Any) -> int:
     """How many endpoints ``endpoint`` has matched: subscriptions of a publisher, publishers
     of a subscription."""

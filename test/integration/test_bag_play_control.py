@@ -7,11 +7,12 @@ from __future__ import annotations
 import contextlib
 import random
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
 from bag_helpers import cli_command, probe_graph, ros_env, spin_until
+
+from fuzzy_hdc_ros.testing.graph import spin_for, spin_until_quiet, wait_matched
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -87,12 +88,6 @@ def _running(play: subprocess.Popen):
             play.kill()
 
 
-def _wait_matched(node, executor, topics: list[str]) -> None:
-    """Until the player's publishers are seen on every topic, then a moment for matching."""
-    assert spin_until(executor, lambda: all(node.count_publishers(t) >= 1 for t in topics))
-    spin_until(executor, lambda: False, limit=1.0)
-
-
 def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -103,11 +98,11 @@ def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path)
     domain = random.randint(1, 200)
     with probe_graph(domain) as (node, executor):
         other, position, velocity, clock = [], [], [], []
-        node.create_subscription(Float64, "/other", lambda m: other.append(m.data), 100)
+        sub = node.create_subscription(Float64, "/other", lambda m: other.append(m.data), 100)
         node.create_subscription(Float64, "/position", lambda m: position.append(m.data), 100)
         node.create_subscription(Float64, "/velocity", lambda m: velocity.append(m.data), 100)
         best_effort = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
-        node.create_subscription(
+        clock_sub = node.create_subscription(
             Clock, "/clock", lambda m: clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
             best_effort,
         )  # fmt: skip
@@ -116,12 +111,12 @@ def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path)
             "--ros-args", "-r", "/position:=/other",
         )  # fmt: skip
         with _running(play):
-            _wait_matched(node, executor, ["/other", "/clock"])
+            assert wait_matched(executor, sub, clock_sub)  # the player's publishers
             call = Player(node, executor)
             assert spin_until(executor, lambda: len(clock) >= 5)
             assert set(clock) == {T0}  # paused at the bag's start: the clock stands still
             assert call("is_paused").success
-            spin_until(executor, lambda: False, limit=0.5)
+            spin_for(executor, 0.5)
             assert other == []  # nothing is published while paused
             res = call("play_next")
             assert res.success and res.message == "/other"
@@ -141,18 +136,6 @@ def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path)
     assert clock == sorted(clock) and clock[-1] > T0 + 10 * MS
 
 
-def _quiet(executor, got: list, quiet: float = 0.5, limit: float = 20.0) -> bool:
-    """Spin until no message has arrived for ``quiet`` seconds (at most ``limit`` s): a
-    loaded machine delivers what was in flight late."""
-    end = time.monotonic() + limit
-    while time.monotonic() < end:
-        n = len(got)
-        spin_until(executor, lambda n=n: len(got) > n, limit=quiet)
-        if len(got) == n:
-            return True
-    return False
-
-
 def test_pause_stops_publishing_until_resume(tmp_path: Path):
     from std_msgs.msg import Float64
 
@@ -161,17 +144,17 @@ def test_pause_stops_publishing_until_resume(tmp_path: Path):
     domain = random.randint(1, 200)
     with probe_graph(domain) as (node, executor):
         got: list[float] = []
-        node.create_subscription(Float64, "/position", lambda m: got.append(m.data), 200)
+        sub = node.create_subscription(Float64, "/position", lambda m: got.append(m.data), 200)
         play = _start_player(domain, str(bag), "--start-paused", "--topics", "/position")
         with _running(play):
-            _wait_matched(node, executor, ["/position"])
+            assert wait_matched(executor, sub)  # the player's publisher
             call = Player(node, executor)
             call("resume")
             assert spin_until(executor, lambda: len(got) >= 10)
             call("pause")
-            assert _quiet(executor, got)  # what was in flight has arrived
+            assert spin_until_quiet(executor, got, limit=20.0)  # what was in flight arrived
             held = len(got)
-            spin_until(executor, lambda: False, limit=1.0)
+            spin_for(executor, 1.0)
             assert len(got) == held < n  # paused for 1 s: nothing more
             assert call("play_next").success
             assert spin_until(executor, lambda: len(got) == held + 1)

@@ -13,6 +13,11 @@ import pytest
 from bag_helpers import cli_command, probe_graph, reference_bag, ros_env, spin_until
 
 from fuzzy_hdc_ros.bag.reader import BagReader
+from fuzzy_hdc_ros.testing.graph import spin_for, wait_acked, wait_matched, wait_until
+
+#: s for the recorder's executor to take what its middleware has acknowledged (nothing
+#: outside the process shows when it has)
+TAKE_S = 0.5
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -46,15 +51,9 @@ def test_record_then_play_round_trip(graph, tmp_path: Path):
         text=True,
     )
     try:
-        assert spin_until(
-            executor,
-            lambda: (
-                pub_pos.get_subscription_count() >= 1
-                and pub_u.get_subscription_count() >= 1
-                and pub_alpha.get_subscription_count() >= 1
-            ),
-        )
-        time.sleep(0.5)
+        # the recorder subscribes once it has discovered a publisher, so it matched that
+        # publisher when it subscribed: matched from here means matched both ways
+        assert wait_matched(executor, pub_pos, pub_u, pub_alpha)
         n = 50
         for i in range(n):
             m = Float64MultiArray(data=[float(i), float(i) + 1])
@@ -65,7 +64,8 @@ def test_record_then_play_round_trip(graph, tmp_path: Path):
             pub_pos.publish(m)
             pub_u.publish(Float64(data=i / 100))
             executor.spin_once(timeout_sec=0.01)
-        time.sleep(1.0)
+        assert wait_acked(pub_pos, pub_u, pub_alpha)
+        spin_for(executor, TAKE_S)
     finally:
         rec.send_signal(signal.SIGINT)
         _out, err = rec.communicate(timeout=30)
@@ -190,12 +190,14 @@ def test_record_sigkill_then_reindex(graph, tmp_path: Path, layout: str):
         text=True,
     )
     try:
-        assert spin_until(executor, lambda: pub.get_subscription_count() >= 1)
-        time.sleep(0.5)
+        assert wait_matched(executor, pub)
+        file = bag / "killed_0.mcap" if layout == "directory" else bag
+        start = _size(file)
         for i in range(600):
             pub.publish(Float64(data=float(i)))
             executor.spin_once(timeout_sec=0.002)
-        time.sleep(1.0)
+        assert wait_acked(pub)
+        assert _grows_then_settles(file, start)
     finally:
         rec.send_signal(signal.SIGKILL)
         rec.communicate(timeout=30)
@@ -223,13 +225,34 @@ def test_record_sigkill_then_reindex(graph, tmp_path: Path, layout: str):
     assert got == [float(i) for i in range(len(got))]
 
 
+def _size(path: Path) -> int:
+    return path.stat().st_size if path.exists() else -1
+
+
+def _grows_then_settles(path: Path, start: int, quiet: float = 0.5, limit: float = 30.0) -> bool:
+    """Until the file at ``path`` has grown past ``start`` bytes and then kept its size for
+    ``quiet`` s (the writer has closed the chunks it will close), at most ``limit`` s."""
+    last = {"size": _size(path), "since": time.monotonic()}
+
+    def settled() -> bool:
+        size, now = _size(path), time.monotonic()
+        if size != last["size"]:
+            last.update(size=size, since=now)
+        return size > start and now - last["since"] >= quiet
+
+    return wait_until(settled, limit, step=0.05)
+
+
 def _publish_until_recorded(node, executor, pub, msgs, limit: float = 30.0) -> None:
-    assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, limit)
-    spin_until(executor, lambda: False, limit=0.5)
+    """Publish ``msgs`` once the recorder has matched ``pub`` (it subscribed after it had
+    discovered the publisher: matched both ways), then until they are acknowledged and
+    taken."""
+    assert wait_matched(executor, pub, limit=limit)
     for m in msgs:
         pub.publish(m)
         executor.spin_once(timeout_sec=0.005)
-    spin_until(executor, lambda: False, limit=1.0)
+    assert wait_acked(pub, limit=limit)
+    spin_for(executor, TAKE_S)
 
 
 def test_record_directory_with_a_remap_records_the_remapped_name(graph, tmp_path: Path):
@@ -298,8 +321,8 @@ def test_record_with_use_sim_time_stamps_ros_time_and_waits_for_clock(graph, tmp
         text=True,
     )
     try:
-        assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1)
-        spin_until(executor, lambda: False, limit=1.5)
+        assert wait_matched(executor, clock_pub)
+        spin_for(executor, 1.5)
         assert pub.get_subscription_count() == 0  # no /clock yet: not subscribed
         node.create_timer(0.01, tick)
         first = sim[0]

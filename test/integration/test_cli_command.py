@@ -8,6 +8,8 @@ import subprocess
 import numpy as np
 from bag_helpers import cli_command, probe_graph, ros_env, spin_until
 
+from fuzzy_hdc_ros.testing.graph import spin_for
+
 
 def test_profile_values_follow_the_schedule_from_the_first_acknowledged_message():
     """Every message carries the profile at a slot time k / rate, slots strictly increase,
@@ -30,7 +32,8 @@ def test_profile_values_follow_the_schedule_from_the_first_acknowledged_message(
         )  # fmt: skip
         try:
             assert spin_until(executor, lambda: proc.poll() is not None, limit=60)
-            spin_until(executor, lambda: False, limit=0.3)
+            # the --final value (0.0; the sine's other zeros are not exactly 0) ends the run
+            assert spin_until(executor, lambda: len(got) > 1 and got[-1] == 0.0, limit=10)
         finally:
             if proc.poll() is None:
                 proc.kill()
@@ -96,11 +99,11 @@ def test_ros_args_remap_namespace_and_sim_time_from_a_params_file(tmp_path):
         )  # fmt: skip
         try:
             assert spin_until(executor, lambda: len(got) >= 1, limit=60)
-            spin_until(executor, lambda: False, limit=1.5)  # 1.5 s of wall time, frozen ROS time
+            spin_for(executor, 1.5)  # 1.5 s of wall time, frozen ROS time
             assert len(got) == 1 and proc.poll() is None
             step[0] = 5_000_000  # ROS time at a quarter of the wall time: 0.1 s per 0.4 s
             assert spin_until(executor, lambda: proc.poll() is not None, limit=60)
-            spin_until(executor, lambda: False, limit=0.3)
+            spin_until(executor, lambda: len(got) >= 8, limit=10)  # --times 8
         finally:
             if proc.poll() is None:
                 proc.kill()

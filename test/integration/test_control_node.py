@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from fuzzy_hdc_ros.testing.graph import fresh_context, spin_until
+from fuzzy_hdc_ros.testing.graph import fresh_context, spin_for, spin_until
 
 RATE = 200.0
 #: lock step: the clock is published again after this long without progress (s)
@@ -230,7 +230,7 @@ def test_pause_reset_and_diagnostics_of_the_controller(loop):
     assert r.success and loop.ctl.controller.paused
     assert loop.spin_until(lambda: loop.commands and loop.commands[-1] == 0.0)
     n = len(loop.commands)
-    loop.spin_until(lambda: False, limit=0.3)
+    spin_for(loop.ex, 0.3)
     assert len(loop.commands) == n  # paused: no U per position
     loop.call(SetBool, "/t/hdc_position_controller/pause", SetBool.Request(data=False))
     r = loop.call(Trigger, "/t/hdc_position_controller/reset", Trigger.Request())

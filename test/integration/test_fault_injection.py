@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 from bag_helpers import cli_command, probe_graph, ros_env, spin_until
 
+from fuzzy_hdc_ros.testing.graph import spin_until_quiet, wait_until
+
 rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -132,8 +134,8 @@ def test_sigkill_while_recording_then_reindex_keeps_what_reached_the_disk(tmp_pa
             assert spin_until(ex, lambda: len(live) >= 300, 120), node.stderr.read1()
             node.send_signal(signal.SIGKILL)
             node.wait(30)
-            spin_until(ex, lambda: False, 0.5)  # what was on its way
-    assert _wait_for_writer_process(bag, 30)
+            assert spin_until_quiet(ex, live)  # what was on its way has arrived
+    assert wait_until(lambda: not _writer_process_runs(bag), 30.0, step=0.1)
     seen = [tuple(m.data) for m in live]
     from mcap.reader import make_reader
 
@@ -158,23 +160,15 @@ def test_sigkill_while_recording_then_reindex_keeps_what_reached_the_disk(tmp_pa
         assert sum(c.msgcount for c in reader.connections if c.topic == "/k/position") == len(kept)
 
 
-def _wait_for_writer_process(bag: Path, limit: float) -> bool:
-    """Wait until no recording writer process of ``bag`` runs (its argument is the path)."""
-    import time
-
-    end = time.monotonic() + limit
-    while time.monotonic() < end:
-        running = False
-        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-            try:
-                args = cmdline.read_bytes().split(b"\0")
-            except OSError:
-                continue
-            running = running or (b"fuzzy_hdc_ros.device.recorder_process" in args
-                                  and str(bag).encode() in args)  # fmt: skip
-        if not running:
+def _writer_process_runs(bag: Path) -> bool:
+    """Whether a recording writer process of ``bag`` runs (its argument is the path)."""
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            args = cmdline.read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"fuzzy_hdc_ros.device.recorder_process" in args and str(bag).encode() in args:
             return True
-        time.sleep(0.1)
     return False
 
 

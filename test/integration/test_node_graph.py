@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from node_helpers import Graph, bounds, hdc_or_skip
 
+from fuzzy_hdc_ros.testing.graph import spin_until_quiet
+
 rclpy = pytest.importorskip("rclpy")
 
 from rclpy.qos import DurabilityPolicy, QoSProfile  # noqa: E402
@@ -100,7 +102,7 @@ def test_pause_freezes_and_resumes(graph):
     res = graph.call(SetBool, "fuzzy_hdc/pause", SetBool.Request(data=True))
     assert res.success and graph.node.device.paused
     t = graph.node.device.stepper.t
-    graph.spin_for(0.3)
+    assert spin_until_quiet(graph.executor, pos, quiet=0.3)  # what was in flight arrived
     n = len(pos)
     graph.spin_for(0.3)
     assert graph.node.device.stepper.t == t and len(pos) == n
@@ -182,6 +184,7 @@ def test_divergence_faults_until_reset(graph, monkeypatch):
     assert graph.spin_until(
         lambda: diags and diags[-1].status[0].level == DiagnosticStatus.ERROR, 10.0
     )
+    assert spin_until_quiet(graph.executor, pos, quiet=0.3)  # what was in flight arrived
     n = len(pos)
     graph.spin_for(0.3)
     assert len(pos) == n and all(np.all(np.isfinite(m.data)) for m in pos)

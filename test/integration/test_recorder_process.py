@@ -7,10 +7,11 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+from fuzzy_hdc_ros.testing.graph import wait_until
+
 
 def test_recorder_keeps_order_and_times_of_groups_and_single_messages(tmp_path):
     import os
-    import time
 
     from mcap.reader import make_reader
 
@@ -31,14 +32,13 @@ def test_recorder_keeps_order_and_times_of_groups_and_single_messages(tmp_path):
             sent.append(("/c", struct.pack("<4xd", 0.5 * i), t + 1))
     tasks = Path("/proc/self/task")
     if tasks.is_dir():  # the writer thread has its OS name (set when it starts)
-        for _ in range(100):
-            names = {(tasks / t / "comm").read_text().strip() for t in os.listdir(tasks)}
-            if RECORDER_THREAD in names:
-                break
-            time.sleep(0.01)
-        assert RECORDER_THREAD in names
-    time.sleep(0.05)
-    rec.close()
+
+        def named() -> bool:
+            return RECORDER_THREAD in {(tasks / t / "comm").read_text().strip()
+                                       for t in os.listdir(tasks)}  # fmt: skip
+
+        assert wait_until(named, 5.0)
+    rec.close()  # hands over what is queued
     assert rec.written == len(sent) and rec.dropped == 0 and rec.failure() is None
     with open(tmp_path / "r.mcap", "rb") as fh:  # mcap's reader, in file order
         got = [
@@ -55,9 +55,9 @@ rec = Recorder(sys.argv[1], "none", {}, interval=0.01)
 rec.add_topic("/a", "std_msgs/msg/Float64")
 for i in range(2000):
     rec.write_group(["/a"], [struct.pack("<4xd", i)], 10**9 + i * 10**6)
-while rec.queued:
+end = time.monotonic() + 60
+while rec._sent < 2000 and time.monotonic() < end:  # until all are in the writer's pipe
     time.sleep(0.01)
-time.sleep(0.1)
 print(rec._proc.pid, flush=True)
 os.kill(os.getpid(), signal.SIGKILL)
 """
@@ -69,7 +69,6 @@ def test_recorder_bag_is_finalized_when_the_node_process_is_killed(tmp_path):
     import os
     import subprocess
     import sys
-    import time
 
     from mcap.reader import make_reader
 
@@ -80,10 +79,8 @@ def test_recorder_bag_is_finalized_when_the_node_process_is_killed(tmp_path):
     assert res.returncode == -9, res.stderr.decode()
     writer_pid = int(res.stdout)
     assert writer_pid != os.getpid()
-    for _ in range(300):  # the writer process sees the end of its pipe and closes the bag
-        if not Path(f"/proc/{writer_pid}").exists():
-            break
-        time.sleep(0.1)
+    # the writer process sees the end of its pipe, closes the bag and ends
+    wait_until(lambda: not Path(f"/proc/{writer_pid}").exists(), 30.0, step=0.05)
     with open(bag, "rb") as fh:
         reader = make_reader(fh)
         assert reader.get_summary() is not None

@@ -16,9 +16,13 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc demo -o out/demo
 
+# pytest-xdist workers for make test (each takes one test file at a time)
+TEST_WORKERS ?= 2
+XDIST   := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
+
 # both lanes, test/unit and test/integration (what CI runs)
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(XDIST)
 
 # the fast answer: lint, then the unit lane (no process, no ROS graph, no network)
 check: lint

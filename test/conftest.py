@@ -25,7 +25,9 @@ settings.load_profile("project")
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Mark each test with its lane; a test outside test/unit and test/integration is an
-    error (the lane says what a test may do: test/unit/conftest.py)."""
+    error (the lane says what a test may do: test/unit/conftest.py). Files with a ``slow``
+    test run first, each file's tests together and in order, so that ``make test``'s
+    workers (one file each at a time) start on the long ones and end on short ones."""
     here = Path(__file__).parent
     stray = []
     for item in items:
@@ -39,3 +41,5 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         raise pytest.UsageError(
             f"tests outside test/unit and test/integration: {', '.join(sorted(set(stray)))}"
         )
+    long_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in long_files)  # stable: order kept within

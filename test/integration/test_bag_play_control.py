@@ -88,6 +88,7 @@ def _running(play: subprocess.Popen):
             play.kill()
 
 
+@pytest.mark.slow
 def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -136,6 +137,7 @@ def test_start_paused_clock_play_next_exclude_and_ros_args_remap(tmp_path: Path)
     assert clock == sorted(clock) and clock[-1] > T0 + 10 * MS
 
 
+@pytest.mark.slow
 def test_pause_stops_publishing_until_resume(tmp_path: Path):
     from std_msgs.msg import Float64
 

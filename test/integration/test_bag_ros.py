@@ -30,6 +30,7 @@ def graph():
         yield None, node, executor, domain
 
 
+@pytest.mark.slow
 def test_record_then_play_round_trip(graph, tmp_path: Path):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
@@ -150,6 +151,7 @@ def test_record_sigterm_finalizes(graph, tmp_path: Path):
         assert r.has_summary and r.message_count == 0 and r.metadata["version"] == 9
 
 
+@pytest.mark.slow
 def test_play_reference_talker(graph):
     from std_msgs.msg import String
 
@@ -171,6 +173,7 @@ def test_play_reference_talker(graph):
     assert got == [f"Hello, world! {i}" for i in range(10)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("layout", ["file", "directory"])
 def test_record_sigkill_then_reindex(graph, tmp_path: Path, layout: str):
     """A real ``fuzzy-hdc record`` killed with SIGKILL mid-recording: reindex finalizes what
@@ -255,6 +258,7 @@ def _publish_until_recorded(node, executor, pub, msgs, limit: float = 30.0) -> N
     spin_for(executor, TAKE_S)
 
 
+@pytest.mark.slow
 def test_record_directory_with_a_remap_records_the_remapped_name(graph, tmp_path: Path):
     """``record -o NAME /position --ros-args -r /position:=/other`` subscribes to /other and
     records it under that name, in rosbag2's directory layout that rosbags and mcap read."""
@@ -293,6 +297,7 @@ def test_record_directory_with_a_remap_records_the_remapped_name(graph, tmp_path
     assert inside == got
 
 
+@pytest.mark.slow
 def test_record_with_use_sim_time_stamps_ros_time_and_waits_for_clock(graph, tmp_path: Path):
     """With ``-p use_sim_time:=true`` the recorder subscribes only once /clock runs, and log
     times are the published ROS time (5000 s), not the wall time."""

@@ -6,11 +6,13 @@ import random
 import subprocess
 
 import numpy as np
+import pytest
 from bag_helpers import cli_command, probe_graph, ros_env, spin_until
 
 from fuzzy_hdc_ros.testing.graph import spin_for
 
 
+@pytest.mark.slow
 def test_profile_values_follow_the_schedule_from_the_first_acknowledged_message():
     """Every message carries the profile at a slot time k / rate, slots strictly increase,
     the first is the value at t = 0, and about rate * duration messages arrive."""
@@ -53,6 +55,7 @@ def test_profile_values_follow_the_schedule_from_the_first_acknowledged_message(
     assert 15 <= len(values) <= 22
 
 
+@pytest.mark.slow
 def test_ros_args_remap_namespace_and_sim_time_from_a_params_file(tmp_path):
     """``--ros-args -r __ns:=/cyl --params-file`` (``/**: use_sim_time: true``): the command
     goes to /cyl/valve_voltage, waits for /clock, sends nothing more while ROS time stands

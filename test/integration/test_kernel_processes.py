@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.signals import parse
@@ -39,6 +40,7 @@ def test_kernel_runs_as_plain_python_with_jit_disabled():
     np.testing.assert_allclose(eval(out.stdout), st.x.ravel(), rtol=1e-13, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
     """With the numba internals switched off (no borrowed views, no direct entry point; a
     fresh JIT cache so the kernel is compiled without them) every result is bit-identical."""

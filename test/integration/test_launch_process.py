@@ -22,6 +22,7 @@ def launch(name: str, **args: str):
     return run_description(load_launch_file(share_file(f"launch/{name}")), args, SHARES)
 
 
+@pytest.mark.slow
 def test_launched_device_runs_with_the_arguments(tmp_path):
     """The command line launch_ros builds from the action starts a device that has the
     params file's values, the namespace and the recording."""

@@ -301,7 +301,7 @@ def test_hdc_extends_for_positive_and_retracts_for_negative_voltage():
 def test_hdc_initial_position_outside_the_stroke_rejected_at_run_time():
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    from std_srvs.srv import Trigger
+    from std_srvs.srv import SetBool, Trigger
 
     hdc_or_skip()
     g = Graph({"model": "hdc", "rate_hz": 100.0, "alpha_levels": 5})
@@ -322,6 +322,9 @@ def test_hdc_initial_position_outside_the_stroke_rejected_at_run_time():
         n = len(pos)
         assert g.spin_until(lambda: len(pos) >= n + 5)  # still running
         assert set_("initial_position", 0.15).successful
+        # paused (a reset keeps that), so no tick moves the state between the reset and the
+        # read below
+        assert g.call(SetBool, "fuzzy_hdc/pause", SetBool.Request(data=True)).success
         assert g.call(Trigger, "fuzzy_hdc/reset", Trigger.Request()).success
         assert g.node.device.stepper.x[0, -1].tolist() == [0.15, 0.15]
     finally:

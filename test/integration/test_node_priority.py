@@ -127,6 +127,7 @@ def _dds_threads(pid: int) -> dict[str, tuple[int, int]]:
     return out
 
 
+@pytest.mark.slow
 @needs_fifo
 def test_the_realtime_reception_profile_gives_the_nodes_dds_threads_fifo(tmp_path):
     """config/fastdds/realtime_reception.xml, given to a node process through Fast DDS's own

@@ -17,6 +17,7 @@ rclpy = pytest.importorskip("rclpy")
 REPO = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_node_process_driven_by_the_command_tool(sig, tmp_path):
     from std_msgs.msg import Float64, Float64MultiArray
@@ -87,6 +88,7 @@ def test_node_process_driven_by_the_command_tool(sig, tmp_path):
         assert r.metadata["custom_data"]["fuzzy_hdc.model"] == "dry_friction"
 
 
+@pytest.mark.slow
 def test_invalid_start_configuration_exits_2():
     env = ros_env(random.randint(1, 200))
     proc = subprocess.run(
@@ -108,6 +110,7 @@ def test_invalid_start_configuration_exits_2():
     assert proc.returncode == 2 and "integer" in proc.stderr
 
 
+@pytest.mark.slow
 def test_hdc_params_file_loads():
     from node_helpers import hdc_or_skip
 
@@ -168,6 +171,7 @@ def test_initial_position_outside_the_stroke_exits_2_with_the_reason():
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", ["events", "single_threaded"])
 def test_node_process_services_parameters_and_diagnostics(executor):
     """Both executors of ``hdc_node`` serve ~/pause, parameter sets and the 1 Hz

@@ -12,6 +12,7 @@ from repo_files import tracked_files
 REPO = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     colcon = Path(sys.executable).with_name("colcon")
     if not colcon.exists():

@@ -26,6 +26,7 @@ def _get_parameters(domain: int, service: str, names: list[str]) -> list:
         return list(fut.result().values)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("remap", "service"),
     [("__ns:=/cyl", "/cyl/fuzzy_hdc/get_parameters"), ("__node:=cyl1", "/cyl1/get_parameters")],

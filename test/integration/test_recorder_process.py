@@ -7,6 +7,8 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+import pytest
+
 from fuzzy_hdc_ros.testing.graph import wait_until
 
 
@@ -63,6 +65,7 @@ os.kill(os.getpid(), signal.SIGKILL)
 """
 
 
+@pytest.mark.slow
 def test_recorder_bag_is_finalized_when_the_node_process_is_killed(tmp_path):
     """The bag is written by a process of its own: a SIGKILL of the process that records
     leaves a finalized bag (summary, every message handed over), not one to reindex."""
@@ -88,6 +91,7 @@ def test_recorder_bag_is_finalized_when_the_node_process_is_killed(tmp_path):
     assert got == [float(i) for i in range(2000)]
 
 
+@pytest.mark.slow
 def test_recorder_reports_an_unknown_topic_and_a_type_conflict(tmp_path):
     from mcap.reader import make_reader
 

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from node_helpers import Graph
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -50,6 +51,7 @@ def test_simulate_input_bag_reproduces_the_recorded_hdc_bounds(tmp_path, capsys)
     np.testing.assert_array_equal(np.array(rec), data[:, 1:9])
 
 
+@pytest.mark.slow
 def test_demo_runs_end_to_end(tmp_path):
     """The demo ends by itself, and what it leaves is a real recording: an independent reader
     finds the ticks, and re-simulating the bag reproduces every recorded bounds message."""

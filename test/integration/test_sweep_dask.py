@@ -221,6 +221,7 @@ def test_a_task_error_inside_a_batch_runs_that_scenario_alone_and_spares_the_oth
     assert same_table(res.table.slice(1), seq.table.slice(1))
 
 
+@pytest.mark.slow
 def test_a_scenario_that_kills_every_worker_it_runs_on_is_lost_alone(tmp_path):
     """With allowed-failures 0 a batch whose worker dies once is given up by Dask
     (KilledWorker); its scenarios run again one per task: the killer is lost, its

@@ -7,9 +7,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from node_helpers import nested
 
 
+@pytest.mark.slow
 def test_cli_fuzzy_param_and_extension(tmp_path):
     """--param NAME=A,B,C,D and --solution extension write a CSV of nested cuts; a bad fuzzy
     parameter is one line and exit 2."""

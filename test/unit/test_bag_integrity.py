@@ -269,6 +269,7 @@ def _check_case(path: Path, original: Original) -> str:
     return status
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("compression", ["none", "zstd"])
 def test_fuzz_truncations_and_flipped_bytes(tmp_path: Path, compression: str):

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.models import registry
@@ -61,6 +62,7 @@ def test_crisp_friction_is_accepted_and_stays_crisp(tmp_path, capsys):
     np.testing.assert_array_equal(data[:, 1::2], data[:, 2::2])
 
 
+@pytest.mark.slow
 def test_figures_writes_one_png_per_experiment(tmp_path):
     from fuzzy_hdc_ros.offline.paper import EXPERIMENTS
 

@@ -288,6 +288,7 @@ def references():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rig", ["default", "valve+leakage"])
 @pytest.mark.parametrize("method", METHODS)
 def test_crisp_run_converges_to_the_stiff_reference_with_impacts(references, rig, method):

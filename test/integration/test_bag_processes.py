@@ -5,7 +5,6 @@ exits 0 (the same checks without processes: test/unit/test_bag_*.py)."""
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
@@ -14,7 +13,15 @@ import warnings
 from pathlib import Path
 
 import pytest
-from bag_helpers import cli, mcap_reader_set, raw_set, rosbags_values, small_bag, summary_start
+from bag_helpers import (
+    cli,
+    mcap_reader_set,
+    raw_set,
+    rosbags_values,
+    small_bag,
+    small_tmpfs,
+    summary_start,
+)
 
 from fuzzy_hdc_ros.bag.reader import BagReader
 from fuzzy_hdc_ros.bag.reindex import default_output, reindex_bag
@@ -107,24 +114,10 @@ def test_recorder_counts_what_reached_the_file_after_a_write_error(tmp_path: Pat
     assert rec.written + rec.dropped == offered
 
 
-@contextlib.contextmanager
-def _small_tmpfs(where: Path, size: str):
-    where.mkdir()
-    res = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True
-    )
-    if res.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({res.stderr.decode().strip() or res.returncode})")
-    try:
-        yield where
-    finally:
-        subprocess.run(["umount", "-l", str(where)], capture_output=True)
-
-
 def test_a_real_full_disk_then_reindex(tmp_path: Path):
     """A writer on a 256 KiB tmpfs until the disk is full: its count is what the file holds,
     and reindex (to a disk with room) finalizes exactly that."""
-    with _small_tmpfs(tmp_path / "small", "256k") as disk:
+    with small_tmpfs(tmp_path / "small", "256k") as disk:
         path = disk / "full.mcap"
         w = BagWriter(path, chunk_size=8192, on_error="drop", compression="none")
         w.add_topic("/x", "std_msgs/msg/Float64")

@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 
 import pytest
-from bag_helpers import cli_command, probe_graph, ros_env, spin_until
+from bag_helpers import cli_command, probe_graph, ros_env, small_tmpfs, spin_until
 
 from fuzzy_hdc_ros.testing.graph import spin_until_quiet, wait_until
 
@@ -172,27 +172,13 @@ def _writer_process_runs(bag: Path) -> bool:
     return False
 
 
-@contextlib.contextmanager
-def _small_tmpfs(where: Path, size: str):
-    where.mkdir()
-    res = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True
-    )
-    if res.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({res.stderr.decode().strip() or res.returncode})")
-    try:
-        yield where
-    finally:
-        subprocess.run(["umount", "-l", str(where)], capture_output=True)
-
-
 @pytest.mark.slow
 def test_a_full_disk_stops_the_recording_not_the_device(tmp_path):
     from fuzzy_hdc_ros.bag.reader import BagReader
 
     domain = random.randint(1, 200)
     env = ros_env(domain)
-    with _small_tmpfs(tmp_path / "disk", "2m") as disk:  # a few 1 s chunks fit
+    with small_tmpfs(tmp_path / "disk", "2m") as disk:  # a few 1 s chunks fit
         bag = disk / "full.mcap"
         cmd = _node(
             "/d",

@@ -148,3 +148,23 @@ def summary_start(data: bytes) -> int:
     import struct
 
     return struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]
+
+
+@contextlib.contextmanager
+def small_tmpfs(where: Path, size: str) -> Iterator[Path]:
+    """A tmpfs of ``size`` (mount's syntax, e.g. ``256k``) mounted at the new directory
+    ``where`` for the block; skips the test where mounting is not allowed."""
+    import subprocess
+
+    import pytest
+
+    where.mkdir()
+    res = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True
+    )
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({res.stderr.decode().strip() or res.returncode})")
+    try:
+        yield where
+    finally:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)

@@ -13,6 +13,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1500)  # the build (600 s) and the installed import (600 s)
 def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     colcon = Path(sys.executable).with_name("colcon")
     if not colcon.exists():

@@ -41,6 +41,7 @@ def test_kernel_runs_as_plain_python_with_jit_disabled():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
     """With the numba internals switched off (no borrowed views, no direct entry point; a
     fresh JIT cache so the kernel is compiled without them) every result is bit-identical."""
@@ -71,7 +72,7 @@ def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
         env=env,
         capture_output=True,
         text=True,
-        timeout=240,
+        timeout=600,  # a cold compile of both models' kernels
         cwd=REPO,
     )
     assert out.returncode == 0, out.stderr[-2000:]

@@ -16,7 +16,7 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc demo -o out/demo
 
-# pytest-xdist workers for make test (each takes one test file at a time)
+# pytest-xdist workers for make test (each takes one test file at a time; 0: one process)
 TEST_WORKERS ?= 2
 XDIST   := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 

@@ -11,7 +11,7 @@ Two speed-ups rely on numba details that are not public API:
   dispatcher, which types every first-class function argument on every call.
 
 Both are used only for the numba versions in :data:`CHECKED` (the equality tests in
-``test/test_solver.py`` compare them with the public path bit for bit) and when
+``test/unit/test_solver.py`` compare them with the public path bit for bit) and when
 ``FUZZY_HDC_NUMBA_INTERNALS`` is not ``0``. Otherwise :func:`borrowed` is the identity and
 :func:`entry_point` returns None, so the Stepper calls the numba dispatcher (the public path).
 With ``NUMBA_DISABLE_JIT=1`` the kernel is plain Python and neither applies.

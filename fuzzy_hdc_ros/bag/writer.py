@@ -425,6 +425,12 @@ class BagWriter:
                 custom_data=self._custom_data,
             )
 
+    def update_custom_data(self, entries: dict[str, str]) -> None:
+        """Add or replace ``custom_data`` entries of the metadata written at :meth:`close`
+        (what is known only at the end of a recording, such as an error estimate)."""
+        with self._lock:
+            self._custom_data = {**(self._custom_data or {}), **entries}
+
     def close(self) -> None:
         """Write the ``rosbag2`` metadata record and the summary, and close the file.
 

@@ -400,9 +400,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         sol = run_solution(args, stepper, inputs, size.every)
     if args.output and args.output.endswith(".mcap"):
+        from fuzzy_hdc_ros.device.recording import final_data
         from fuzzy_hdc_ros.offline.output import write_bag
 
-        write_bag(sol, inputs, args.output)
+        write_bag(sol, inputs, args.output, final_data(stepper))
     elif args.output:
         write_csv(sol, args.output)
     if args.plot:

@@ -12,6 +12,8 @@ payload:
 - ``OPEN``, first and once: pickled ``(path, compression, custom_data, overwrite)``;
 - ``TOPIC``: pickled ``(name, type_name, qos, latched)``; topic numbers count from 0 in the
   order of the names' first appearance;
+- ``CUSTOM``, at most once before the end: pickled ``custom_data`` entries known only at
+  the end of the recording (the attainable set's error estimate), merged into the metadata;
 - ``BATCH``: ``n`` (uint32), n topic numbers (uint16), n log times (int64 ns), n data lengths
   (int64), then the data one after the other.
 
@@ -36,7 +38,7 @@ from typing import IO, Any
 
 import numpy as np
 
-OPEN, TOPIC, BATCH = b"O", b"T", b"B"
+OPEN, TOPIC, BATCH, CUSTOM = b"O", b"T", b"B", b"C"
 HEAD = struct.Struct("<cI")
 #: the largest frame either side accepts (bytes)
 MAX_FRAME = 1 << 28
@@ -83,6 +85,9 @@ class _Session:
             self._open(*pickle.loads(payload))
         elif kind == TOPIC:
             self._topic(*pickle.loads(payload))
+        elif kind == CUSTOM:
+            if self.writer is not None:
+                self.writer.update_custom_data(pickle.loads(payload))
         elif kind == BATCH:
             self._batch(payload)
             if time.monotonic() - self._last >= STATUS_S:

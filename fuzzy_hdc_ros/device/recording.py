@@ -11,6 +11,9 @@ with a force input) call ``stepper.advance_held(substeps_per_tick, [U_i, F_i])``
 every ``publish_every``-th tick the next bounds message of each state follows. All messages
 of one tick share one log time; a ``model_config`` message with ``event: reset`` restarts
 the stepper from its initial state at its ``tick`` (tick counter since that reset).
+
+At close, :func:`final_data` adds what is known only then (the attainable set's error
+estimate, ``fuzzy_hdc.error_estimate``).
 """
 
 from __future__ import annotations
@@ -48,6 +51,8 @@ KEYS = (
     "fuzzy_hdc.parameters",
     "fuzzy_hdc.config",
 )
+#: written at the end of a recording (:func:`final_data`)
+FINAL_KEYS = ("fuzzy_hdc.error_estimate",)
 
 
 def config_json(cfg: Config, event: str, tick: int) -> dict[str, Any]:
@@ -92,6 +97,27 @@ def custom_data(cfg: Config) -> dict[str, str]:
         "fuzzy_hdc.fuzzy_parameters": json.dumps(desc["fuzzy_parameters"]),
         "fuzzy_hdc.config": json.dumps(desc),
     }
+
+
+def final_data(stepper: Any) -> dict[str, str]:
+    """``custom_data`` entries known at the end of a run: for the attainable set
+    (``solution: extension``), ``fuzzy_hdc.error_estimate``, JSON with the model time and per
+    state the error estimate now, its largest so far and that relative to the largest
+    support width (docs/UNCERTAINTY.md, The error estimate); empty for the gH solution."""
+    share = getattr(stepper, "error_share", None)
+    if share is None:
+        return {}
+    rel = share()
+    states = {
+        s: {
+            "error": float(stepper.error[i]),
+            "error_max": float(stepper.error_max[i]),
+            "error_share": None if np.isnan(rel[i]) else float(rel[i]),
+        }
+        for i, s in enumerate(stepper.model.state_names)
+    }
+    doc = {"t": float(stepper.t), "samples": int(stepper.design.size), "states": states}
+    return {"fuzzy_hdc.error_estimate": json.dumps(doc)}
 
 
 #: the OS name of the thread that hands the queue to the writer process (``top -H``)
@@ -306,11 +332,14 @@ class Recorder:
             proc.wait(CLOSE_S)
         self._ended.wait(CLOSE_S)
 
-    def close(self) -> None:
-        """Hand over what is queued, let the writer process finalize the bag, wait for it."""
+    def close(self, final_data: dict[str, str] | None = None) -> None:
+        """Hand over what is queued, let the writer process finalize the bag, wait for it;
+        ``final_data``: ``custom_data`` entries known only now (:func:`final_data`)."""
         thread, self._thread = self._thread, None
         if thread is None:
             return
+        if final_data:
+            self._send(process.CUSTOM, pickle.dumps(dict(final_data)))
         self._stop.set()
         thread.join(2 * CLOSE_S + 5.0)
         if thread.is_alive():  # stuck writing to a writer that stopped reading

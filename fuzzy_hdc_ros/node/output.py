@@ -81,13 +81,14 @@ class Output:
             got = self._groups[key] = tuple(self._resolved[n] for n in key)
         return got
 
-    def close(self) -> str | None:
-        """Finalize the recording (idempotent); its error, if one was not reported yet."""
+    def close(self, final_data: dict[str, str] | None = None) -> str | None:
+        """Finalize the recording (idempotent), with ``final_data`` in its ``custom_data``;
+        its error, if one was not reported yet."""
         self._flush_head()
         rec, self.recorder = self.recorder, None
         if rec is None:
             return None
-        rec.close()
+        rec.close(final_data)
         err = rec.failure()
         return err if err and not rec.reported else None
 

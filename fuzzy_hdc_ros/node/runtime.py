@@ -20,6 +20,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 from fuzzy_hdc_ros.device.device import Device
+from fuzzy_hdc_ros.device.recording import final_data
 from fuzzy_hdc_ros.interface import topics
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.node import diagnostics, qos
@@ -191,7 +192,8 @@ class Runtime:
         self.pacing_clock.close()
         out, self.out = self.out, None
         if out is not None:
-            err = out.close()
+            dev = getattr(self, "device", None)
+            err = out.close(final_data(dev.stepper) if dev is not None else None)
             if err:
                 self.node.get_logger().error(err)
         entities, self._entities = self._entities, []

@@ -76,9 +76,15 @@ def plot_solution(
     )
 
 
-def write_bag(sol: Solution, inputs: Sequence[Signal], path: str | Path) -> Path:
+def write_bag(
+    sol: Solution,
+    inputs: Sequence[Signal],
+    path: str | Path,
+    custom_data: dict[str, str] | None = None,
+) -> Path:
     """The solution as an MCAP bag with the node's topics and layout (log time = model time):
-    bounds per state, ``alpha_levels`` and ``applied_valve_voltage`` (the first input)."""
+    bounds per state, ``alpha_levels`` and ``applied_valve_voltage`` (the first input);
+    ``custom_data`` goes to its metadata."""
     from fuzzy_hdc_ros.bag.writer import BagWriter
     from fuzzy_hdc_ros.interface import topics, wire
 
@@ -86,7 +92,8 @@ def write_bag(sol: Solution, inputs: Sequence[Signal], path: str | Path) -> Path
     alpha, voltage = f"/{topics.ALPHA_LEVELS}", f"/{topics.APPLIED_VALVE_VOLTAGE}"
     bounds = [f"/{t}" for t in topics.bounds_topics(sol.state_names)]
     prefix = wire.bounds_prefix(sol.x.shape[2])
-    with BagWriter(path, overwrite=True) as w:  # like the CSV output: -o replaces the file
+    # like the CSV output: -o replaces the file
+    with BagWriter(path, overwrite=True, custom_data=custom_data) as w:
         w.add_topic(alpha, topics.MULTIARRAY, latched=True)
         w.add_topic(voltage, topics.FLOAT64)
         for name in bounds:

@@ -64,3 +64,42 @@ def test_the_node_takes_fuzzy_parameters_as_double_arrays_and_rejects_bad_ones()
         assert g.spin_until(lambda: len(vel) > n + 5)  # still ticking
     finally:
         g.close()
+
+
+def test_the_nodes_bag_ends_with_the_attainable_sets_error_estimate(tmp_path):
+    """A node recording the attainable set: at close, the bag's metadata (read with mcap's
+    reader) holds per state the error estimate, never below what its last recorded
+    diagnostics message (read with rosbags) reported, since the estimate is a running
+    maximum."""
+    import json
+
+    import yaml
+    from mcap.reader import make_reader
+    from node_helpers import Graph
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / "ext.mcap"
+    g = Graph({"model": "dry_friction", "solution": "extension", "rate_hz": 100.0,
+               "alpha_levels": 3, "mu": [0.3, 0.4, 0.5], "record_path": str(bag)})  # fmt: skip
+    try:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        diag = g.listen("/diagnostics", DiagnosticArray)
+        assert g.spin_until(lambda: len(diag) >= 2, limit=60)
+    finally:
+        g.close()
+    with bag.open("rb") as f:
+        (meta,) = [m for m in make_reader(f).iter_metadata() if m.name == "rosbag2"]
+    custom = yaml.safe_load(meta.metadata["serialized_metadata"])["custom_data"]
+    doc = json.loads(custom["fuzzy_hdc.error_estimate"])
+    with AnyReader([bag]) as r:
+        conns = [c for c in r.connections if c.topic == "/diagnostics"]
+        last = None
+        for conn, _, raw in r.messages(connections=conns):
+            last = r.deserialize(raw, conn.msgtype)
+    assert last is not None
+    values = {kv.key: kv.value for st in last.status for kv in st.values}
+    for name in ("position", "velocity"):
+        got = doc["states"][name]
+        assert got["error_max"] >= float(values[f"extension_error_max_{name}"]) >= 0.0
+    assert doc["t"] >= 0.0 and doc["samples"] == int(values["extension_samples"])

@@ -115,3 +115,39 @@ def test_params_file_sets_the_run_and_options_override_it(tmp_path):
     )
     sol = simulate(st, 0.02, [parse("const:0.5"), parse("const:0")], round(0.01 / cfg["dt"]))
     np.testing.assert_array_equal(data[:, 1:], sol.x.reshape(len(sol.t), -1))
+
+
+def _custom_data(path: Path) -> dict:
+    """The rosbag2 metadata's custom_data, read with mcap's reader and PyYAML."""
+    import yaml
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        (meta,) = [m for m in make_reader(f).iter_metadata() if m.name == "rosbag2"]
+    return yaml.safe_load(meta.metadata["serialized_metadata"])["custom_data"] or {}
+
+
+def test_the_attainable_sets_error_estimate_goes_into_the_bags_metadata(tmp_path, capsys):
+    """``simulate --solution extension -o X.mcap``: the metadata holds, per state, the error
+    estimate the summary prints (same run, same figure) and its share of the largest support
+    width; a gH bag has none."""
+    import json
+    import re
+
+    out, gh = tmp_path / "ext.mcap", tmp_path / "gh.mcap"
+    run = ["simulate", "--model", "dry_friction", "-K", "3", "--input", "sin"]
+    ext = ["--t-end", "2", "--solution", "extension", "--param", "mu=0.2,0.4,0.4,0.6"]
+    assert main([*run, *ext, "-o", str(out)]) == 0
+    line = re.compile(r"^(\w+): core.*error estimate (\S+) \((\S+) % of", re.M)
+    printed = {m[0]: (float(m[1]), float(m[2])) for m in line.findall(capsys.readouterr().out)}
+    doc = json.loads(_custom_data(out)["fuzzy_hdc.error_estimate"])
+    assert doc["t"] == pytest.approx(2.0) and doc["samples"] > 0
+    names = registry.get("dry_friction").state_names
+    assert sorted(doc["states"]) == sorted(printed) == sorted(names)
+    for name, (err, pct) in printed.items():
+        got = doc["states"][name]
+        assert float(f"{got['error_max']:.3g}") == err
+        assert float(f"{100 * got['error_share']:.2g}") == pct
+        assert 0 <= got["error"] <= got["error_max"]
+    assert main([*run, "--t-end", "0.1", "-q", "-o", str(gh)]) == 0
+    assert "fuzzy_hdc.error_estimate" not in _custom_data(gh)

@@ -51,6 +51,35 @@ def test_simulate_input_bag_reproduces_the_recorded_hdc_bounds(tmp_path, capsys)
     np.testing.assert_array_equal(np.array(rec), data[:, 1:9])
 
 
+def test_the_attainable_set_with_live_refinement_re_simulates_to_the_bit(tmp_path, capsys):
+    """The node's attainable set adopts refinement rounds on a schedule of model steps (not
+    of the background thread's progress): re-simulating its bag gives a difference of 0,
+    also after the design grew during the recording."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    bag = tmp_path / "ext.mcap"
+    g = Graph({"model": "hdc", "solution": "extension", "rate_hz": 200.0, "alpha_levels": 3,
+               "coulomb_friction": [90.0, 120.0, 150.0], "extension_edge_points": 0,
+               "record_path": str(bag)})  # fmt: skip
+    try:
+        diag = g.listen("/diagnostics", DiagnosticArray)
+        pos = g.listen("position", Float64MultiArray)
+        g.publisher(Float64, "valve_voltage").publish(Float64(data=0.6))
+
+        def samples() -> list[int]:
+            vals = [{kv.key: kv.value for st in d.status for kv in st.values} for d in diag]
+            return [int(v["extension_samples"]) for v in vals if "extension_samples" in v]
+
+        # the first round is adopted after 3000 model steps (0.3 s at the 1e-4 s step)
+        assert g.spin_until(lambda: len(set(samples())) >= 2 and len(pos) >= 100, limit=120)
+    finally:
+        g.close()
+    assert samples()[-1] > samples()[0]
+    assert main(["simulate", "--input", str(bag)]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert line.endswith("max |difference| = 0"), line
+
+
 @pytest.mark.slow
 def test_demo_runs_end_to_end(tmp_path):
     """The demo ends by itself, and what it leaves is a real recording: an independent reader

@@ -53,7 +53,8 @@ def load(bag: bool = True, bytecode: bool = False) -> list[str]:
     done = []
     for name in registry.names():
         for solution in SOLUTIONS:
-            extension = {"samples": 2, "threads": 1} if solution == "extension" else {}
+            # two threads: their envelopes are merged (a compiled function of its own)
+            extension = {"samples": 2, "threads": 2} if solution == "extension" else {}
             stepper = make_stepper(name, 3, solution=solution, **extension)
             n_in = len(stepper.model.inputs)
             stepper.advance_held(2, np.zeros(n_in))  # the node's tick (compiled entry point)

@@ -181,3 +181,14 @@ def test_the_benchmark_page_is_the_generated_one():
     summary = text.split("## Targets", 1)[1].split("\n## ", 1)[0]
     with_target = [r for r, c in page.row_cells(text).items() if c[3]]
     assert all(f"[`{r}`](#{r})" in summary for r in with_target)
+
+
+def test_the_readme_starts_with_the_two_command_quick_start_ci_runs():
+    """README.md's first code block is exactly ``make demo`` and ``make test``, and CI
+    (``.ci/run``) runs that same ``make test``."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```", 2)[1]
+    commands = [ln.split("#")[0].strip() for ln in block.splitlines()[1:] if ln.strip()]
+    assert commands == ["make demo", "make test"], commands
+    ci = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()]
+    assert "make test" in ci

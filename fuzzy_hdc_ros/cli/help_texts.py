@@ -50,15 +50,16 @@ PROFILES_NOTE = "PROFILE syntax: fuzzy-hdc help profiles"
 COMMANDS: dict[str, Help] = {
     "simulate": Help(
         "run a model offline (no ROS graph) and write CSV or MCAP",
-        "Integrate the fuzzy model (dry_friction: the seed paper's equation (2); hdc: the "
-        "cylinder) with the fuzzy Euler method and a choice function, from an input profile, "
+        "Integrate the fuzzy model (hdc: the cylinder, the default; dry_friction: the seed "
+        "paper's equation (2)) with the fuzzy Euler method and a choice function, from an input profile, "
         "and write the alpha-level bounds as CSV or an MCAP bag with the node's topics. "
         "With --input FILE.mcap it re-simulates a node recording. With --controller pid "
         "and --setpoint PROFILE it closes a position loop as hdc_node does with "
         "controller:=pid (docs/CONTROL.md). " + PROFILES_NOTE + ".",
         (
-            "fuzzy-hdc simulate --choice friction -K 11 --input sin -o run.csv --plot run.png",
-            "fuzzy-hdc simulate --input run.mcap -o re.csv   # re-simulate a node recording",
+            "fuzzy-hdc simulate --input sine:0.3,0.5 --t-end 4 -o run.mcap --plot run.png",
+            "fuzzy-hdc simulate --model dry_friction --choice friction -K 11 --input sin "
+            "-o paper.csv",
             "fuzzy-hdc simulate --params-file config/hdc.yaml --rate-hz 1000 --controller pid:40 "
             "--setpoint step:0.05,0.15,0.1 --t-end 1 -o step.csv   # closed loop",
         ),

@@ -33,7 +33,10 @@ CSV_BYTES_PER_VALUE = 24
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", help="dry_friction (default) or hdc")
+    p.add_argument(
+        "--model",
+        help="hdc (the cylinder; default) or dry_friction (the seed paper's equation (2))",
+    )
     p.add_argument(
         "--params-file",
         metavar="FILE.yaml",
@@ -44,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--choice",
         help="choice function: hukuhara, core_growth, certain, floor, friction (or the "
-        "paper's number 1..5); default: the model's (friction for dry_friction, floor for hdc)",
+        "paper's number 1..5); default: the model's (floor for hdc, friction for dry_friction)",
     )
     p.add_argument("-K", "--levels", type=int, help="alpha levels K >= 2 (11)")
     p.add_argument("--dt", type=float, help="integration step in s (model default)")
@@ -229,7 +232,7 @@ def build(args: argparse.Namespace):
     from fuzzy_hdc_ros.solver.factory import make_stepper
 
     base = _params_file(args.params_file) if args.params_file else None
-    model = registry.get(args.model or (base.model if base else "dry_friction"))
+    model = registry.get(args.model or (base.model if base else registry.DEFAULT))
     if base is not None and base.model != model.name:
         raise InvalidInputError(f"--model {model.name} contradicts {args.params_file}")
     other = base.other if base else {}

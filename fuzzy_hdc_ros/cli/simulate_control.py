@@ -51,7 +51,7 @@ def _values(args: argparse.Namespace) -> dict[str, Any]:
     from fuzzy_hdc_ros.device.spec import node_specs
     from fuzzy_hdc_ros.models import registry
 
-    node = {s.name: s.default for s in node_specs(registry.get("dry_friction"))}
+    node = {s.name: s.default for s in node_specs(registry.get(registry.DEFAULT))}
     vals: dict[str, Any] = {
         "rate_hz": node["rate_hz"],
         "max_valve_voltage": node["max_valve_voltage"],

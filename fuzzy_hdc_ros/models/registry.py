@@ -12,6 +12,9 @@ MODULES = {
     "dry_friction": "fuzzy_hdc_ros.models.dry_friction",
     "hdc": "fuzzy_hdc_ros.models.hdc",
 }
+#: the model of ``hdc_node``, ``fuzzy-hdc simulate`` and a sweep scenario that name none: the
+#: cylinder (the paper's dry friction is ``model: dry_friction``)
+DEFAULT = "hdc"
 
 
 def names() -> list[str]:

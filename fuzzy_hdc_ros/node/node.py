@@ -35,11 +35,6 @@ RCLPY_OWNED = ROS_OWNED | {"start_type_description_service"}
 QOS = "qos_overrides."
 
 
-def default_model() -> str:
-    """``hdc`` when registered (it is), else ``dry_friction``."""
-    return "hdc" if "hdc" in registry.names() else "dry_friction"
-
-
 class HdcNode(LifecycleNodeMixin, Node):
     """The device on a ROS graph. Raises InvalidInputError for an invalid start
     configuration (without ``lifecycle``). Call :meth:`close` before ``destroy_node``.
@@ -70,7 +65,7 @@ class HdcNode(LifecycleNodeMixin, Node):
         for name in given:
             self.undeclare_parameter(name)
         self.model = registry.get(
-            declare_model_choice(self, default_model(), tuple(registry.names()))
+            declare_model_choice(self, registry.DEFAULT, tuple(registry.names()))
         )
         self.specs = all_specs(self.model)
         self._device_names = {s.name for s in self.specs}

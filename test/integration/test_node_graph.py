@@ -361,3 +361,22 @@ def test_overrides_integers_for_doubles_accepted_bad_ones_rejected_in_one_line()
             assert "\n" not in str(info.value)
     finally:
         ctx.try_shutdown()
+
+
+def test_without_parameters_the_node_runs_the_cylinder():
+    """``hdc_node`` without a params file or ``model``: the cylinder of config/hdc.yaml (the
+    model's defaults), with its four states on the graph."""
+    from fuzzy_hdc_ros.models import registry
+
+    g = Graph({})
+    try:
+        assert g.node.get_parameter("model").value == "hdc"
+        cfg = g.listen("model_config", String, LATCHED)
+        pa = g.listen("pressure_a", Float64MultiArray)
+        assert g.spin_until(lambda: cfg and pa, 30.0)
+        desc = json.loads(cfg[0].data)
+        assert desc["model"] == "hdc"
+        assert desc["state_names"] == ["position", "velocity", "pressure_a", "pressure_b"]
+        assert desc["model_parameters"] == registry.get("hdc").make_params().as_values()
+    finally:
+        g.close()

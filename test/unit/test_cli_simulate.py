@@ -21,6 +21,8 @@ def test_csv_has_the_interface_columns_and_the_api_values(tmp_path):
     rc = main(
         [
             "simulate",
+            "--model",
+            "dry_friction",
             "-K",
             "4",
             "--dt",
@@ -55,11 +57,33 @@ def test_csv_has_the_interface_columns_and_the_api_values(tmp_path):
 def test_crisp_friction_is_accepted_and_stays_crisp(tmp_path, capsys):
     out = tmp_path / "c.csv"
     assert (
-        main(["simulate", "--crisp-friction", "--t-end", "2", "--dt", "1e-3", "-o", str(out), "-q"])
+        main(["simulate", "--model", "dry_friction", "--crisp-friction", "--t-end", "2",
+              "--dt", "1e-3", "-o", str(out), "-q"])  # fmt: skip
         == 0
     )
     _, data = read_csv(out)
     np.testing.assert_array_equal(data[:, 1::2], data[:, 2::2])
+
+
+def test_without_a_model_simulate_runs_the_cylinder(tmp_path):
+    """No --model and no params file: the cylinder with the model's defaults (hdc_node's
+    default too), the same numbers as make_stepper("hdc") run directly."""
+    out = tmp_path / "cyl.csv"
+    argv = ["simulate", "-K", "3", "--t-end", "0.02", "--input", "const:0.5", "-o", str(out)]
+    assert main([*argv, "-q"]) == 0
+    header, data = read_csv(out)
+    assert header == csv_header(("position", "velocity", "pressure_a", "pressure_b"), 3)
+    st = make_stepper("hdc", 3)
+    sol = simulate(st, 0.02, [parse("const:0.5"), parse("const:0")], round(0.01 / st.dt))
+    np.testing.assert_array_equal(data[:, 1:], sol.x.reshape(len(sol.t), -1))
+    assert data[-1, 1] > data[0, 1]  # U = 0.5 extends the piston
+
+
+def test_a_sweep_scenario_without_a_model_is_the_cylinder():
+    from fuzzy_hdc_ros.offline.sweep import spec
+
+    (s,) = spec.parse({"base": {"K": 3}}).scenarios
+    assert s["model"] == "hdc" and s["choice"] == registry.get("hdc").default_choice
 
 
 @pytest.mark.slow

@@ -22,13 +22,12 @@ def _rows(text: str) -> dict[str, tuple[str, str]]:
 
 
 def test_parameter_table_is_current():
-    want = _rows(markdown_table(registry.get("dry_friction")))
+    want = _rows(markdown_table(registry.get(registry.DEFAULT)))
     have = _rows(DOC.read_text())
-    assert len(want) == len(all_specs(registry.get("dry_friction")))  # no row lost
+    assert len(want) == len(all_specs(registry.get(registry.DEFAULT)))  # no row lost
     for name, (default, applies) in want.items():
         assert name in have, f"{name} missing in docs/NODE.md"
-        if name != "`model`":
-            assert have[name] == (default, applies), name
+        assert have[name] == (default, applies), name
 
 
 def test_the_qos_table_of_the_interface_is_current():

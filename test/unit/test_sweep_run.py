@@ -35,7 +35,8 @@ def test_core_error_against_the_reference_is_the_euler_error_within_the_referenc
     inequality |core_error - E(dt)| <= E(dt_ref), E the distance to the exact solution."""
     sw = spec.parse(
         {
-            "base": {"K": 2, "t_end": 5.0, "sample_period": 0.01, "params.mu": 0.0},
+            "base": {"model": "dry_friction", "K": 2, "t_end": 5.0, "sample_period": 0.01,
+                     "params.mu": 0.0},  # fmt: skip
             "axes": {"dt": [1e-3, 2e-3]},
             "reference": {"dt": 1e-5},
         }
@@ -66,7 +67,8 @@ def test_support_widths_follow_the_interval_width_recurrence(tmp_path):
     sw = spec.parse(
         {
             "base": {
-                "K": 3, "dt": dt, "t_end": t_end, "choice": "hukuhara", "params.mu": 0.0,
+                "model": "dry_friction", "K": 3, "dt": dt, "t_end": t_end, "choice": "hukuhara",
+                "params.mu": 0.0,
                 "initial": {"position": [-0.01, 0.0, 0.01]}, "sample_period": 0.1,
             }
         }
@@ -91,7 +93,8 @@ def test_failing_scenarios_are_recorded_and_the_rest_complete(tmp_path):
     lambda| > 1) are rows with their error; the others are computed."""
     sw = spec.parse(
         {
-            "base": {"K": 2, "t_end": 3000.0, "sample_period": 3.0, "dt": 3.0, "params.mu": 0.0},
+            "base": {"model": "dry_friction", "K": 2, "t_end": 3000.0, "sample_period": 3.0,
+                     "dt": 3.0, "params.mu": 0.0},  # fmt: skip
             "cases": [{"params.mu": -1.0}, {}, {"dt": 0.01, "t_end": 1.0}],
         }
     )
@@ -110,7 +113,10 @@ def test_failing_scenarios_are_recorded_and_the_rest_complete(tmp_path):
 
 
 def test_a_rerun_computes_nothing_and_an_interrupted_run_resumes(tmp_path, monkeypatch):
-    doc = {"base": {"K": 3, "dt": 1e-3, "t_end": 0.5}, "axes": {"params.mu": [0.1, 0.2, 0.3, 0.4]}}
+    doc = {
+        "base": {"model": "dry_friction", "K": 3, "dt": 1e-3, "t_end": 0.5},
+        "axes": {"params.mu": [0.1, 0.2, 0.3, 0.4]},
+    }
     sw = spec.parse(doc)
     seen = []
 
@@ -157,7 +163,8 @@ def test_a_damaged_store_file_counts_as_missing(tmp_path):
 
 def test_fuzzy_parameters_reach_the_model_as_given(tmp_path):
     """A trapezoid parameter is passed through: the row says what the model said of it."""
-    sw = spec.parse({"base": {"K": 2, "dt": 1e-3, "t_end": 0.1, "params.mu": [0.3, 0.4, 0.5]}})
+    base = {"model": "dry_friction", "K": 2, "dt": 1e-3, "t_end": 0.1, "params.mu": [0.3, 0.4, 0.5]}
+    sw = spec.parse({"base": base})
     (row,) = rows(run_sweep(sw, tmp_path, sequential=True, progress=False))
     assert row["params.mu"] == "0.3,0.4,0.4,0.5"  # a column with a fuzzy value is text
     try:

@@ -15,7 +15,7 @@ from fuzzy_hdc_ros.solver.factory import DEFAULT_SAMPLES, DEFAULT_SEED
 def test_axes_are_crossed_first_axis_slowest_and_cases_outermost():
     sw = spec.parse(
         {
-            "base": {"K": 3, "params": {"mu": 0.3}},
+            "base": {"model": "dry_friction", "K": 3, "params": {"mu": 0.3}},
             "axes": {"choice": ["hukuhara", "certain"], "params.eps": [1e-4, 1e-3, 1e-2]},
             "cases": [{"label": "a"}, {"label": "b", "params.a": 2.0}],
         }
@@ -55,8 +55,9 @@ def test_ranges_give_the_decimal_values_they_describe(axis, values):
 
 
 def test_the_same_run_written_two_ways_has_one_key_and_labels_do_not_count():
-    a = normalize({"choice": "5", "dt": 1e-5, "K": 11, "label": "x"})
-    b = normalize({"choice": "friction", "params.mu": 0.4, "floors.position": 0.05})
+    df = {"model": "dry_friction"}
+    a = normalize(df | {"choice": "5", "dt": 1e-5, "K": 11, "label": "x"})
+    b = normalize(df | {"choice": "friction", "params.mu": 0.4, "floors.position": 0.05})
     assert a["choice"] == b["choice"] == "friction"
     assert scenario_key(a) == scenario_key(b)
     assert scenario_key(a) != scenario_key(b | {"params.mu": 0.5})
@@ -64,10 +65,11 @@ def test_the_same_run_written_two_ways_has_one_key_and_labels_do_not_count():
 
 
 def test_fuzzy_values_are_trapezoids_and_crisp_ones_numbers():
-    s = normalize({"initial.position": [-0.1, 0, 0.1], "params.mu": [0.4, 0.4, 0.4, 0.4]})
+    df = {"model": "dry_friction"}
+    s = normalize(df | {"initial.position": [-0.1, 0, 0.1], "params.mu": [0.4, 0.4, 0.4, 0.4]})
     assert s["initial.position"] == [-0.1, 0.0, 0.0, 0.1]
     assert s["params.mu"] == 0.4
-    s = normalize({"params.mu": [0.3, 0.4, 0.45, 0.5]})  # passed through to the model
+    s = normalize(df | {"params.mu": [0.3, 0.4, 0.45, 0.5]})  # passed through to the model
     assert s["params.mu"] == [0.3, 0.4, 0.45, 0.5]
 
 
@@ -115,7 +117,7 @@ def test_hdc_scenarios_get_the_disturbance_and_the_model_defaults():
 
 
 BAD = [
-    ({"axes": {"params.mux": [1, 2]}}, "axes.params.mux: unknown dry_friction parameter"),
+    ({"axes": {"params.mux": [1, 2]}}, "axes.params.mux: unknown hdc parameter"),
     ({"base": {"colour": 1}}, "base.colour: unknown key"),
     ({"axes": {"choice": []}}, "axes.choice: empty axis"),
     ({"axes": {"dt": {"values": []}}}, "axes.dt: empty axis"),
@@ -130,8 +132,14 @@ BAD = [
     ({"base": {"choice": "best"}}, "base.choice: unknown choice function"),
     ({"base": {"input": "square:1"}}, "base.input: profile"),
     ({"base": {"initial": {"position": [1, 0, 2]}}}, "base.initial.position: a trapezoid"),
-    ({"base": {"initial.pressure_a": 1e5}}, "base.initial.pressure_a: unknown dry_friction state"),
-    ({"base": {"disturbance": "const:1"}}, "base.disturbance: model dry_friction has no"),
+    (
+        {"base": {"model": "dry_friction", "initial.pressure_a": 1e5}},
+        "base.initial.pressure_a: unknown dry_friction state",
+    ),
+    (
+        {"base": {"model": "dry_friction", "disturbance": "const:1"}},
+        "base.disturbance: model dry_friction has no",
+    ),
     ({"axes": {"choice": ["floor"]}, "cases": [{"choice": "certain"}]}, "cases[0].choice: also"),
     ({"axes": {"K": {"start": 2, "stop": 10**9, "step": 1}}}, "axes.K: more than"),
     ({"runs": 3}, "runs: unknown section"),
@@ -165,7 +173,7 @@ def test_bad_specs_name_the_key(doc, message):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("axes:\n  params.mux: [1, 2]\n", "axes.params.mux: unknown dry_friction parameter"),
+        ("axes:\n  params.mux: [1, 2]\n", "axes.params.mux: unknown hdc parameter"),
         ("axes:\n  choice: []\n", "axes.choice: empty axis"),
         ("axes:\n  dt: {start: 1e-3, stop: 1e-2, step: 0}\n", "axes.dt.step: must not be 0"),
         ("axes:\n  dt: {start: 1e-3, stop: 1e-2, step: -1e-3}\n", "axes.dt.step: -0.001"),

@@ -48,8 +48,8 @@ def test_the_solution_axis_reaches_the_stepper(tmp_path):
     """Each row's stored bands are those of make_stepper(...) run directly: the gH rule's,
     and the attainable set's with the row's samples and seed (which change the result)."""
     params = {"a": [0.2, 1.0, 1.8], "mu": [0.0, 0.4, 0.8]}
-    base = {"K": 3, "dt": 1e-2, "t_end": 20.0, "sample_period": 0.1, "choice": "floor",
-            "params": params, "samples": 8}  # fmt: skip
+    base = {"model": "dry_friction", "K": 3, "dt": 1e-2, "t_end": 20.0, "sample_period": 0.1,
+            "choice": "floor", "params": params, "samples": 8}  # fmt: skip
     sw = spec.parse({"base": base, "axes": {"solution": ["gh", "extension"], "seed": [0, 1]}})
     assert [s["solution"] for s in sw.scenarios] == ["gh", "gh", "extension", "extension"]
     assert len(sw.runs()) == 3  # samples and seed are no keys of a gH run
@@ -80,7 +80,8 @@ def test_enclosure_columns_are_the_uncertainty_studys_gap_of_the_same_runs(tmp_p
     from fuzzy_hdc_ros.offline.studies.uncertainty import gap
 
     rules = ["hukuhara", "certain", "friction", "linear_width"]
-    base = {"K": 3, "dt": 1e-3, "t_end": 5.0, "sample_period": 0.1, "initial": FUZZY_INIT}
+    base = {"model": "dry_friction", "K": 3, "dt": 1e-3, "t_end": 5.0, "sample_period": 0.1,
+            "initial": FUZZY_INIT}  # fmt: skip
     sw = spec.parse({"base": base, "axes": {"choice": rules}, "extension": {"samples": 8}})
     res = run_sweep(sw, tmp_path, sequential=True, progress=False)
     rows = res.table.to_pylist()
@@ -158,7 +159,8 @@ def test_the_paper_specs_are_the_paper_modules_experiments():
     assert [s["label"] for s in meas] == [e.key for e in paper.EXPERIMENTS]
     for s, exp in zip(meas, paper.EXPERIMENTS, strict=True):
         want = normalize(
-            {"choice": exp.choice, "dt": paper.DEFAULT_DT, "K": 11, "method": "explicit"}
+            {"model": "dry_friction", "choice": exp.choice, "dt": paper.DEFAULT_DT, "K": 11}
+            | {"method": "explicit"}
             | {f"params.{k}": v for k, v in exp.params.items()}
             | {f"initial.{k}": list(v) for k, v in exp.initial.items()}
             | {"t_end": paper.T_END, "sample_period": paper.SAMPLE_PERIOD}

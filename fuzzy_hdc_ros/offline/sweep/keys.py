@@ -31,7 +31,6 @@ from fuzzy_hdc_ros.solver import signals
 from fuzzy_hdc_ros.solver.factory import DEFAULT_SAMPLES, DEFAULT_SEED, SOLUTIONS
 from fuzzy_hdc_ros.solver.integrate import FALLBACKS, METHODS
 
-DEFAULT_MODEL = "dry_friction"
 DEFAULT_K = 11
 DEFAULT_T_END = 20.0
 DEFAULT_SAMPLE_PERIOD = 0.01
@@ -148,7 +147,7 @@ class Key:
 KEYS: dict[str, Key] = {
     "label": Key(_label, None, "free text shown in the table (not part of the store key)"),
     "params_file": Key(_text, None, "a params YAML: its model, parameters, initial values"),
-    "model": Key(_one_of(registry.names), lambda m: m.name, "dry_friction or hdc"),
+    "model": Key(_one_of(registry.names), lambda m: m.name, "hdc or dry_friction"),
     "solution": Key(_one_of(lambda: list(SOLUTIONS)), lambda m: "gh", "gh or extension"),
     "samples": Key(_count, None, "extension: Sobol samples per level"),
     "seed": Key(_count, None, "extension: the samples' scrambling seed"),
@@ -247,7 +246,7 @@ def normalize(
             )
         origin |= {k: f"{where('params_file')} ({path}: {k})" for k in loaded if k not in raw}
         raw = loaded | dict(raw)
-    model = registry.get(KEYS["model"].check(raw.get("model", DEFAULT_MODEL), where("model")))
+    model = registry.get(KEYS["model"].check(raw.get("model", registry.DEFAULT), where("model")))
     out: dict[str, Any] = {}
     for name, key in KEYS.items():
         if name in raw:

@@ -23,7 +23,10 @@ from fuzzy_hdc_ros.interface.topics import last_name
 
 STATES = topics.STATES
 VOLTAGE = topics.APPLIED_VALVE_VOLTAGE
+SETPOINT = topics.POSITION_SETPOINT
 ALPHA = topics.ALPHA_LEVELS
+#: the std_msgs/Float64 topics read (one value per message)
+SCALARS = (VOLTAGE, SETPOINT)
 
 
 @dataclass
@@ -39,8 +42,9 @@ class _Acc:
 
 @dataclass
 class Bands:
-    """Decimated series: ``t`` (s from bag start), ``lower``/``upper`` (N, K) for bounds
-    topics; for ``applied_valve_voltage`` ``lower``/``upper`` (N, 1) and ``mean`` (N,)."""
+    """Decimated series: ``t`` (s from the origin, by default the bag's start),
+    ``lower``/``upper`` (N, K) for bounds topics; for the Float64 topics (``SCALARS``)
+    ``lower``/``upper`` (N, 1) and ``mean`` (N,)."""
 
     topic: str
     t: np.ndarray
@@ -56,10 +60,29 @@ class BandData:
 
     states: dict[str, Bands] = field(default_factory=dict)
     voltage: Bands | None = None
+    #: a closed loop's ``position_setpoint`` (hdc_node with controller:=pid records it)
+    setpoint: Bands | None = None
     alpha_levels: np.ndarray | None = None
     fast_path: bool = True
     #: what the reader checked (None for bands not read from a bag)
     integrity: Integrity | None = None
+    #: log time (ns) of t = 0 and the bag's last log time (None for bands not from a bag)
+    origin_ns: int | None = None
+    end_ns: int | None = None
+
+    def series(self) -> list[Bands]:
+        """Every series held (states, voltage, setpoint)."""
+        more = [b for b in (self.voltage, self.setpoint) if b is not None]
+        return [*self.states.values(), *more]
+
+    def shift_origin(self, origin_ns: int) -> None:
+        """Count time from ``origin_ns`` instead (bags aligned by their time stamps)."""
+        if self.origin_ns is None:
+            raise ValueError("these bands have no time origin")
+        offset = (self.origin_ns - origin_ns) / 1e9
+        for b in self.series():
+            b.t = b.t + offset
+        self.origin_ns = origin_ns
 
 
 def _select(reader: BagReader) -> dict[int, str]:
@@ -69,7 +92,7 @@ def _select(reader: BagReader) -> dict[int, str]:
     for cid, info in sorted(reader.channels.items()):
         role = last_name(info.name)
         ok = (role in STATES or role == ALPHA) and info.type == topics.MULTIARRAY
-        ok = ok or (role == VOLTAGE and info.type == topics.FLOAT64)
+        ok = ok or (role in SCALARS and info.type == topics.FLOAT64)
         if ok and role not in taken:
             roles[cid] = role
             taken.add(role)
@@ -108,13 +131,21 @@ def _accumulate(acc: _Acc, bins: np.ndarray, values: np.ndarray, nbins: int) -> 
 
 
 def _decode_one(role: str, payload: bytes | memoryview) -> np.ndarray:
-    if role == VOLTAGE:
+    if role in SCALARS:
         return np.array([cdr.decode_float64(payload)])
     return cdr.decode_multiarray(payload).data
 
 
-def load_bands(path: str, max_points: int = 2000) -> BandData:
-    """Read the bounds, voltage and alpha-level topics of a bag, decimated to ``max_points``."""
+def load_bands(
+    path: str,
+    max_points: int = 2000,
+    origin_ns: int | None = None,
+    since_ns: int | None = None,
+    until_ns: int | None = None,
+) -> BandData:
+    """Read the bounds, voltage, setpoint and alpha-level topics of a bag, decimated to
+    ``max_points``; only the messages logged in ``[since_ns, until_ns]`` (default: all), with
+    time counted from ``origin_ns`` (default: the bag's start)."""
     with BagReader(path) as reader:
         roles = _select(reader)
         if not any(r in STATES or r == VOLTAGE for r in roles.values()):
@@ -123,7 +154,12 @@ def load_bands(path: str, max_points: int = 2000) -> BandData:
             )
         if reader.start_ns is None:
             raise BagError(f"{path}: the bag holds no messages")
-        t0, span = reader.start_ns, max(1, reader.duration_ns + 1)
+        end = reader.start_ns + reader.duration_ns
+        t0 = reader.start_ns if since_ns is None else max(reader.start_ns, since_ns)
+        t1 = end if until_ns is None else min(end, until_ns)
+        if t1 < t0:
+            raise BagError(f"{path}: no messages in the time window asked for")
+        span = t1 - t0 + 1
         nbins = max(1, min(max_points, reader.message_count))
         pass_ = _Pass(roles, t0, span, nbins)
         if reader.has_loose_messages:
@@ -132,8 +168,15 @@ def load_bands(path: str, max_points: int = 2000) -> BandData:
             for cid, pos in chunk.positions.items():
                 if cid in roles and len(pos):
                     pass_.fold(cid, chunk.data, pos)
-        out = BandData(alpha_levels=pass_.alpha, fast_path=pass_.fast, integrity=reader.integrity)
-        centers = ((np.arange(nbins) + 0.5) * span / nbins) / 1e9
+        origin = reader.start_ns if origin_ns is None else origin_ns
+        out = BandData(
+            alpha_levels=pass_.alpha,
+            fast_path=pass_.fast,
+            integrity=reader.integrity,
+            origin_ns=origin,
+            end_ns=end,
+        )
+        centers = ((np.arange(nbins) + 0.5) * span / nbins + (t0 - origin)) / 1e9
         for cid, acc in pass_.accs.items():
             if acc.lo is None:
                 continue
@@ -148,6 +191,8 @@ def load_bands(path: str, max_points: int = 2000) -> BandData:
             )
             if roles[cid] == VOLTAGE:
                 out.voltage = bands
+            elif roles[cid] == SETPOINT:
+                out.setpoint = bands
             else:
                 out.states[roles[cid]] = bands
         return out
@@ -165,14 +210,19 @@ class _Pass:
 
     def fold(self, cid: int, data: bytes, pos: mcapio.MessagePositions) -> None:
         """One channel's messages of a chunk, decoded at once where their layout allows."""
-        starts, lengths = pos.data_starts, pos.data_lengths
+        starts, lengths, times = pos.data_starts, pos.data_lengths, pos.log_times
         if self.roles[cid] == ALPHA:
             if self.alpha is None:
                 self.alpha = _alpha(memoryview(data)[starts[0] : starts[0] + lengths[0]])
             return
+        inside = (times >= self.t0) & (times < self.t0 + self.span)
+        if not inside.all():
+            starts, lengths, times = starts[inside], lengths[inside], times[inside]
+            if not len(starts):
+                return
         raw = np.frombuffer(data, np.uint8)
         try:
-            if self.roles[cid] == VOLTAGE:
+            if self.roles[cid] in SCALARS:
                 if np.any(lengths < 12) or raw[starts].any() or np.any(raw[starts + 1] != 1):
                     raise ValueError("not little-endian Float64 messages")
                 values = raw[starts[:, None] + (4 + np.arange(8))].copy().view("<f8")
@@ -189,7 +239,7 @@ class _Pass:
                     for s, n in zip(starts, lengths, strict=True)
                 ]
             )
-        bins = _bins(pos.log_times, self.t0, self.span, self.nbins)
+        bins = _bins(times, self.t0, self.span, self.nbins)
         _accumulate(self.accs[cid], bins, values.reshape(len(starts), -1), self.nbins)
 
     def messages(self, reader: BagReader) -> None:

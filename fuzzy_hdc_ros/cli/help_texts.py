@@ -51,10 +51,10 @@ COMMANDS: dict[str, Help] = {
     "simulate": Help(
         "run a model offline (no ROS graph) and write CSV or MCAP",
         "Integrate the fuzzy model (hdc: the cylinder, the default; dry_friction: the seed "
-        "paper's equation (2)) with the fuzzy Euler method and a choice function, from an input profile, "
-        "and write the alpha-level bounds as CSV or an MCAP bag with the node's topics. "
-        "With --input FILE.mcap it re-simulates a node recording. With --controller pid "
-        "and --setpoint PROFILE it closes a position loop as hdc_node does with "
+        "paper's equation (2)) with the fuzzy Euler method and a choice function, from an "
+        "input profile, and write the alpha-level bounds as CSV or an MCAP bag with the "
+        "node's topics. With --input FILE.mcap it re-simulates a node recording. With "
+        "--controller pid and --setpoint PROFILE it closes a position loop as hdc_node does with "
         "controller:=pid (docs/CONTROL.md). " + PROFILES_NOTE + ".",
         (
             "fuzzy-hdc simulate --input sine:0.3,0.5 --t-end 4 -o run.mcap --plot run.png",

@@ -399,9 +399,9 @@ def run(args: argparse.Namespace) -> int:
         from fuzzy_hdc_ros.cli.simulate_control import run_closed_loop
 
         loop, inputs = run_closed_loop(args, stepper, inputs)
-        sol = loop.solution
+        sol, setpoint = loop.solution, loop.setpoint
     else:
-        sol = run_solution(args, stepper, inputs, size.every)
+        sol, setpoint = run_solution(args, stepper, inputs, size.every), None
     if args.output and args.output.endswith(".mcap"):
         from fuzzy_hdc_ros.offline.output import write_bag
 
@@ -421,7 +421,8 @@ def run(args: argparse.Namespace) -> int:
             ext, _ = build(args)
             over = run_solution(args, ext, inputs, size.every)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
-        plot_solution(sol, args.plot, f"{title}, dt={stepper.dt:g} s", inputs, over, labels)
+        title = f"{title}, dt={stepper.dt:g} s"
+        plot_solution(sol, args.plot, title, inputs, over, labels, setpoint)
     if not args.quiet:
         ext = isinstance(stepper, ExtensionStepper)
         share = stepper.error_share() if ext else None

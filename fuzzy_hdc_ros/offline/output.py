@@ -42,8 +42,11 @@ def read_csv(path: str | Path) -> tuple[list[str], np.ndarray]:
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
-def band_data(sol: Solution, inputs: Sequence[Signal] = ()) -> tuple[BandData, str]:
-    """The solution as plottable bands (and the label of its first input)."""
+def band_data(
+    sol: Solution, inputs: Sequence[Signal] = (), setpoint: np.ndarray | None = None
+) -> tuple[BandData, str]:
+    """The solution as plottable bands (and the label of its first input); ``setpoint``: a
+    closed loop's position setpoint at the solution's samples."""
     from fuzzy_hdc_ros.bag.bands import BandData, Bands
 
     data = BandData(alpha_levels=sol.levels)
@@ -54,6 +57,9 @@ def band_data(sol: Solution, inputs: Sequence[Signal] = ()) -> tuple[BandData, s
         u = np.array([inputs[0](t) for t in sol.t])
         data.voltage = Bands("input", sol.t, u[:, None], u[:, None], mean=u)
         label = f"input {inputs[0].text}"
+    if setpoint is not None:
+        r = np.asarray(setpoint, dtype=float)
+        data.setpoint = Bands("setpoint", sol.t, r[:, None], r[:, None], mean=r)
     return data, label
 
 
@@ -64,12 +70,14 @@ def plot_solution(
     inputs: Sequence[Signal] = (),
     overlay: Solution | None = None,
     labels: tuple[str, str] = ("", "extension"),
+    setpoint: np.ndarray | None = None,
 ) -> Path:
-    """Alpha-bands of every state with their support widths (log scale) and the first input;
-    ``overlay`` (e.g. the extension method's attainable set) drawn over them."""
+    """Alpha-bands of every state with their deviation from the core and support widths
+    (log scale), and the first input; ``overlay`` (e.g. the extension method's attainable
+    set) drawn over them, ``setpoint`` (a closed loop's, at the samples) over the position."""
     from fuzzy_hdc_ros.bag.plotting import plot_bands
 
-    data, label = band_data(sol, inputs)
+    data, label = band_data(sol, inputs, setpoint)
     over = band_data(overlay)[0] if overlay is not None else None
     return plot_bands(
         data, path, title=title, xlabel="t [s]", input_label=label, overlay=over, labels=labels

@@ -56,11 +56,8 @@ def test_csv_has_the_interface_columns_and_the_api_values(tmp_path):
 
 def test_crisp_friction_is_accepted_and_stays_crisp(tmp_path, capsys):
     out = tmp_path / "c.csv"
-    assert (
-        main(["simulate", "--model", "dry_friction", "--crisp-friction", "--t-end", "2",
-              "--dt", "1e-3", "-o", str(out), "-q"])  # fmt: skip
-        == 0
-    )
+    argv = ["simulate", "--model", "dry_friction", "--crisp-friction", "--t-end", "2"]
+    assert main([*argv, "--dt", "1e-3", "-o", str(out), "-q"]) == 0
     _, data = read_csv(out)
     np.testing.assert_array_equal(data[:, 1::2], data[:, 2::2])
 

@@ -11,8 +11,8 @@ def test_simulate_output_bag_is_read_back_by_mcap_ros2(tmp_path):
     from mcap_ros2.reader import read_ros2_messages
 
     bag, csv = tmp_path / "off.mcap", tmp_path / "off.csv"
-    run = ["simulate", "--model", "dry_friction", "-K", "3", "--dt", "1e-4", "--t-end", "1", "--init",
-           "position=-0.1,0,0,0.1", "-q", "-o"]  # fmt: skip
+    run = ["simulate", "--model", "dry_friction", "-K", "3", "--dt", "1e-4", "--t-end", "1",
+           "--init", "position=-0.1,0,0,0.1", "-q", "-o"]  # fmt: skip
     assert main([*run, str(bag)]) == 0
     assert main([*run, str(csv)]) == 0
     _, table = read_csv(csv)

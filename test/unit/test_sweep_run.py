@@ -35,8 +35,8 @@ def test_core_error_against_the_reference_is_the_euler_error_within_the_referenc
     inequality |core_error - E(dt)| <= E(dt_ref), E the distance to the exact solution."""
     sw = spec.parse(
         {
-            "base": {"model": "dry_friction", "K": 2, "t_end": 5.0, "sample_period": 0.01,
-                     "params.mu": 0.0},  # fmt: skip
+            "base": {"model": "dry_friction", "K": 2, "t_end": 5.0, "params.mu": 0.0}
+            | {"sample_period": 0.01},
             "axes": {"dt": [1e-3, 2e-3]},
             "reference": {"dt": 1e-5},
         }
@@ -93,8 +93,8 @@ def test_failing_scenarios_are_recorded_and_the_rest_complete(tmp_path):
     lambda| > 1) are rows with their error; the others are computed."""
     sw = spec.parse(
         {
-            "base": {"model": "dry_friction", "K": 2, "t_end": 3000.0, "sample_period": 3.0,
-                     "dt": 3.0, "params.mu": 0.0},  # fmt: skip
+            "base": {"model": "dry_friction", "K": 2, "t_end": 3000.0, "sample_period": 3.0}
+            | {"dt": 3.0, "params.mu": 0.0},
             "cases": [{"params.mu": -1.0}, {}, {"dt": 0.01, "t_end": 1.0}],
         }
     )

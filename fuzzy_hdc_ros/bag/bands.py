@@ -198,6 +198,35 @@ def load_bands(
         return out
 
 
+def time_span(path: str) -> tuple[int, int]:
+    """The first and last log time (ns) of a bag; BagError when it holds no messages."""
+    with BagReader(path) as reader:
+        if reader.start_ns is None:
+            raise BagError(f"{path}: the bag holds no messages")
+        return reader.start_ns, reader.start_ns + reader.duration_ns
+
+
+def load_aligned(
+    paths: list[str],
+    max_points: int = 2000,
+    start_s: float | None = None,
+    end_s: float | None = None,
+) -> tuple[list[BandData], bool]:
+    """:func:`load_bands` of each bag on one time axis: counted from the earliest start when
+    their log times overlap (one clock: a node's bag and a ``record`` bag of the same run),
+    else each from its own start; ``start_s``/``end_s`` window that axis. Returns the bands
+    and whether they share the origin."""
+    spans = [time_span(p) for p in paths]
+    aligned = all(a[0] <= b[1] and b[0] <= a[1] for a in spans for b in spans)
+    origins = [min(s[0] for s in spans)] * len(spans) if aligned else [s[0] for s in spans]
+    out = []
+    for path, origin in zip(paths, origins, strict=True):
+        since = None if start_s is None else origin + round(start_s * 1e9)
+        until = None if end_s is None else origin + round(end_s * 1e9)
+        out.append(load_bands(path, max_points, origin, since, until))
+    return out, aligned
+
+
 class _Pass:
     """Folds the messages of one bag into the bin accumulators."""
 

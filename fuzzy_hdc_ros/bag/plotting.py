@@ -57,7 +57,7 @@ def plot_bands(
     rows = len(panels) + (1 if data.voltage is not None else 0)
     height = 2.3 * rows + 1.2
     fig, axes = plt.subplots(
-        rows, 3, sharex=True, figsize=(15, height), squeeze=False,
+        rows, 3, sharex="col", figsize=(15, height), squeeze=False,
         gridspec_kw={"width_ratios": (2.4, 1.5, 1.0)},
     )  # fmt: skip
     cmap = matplotlib.colormaps["Blues"]
@@ -122,6 +122,11 @@ def plot_bands(
         for a in axes[-1, 1:]:
             a.axis("off")
     last = len(panels) - 1
+    from matplotlib.ticker import MaxNLocator
+
+    for a in axes[:, 1:].flat:  # one time span in every column; fewer ticks where narrow
+        a.set_xlim(axes[0, 0].get_xlim())
+    axes[0, 2].xaxis.set_major_locator(MaxNLocator(nbins=4))
     for a in axes.flat:
         a.tick_params(labelbottom=True)  # every panel its time ticks (sharex hides them)
     for a in (axes[-1, 0], *axes[last, 1:]):
@@ -197,12 +202,11 @@ def decade_limits(widths: np.ndarray, max_decades: int = MAX_DECADES) -> tuple[f
     if w.size == 0:
         return None
     top, bottom = float(w.max()), float(w.min())
-    hi = 10.0 ** math.ceil(math.log10(top))
-    lo = 10.0 ** math.floor(math.log10(bottom))
-    hi *= 10.0 if hi < 1.1 * top else 1.0  # a value on the frame is not seen: a decade more
-    lo /= 10.0 if bottom < 1.1 * lo else 1.0
-    lo = max(lo, hi / 10.0**max_decades)
-    return (lo, hi) if lo < hi else (hi / 10.0, hi)
+    hi, lo = math.ceil(math.log10(top)), math.floor(math.log10(bottom))  # decades
+    hi += 1 if 10.0**hi < 1.1 * top else 0  # a value on the frame is not seen: a decade more
+    lo -= 1 if bottom < 1.1 * 10.0**lo else 0
+    lo = max(lo, hi - max_decades)
+    return 10.0**lo, 10.0**hi
 
 
 def _clip_decades(ax, bands: list[Bands]) -> None:

@@ -87,8 +87,10 @@ COMMANDS: dict[str, Help] = {
     ),
     "demo": Help(
         "the main job: run, record and plot a demonstration",
-        "Start hdc_node with recording, drive it with a valve-voltage profile, stop it, "
-        "print the bag's info, plot the bands and re-simulate the bag offline.",
+        "Start hdc_node (the uncertain cylinder of config/hdc_uncertain.yaml) on a ROS domain "
+        "of its own with recording, wait for that node, drive it with a valve-voltage "
+        "profile, stop it, print the bag's info, plot the bands from the start of motion "
+        "and re-simulate the bag offline. Any failure is one line with its cause.",
         (
             "fuzzy-hdc demo -o out/demo",
             "fuzzy-hdc demo -o /tmp/demo --profile square:0.5,1 --duration 3",
@@ -123,11 +125,14 @@ COMMANDS: dict[str, Help] = {
     ),
     "plot": Help(
         "plot the alpha-level bands of a bag",
-        "Plot the alpha-level bands (support to core) of each state and the applied valve "
-        "voltage of a bag, to a PNG or a window.",
+        "Plot the alpha-level bands (support to core) of each state, their deviation from "
+        "the core midpoint and their support width (log axis), the applied valve voltage and "
+        "a closed loop's setpoint of a bag, to a PNG (or any format matplotlib writes). "
+        "--overlay draws a second bag on the same clock.",
         (
             "fuzzy-hdc plot run -o run.png",
-            "fuzzy-hdc plot out/demo/demo.mcap -o demo.png --title demo",
+            "fuzzy-hdc plot out/demo/demo.mcap -o demo.png --start 6 --end 12 --title demo",
+            "fuzzy-hdc plot node.mcap --overlay run -o both.png   # one run, two recordings",
         ),
     ),
     "reindex": Help(

@@ -20,8 +20,9 @@ from fuzzy_hdc_ros.interface.topics import STATES
 #: axis units of the bounds topics (the models' StateInfo units; importing the models here
 #: would compile them)
 _UNITS = dict(zip(STATES, ("m", "m/s", "Pa", "Pa"), strict=True))
-#: the most decades a support-width axis spans below its largest value
-MAX_DECADES = 6
+#: the most decades a support-width axis spans below its largest value (the paper's rule 1
+#: grows over 13 in 20 s), and the share of the time below its lower end (short dips)
+MAX_DECADES, DIP_SHARE = 14, 0.01
 #: a deviation panel shows the band's reach over this share of the time (spikes cut)
 ZOOM_SHARE = 0.98
 #: colours of the overlay (e.g. the attainable set) and of the setpoint
@@ -193,15 +194,18 @@ def _widths(ax, b: Bands, color: str):
     return h
 
 
-def decade_limits(widths: np.ndarray, max_decades: int = MAX_DECADES) -> tuple[float, float] | None:
-    """The log axis of ``widths``: whole decades around the positive finite values, at most
-    ``max_decades`` below the largest (a width that collapses to round-off, 1e-15 beside
-    1e-2, would squeeze the data into the top of the panel); None when there is no such
-    value."""
+def decade_limits(
+    widths: np.ndarray, max_decades: int = MAX_DECADES, share: float = DIP_SHARE
+) -> tuple[float, float] | None:
+    """The log axis of ``widths``: whole decades from the ``share`` quantile of the positive
+    finite values (a dip that lasts a moment, a band pinched to 1e-9 Pa at an end stop for
+    a few samples, would stretch the axis over empty decades) to the largest, with a decade
+    more where a value would sit on the frame, and at most ``max_decades``; None when there
+    is no such value."""
     w = widths[np.isfinite(widths) & (widths > 0)]
     if w.size == 0:
         return None
-    top, bottom = float(w.max()), float(w.min())
+    top, bottom = float(w.max()), float(np.quantile(w, share))
     hi, lo = math.ceil(math.log10(top)), math.floor(math.log10(bottom))  # decades
     hi += 1 if 10.0**hi < 1.1 * top else 0  # a value on the frame is not seen: a decade more
     lo -= 1 if bottom < 1.1 * 10.0**lo else 0

@@ -80,9 +80,12 @@ def test_the_deviation_panel_fills_with_a_band_thin_on_the_absolute_axis(tmp_pat
 
 
 def test_log_axes_span_the_data_decades():
-    # a collapse to round-off (1e-15) beside 1e-2: at most six decades below the top
-    assert decade_limits(np.array([1e-15, 1e-3, 2e-2])) == (1e-7, 1e-1)
+    # a dip of 1 % of the time leaves the axis on the decades where the widths are
+    dipped = np.r_[np.full(99, 2e5), np.full(99, 3e6), 1e-9, 1e-9]
+    assert decade_limits(dipped) == (1e5, 1e7)
     assert decade_limits(np.array([3e-4, 5e-3, 0.0, np.nan])) == (1e-4, 1e-2)
+    # growth over 17 decades (rule 1 from 4e-6): at most 14 below the top
+    assert decade_limits(np.geomspace(4e-6, 3e11, 1000)) == (1e-2, 1e12)
     # a value on a decade would sit on the frame: one decade more on that side
     assert decade_limits(np.array([1e-2])) == (1e-3, 1e-1)
     assert decade_limits(np.array([0.0, np.nan])) is None

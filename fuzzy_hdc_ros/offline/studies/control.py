@@ -378,12 +378,20 @@ def plot_bands(
         ae.axhline(0, color="k", lw=0.5)
         ae.set_ylabel("e = r - y [mm]")
         ae.set_ylim(-25, 55)
-    axes[0, 0].legend(fontsize=7, loc="lower right")
-    axes[0, 1].legend(fontsize=7, loc="upper right")
     for a in axes[-1]:
         a.set_xlabel("t [s]")
-    fig.suptitle(f"closed loop, P kp = {KP:g}, 1 kHz, setpoint {PROFILES[profile][0]}")
-    fig.tight_layout()
+    for a in axes.flat:
+        a.tick_params(labelbottom=True)  # every panel its time ticks
+    height = fig.get_size_inches()[1]
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.75 / height))
+    legend = {}  # one legend above the panels, outside the data
+    for a, what in ((axes[0, 0], "y"), (axes[0, 1], "e")):
+        for h, label in zip(*a.get_legend_handles_labels(), strict=True):
+            legend.setdefault(f"{what}: {label}", h)
+    fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=len(legend),
+               bbox_to_anchor=(0.5, 1.0 - 0.72 / height), fontsize=7, frameon=False)  # fmt: skip
+    fig.suptitle(f"closed loop, P kp = {KP:g}, 1 kHz, setpoint {PROFILES[profile][0]}",
+                 y=1.0 - 0.05 / height, va="top")  # fmt: skip
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

@@ -4,7 +4,7 @@ Compiles the kernels (with the package's compile notice) when there is no JIT ca
 starts ``hdc_node`` on a ROS domain of its own (no other graph of this machine on it:
 :mod:`.demo_node`), recording to MCAP, and waits for *its* node (a token in its
 ``model_config``). It drives the node with a valve-voltage profile for a few seconds, stops
-it with SIGINT, prints the bag's info, draws the attainable-set bands the node published
+it with SIGTERM, prints the bag's info, draws the attainable-set bands the node published
 from the start of motion on (``demo.png``) and re-simulates the bag offline. The cylinder
 runs with ``config/hdc_uncertain.yaml`` (fuzzy friction, bulk modulus and load; solution
 ``extension``), so the bands come from declared uncertainty; a last offline run draws the
@@ -145,7 +145,7 @@ def _run(args: argparse.Namespace) -> int:
         raise DemoError(f"hdc_node exited with code {rc} ({node.cause()})")
     if not bag.exists():
         raise DemoError(f"hdc_node wrote no bag at {bag} ({node.cause()})")
-    print("demo: hdc_node stopped cleanly (SIGINT, exit code 0)\n")
+    print("demo: hdc_node stopped cleanly (SIGTERM, exit code 0)\n")
     with BagReader(bag) as reader:
         print(format_info(reader, str(bag)))
     data, _ = demo_bands(bag)

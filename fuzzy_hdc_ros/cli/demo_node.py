@@ -30,7 +30,7 @@ DOMAINS = range(1, 102)
 DOMAIN_TRIES, PROBE_S = 8, 1.2
 #: seconds between two "still waiting" lines while the node starts
 PROGRESS_EVERY = 15.0
-#: seconds the node may take to stop after SIGINT (it closes its bag)
+#: seconds the node may take to stop after SIGTERM (it closes its bag)
 STOP_TIMEOUT = 30.0
 #: node log lines kept for the failure message
 KEPT_LINES = 40
@@ -155,17 +155,18 @@ class DemoNode:
                 ex.shutdown(timeout_sec=0.5)
 
     def stop(self) -> int:
-        """SIGINT, then wait for the node to close its bag; killed after STOP_TIMEOUT s.
+        """SIGTERM (the node closes its bag and exits 0, as on SIGINT; a node still
+        importing ends without a traceback), then wait; killed after STOP_TIMEOUT s.
         Returns the exit code (DemoError when it had to be killed)."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(signal.SIGTERM)
             try:
                 self.proc.wait(timeout=STOP_TIMEOUT)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
                 raise DemoError(
-                    f"hdc_node did not stop within {STOP_TIMEOUT:g} s of SIGINT (killed)"
+                    f"hdc_node did not stop within {STOP_TIMEOUT:g} s of SIGTERM (killed)"
                 ) from None
         self._echo.join(timeout=2.0)
         return int(self.proc.returncode)

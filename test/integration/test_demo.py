@@ -164,3 +164,21 @@ def test_the_demo_recording_is_complete_and_reproduced(demo):
     assert res.compared == 4 * n and res.max_abs_diff == 0.0
     assert (out / "demo_attainable.png").read_bytes()[:4] == b"\x89PNG"
     assert "max |difference| = 0" in proc.stdout
+
+
+def test_a_demo_that_cannot_go_on_says_why_in_one_line(tmp_path):
+    """A node that is not up in time: the cause in one line as the last line, exit 2, no
+    traceback (the node, stopped while it starts, leaves none either)."""
+    argv = ["demo", "-o", str(tmp_path), "--start-timeout", "0.01"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzy_hdc_ros.cli.main", *argv],
+        env=ros_env(random_domain()),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=REPO,
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last == "fuzzy-hdc demo: error: hdc_node did not start within 0.01 s (--start-timeout)"

@@ -1,7 +1,8 @@
-"""``fuzzy-hdc demo`` as a newcomer runs it, on a machine where another graph publishes
-``position``, ``valve_voltage`` and a ``model_config`` on the user's ROS domain: the demo
-keeps to a domain of its own and to its own node, and its first picture shows bands a user
-can see (checked on the data it is drawn from, against rosbags' reading of the bag)."""
+"""``fuzzy-hdc demo`` as a newcomer runs it from a fresh clone (an empty JIT cache), on a
+machine where another graph publishes ``position``, ``valve_voltage`` and a
+``model_config`` on the user's ROS domain: the demo says that it compiles, keeps to a domain
+of its own and to its own node, and its first picture shows bands a user can see (checked
+on the data it is drawn from, against rosbags' reading of the bag)."""
 
 from __future__ import annotations
 
@@ -60,26 +61,35 @@ class ForeignGraph:
         self.graph.close()
 
 
+def fresh_env(domain: int, cache: Path) -> dict[str, str]:
+    """A process on ``domain`` with an empty JIT cache of its own (as a fresh clone)."""
+    env = ros_env(domain) | {"NUMBA_CACHE_DIR": str(cache)}
+    return {k: v for k, v in env.items() if not k.startswith("NUMBA_") or k == "NUMBA_CACHE_DIR"}
+
+
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
-    """The demo's output directory, stdout and stderr, run as ``make demo`` does (its
-    defaults), with a foreign graph on the user's domain."""
+    """The demo's output directory, its output (stdout and stderr in one stream, in order)
+    and the user's domain: run as ``make demo`` does (its defaults), with an empty JIT cache
+    and a foreign graph on the user's domain."""
     out = tmp_path_factory.mktemp("demo")
+    cache = tmp_path_factory.mktemp("numba_cache")
     domain = random_domain()
     foreign = ForeignGraph(domain)
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "fuzzy_hdc_ros.cli.main", "demo", "-o", str(out)],
-            env=ros_env(domain),
-            capture_output=True,
+            env=fresh_env(domain, cache),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
             text=True,
-            timeout=900,
+            timeout=1200,
             cwd=REPO,
         )
     finally:
         foreign.close()
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return out, proc, domain
+    assert proc.returncode == 0, proc.stdout[-5000:]
+    return out, proc.stdout, domain
 
 
 def _rosbags(bag: Path) -> dict[str, list[tuple[int, object]]]:
@@ -93,10 +103,20 @@ def _rosbags(bag: Path) -> dict[str, list[tuple[int, object]]]:
     return got
 
 
+def test_a_first_demo_says_it_compiles_and_its_node_does_not_again(demo):
+    _, output, _ = demo
+    lines = output.splitlines()
+    notice = next(i for i, x in enumerate(lines) if x.startswith("fuzzy-hdc demo: compiling"))
+    start = next(i for i, x in enumerate(lines) if x.startswith("demo: starting hdc_node"))
+    assert notice < start  # the compile is announced before anything waits on it
+    assert any(x.startswith("fuzzy-hdc demo: numba kernels ready") for x in lines[notice:start])
+    assert not any(x.startswith("hdc_node: compiling") for x in lines)  # it loads the cache
+
+
 def test_the_demo_keeps_to_its_own_domain_and_node(demo):
-    out, proc, domain = demo
-    assert "Traceback" not in proc.stderr
-    line = next(x for x in proc.stdout.splitlines() if "of its own" in x)
+    out, output, domain = demo
+    assert "Traceback" not in output
+    line = next(x for x in output.splitlines() if "of its own" in x)
     own = int(line.split("ROS domain ")[1].split()[0])
     assert own != domain and f"yours, {domain}," in line
     msgs = _rosbags(out / "demo.mcap")
@@ -152,7 +172,7 @@ def test_the_demo_recording_is_complete_and_reproduced(demo):
 
     from fuzzy_hdc_ros.offline.resimulate import resimulate
 
-    out, proc, _ = demo
+    out, output, _ = demo
     bag = out / "demo.mcap"
     counts: dict[str, int] = {}
     for m in read_ros2_messages(str(bag)):
@@ -163,7 +183,7 @@ def test_the_demo_recording_is_complete_and_reproduced(demo):
     res = resimulate(bag)
     assert res.compared == 4 * n and res.max_abs_diff == 0.0
     assert (out / "demo_attainable.png").read_bytes()[:4] == b"\x89PNG"
-    assert "max |difference| = 0" in proc.stdout
+    assert "max |difference| = 0" in output
 
 
 def test_a_demo_that_cannot_go_on_says_why_in_one_line(tmp_path):
@@ -172,7 +192,7 @@ def test_a_demo_that_cannot_go_on_says_why_in_one_line(tmp_path):
     argv = ["demo", "-o", str(tmp_path), "--start-timeout", "0.01"]
     proc = subprocess.run(
         [sys.executable, "-m", "fuzzy_hdc_ros.cli.main", *argv],
-        env=ros_env(random_domain()),
+        env=ros_env(random_domain()),  # the JIT cache of the tree: no compile
         capture_output=True,
         text=True,
         timeout=600,

@@ -47,6 +47,7 @@ def free_domain(avoid: Sequence[int] = (), log: Callable[[str], None] = print) -
     from fuzzy_hdc_ros.cli.ros_graph import ros_context
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.pop("ROS_STATIC_PEERS", None)  # the demo's graph has no peers elsewhere
     candidates = [d for d in DOMAINS if d not in avoid]
     tried = random.sample(candidates, min(DOMAIN_TRIES, len(candidates)))
     for domain in tried:

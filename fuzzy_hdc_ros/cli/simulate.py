@@ -419,7 +419,8 @@ def run(args: argparse.Namespace) -> int:
         if args.overlay_extension and not isinstance(stepper, ExtensionStepper):
             args.solution = "extension"
             ext, _ = build(args)
-            over = run_solution(args, ext, inputs, size.every)
+            every = max(1, round(args.sample_period / ext.dt))  # its own step
+            over = run_solution(args, ext, inputs, every)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
         title = f"{title}, dt={stepper.dt:g} s"
         plot_solution(sol, args.plot, title, inputs, over, labels, setpoint)

@@ -164,3 +164,26 @@ def test_simulate_controller_plot_draws_the_setpoint(tmp_path, figures):
     assert known[1:].all() and set(np.round(y[known], 12)) == {0.1, 0.15}
     switch = x[known][np.argmax(y[known] == 0.15)]
     assert 0.05 - 0.02 <= switch <= 0.05 + 0.02  # the step at 0.05 s, at the samples
+
+
+def test_the_overlaid_attainable_set_is_sampled_at_the_sample_period(tmp_path, monkeypatch):
+    """simulate --overlay-extension: the extension run (its own step, 1e-4 s for the
+    cylinder) is sampled every --sample-period as the gH run (1e-5 s), not every as many
+    steps."""
+    from fuzzy_hdc_ros.cli.main import main
+    from fuzzy_hdc_ros.offline import output
+
+    got = {}
+
+    def keep(sol, path, title="", inputs=(), overlay=None, labels=("", ""), setpoint=None):
+        got.update(sol=sol, overlay=overlay)
+        return Path(path)
+
+    monkeypatch.setattr(output, "plot_solution", keep)
+    pf = str(Path(__file__).parents[2] / "config" / "hdc_uncertain.yaml")
+    argv = ["simulate", "--params-file", pf, "--solution", "gh", "-K", "2", "--t-end", "0.05"]
+    argv += ["--samples", "0", "--refine", "0", "--overlay-extension", "-q"]
+    assert main([*argv, "--plot", str(tmp_path / "x.png")]) == 0
+    want = np.arange(6) * 0.01
+    np.testing.assert_allclose(got["sol"].t, want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got["overlay"].t, want, rtol=0, atol=1e-12)

@@ -50,15 +50,16 @@ PROFILES_NOTE = "PROFILE syntax: fuzzy-hdc help profiles"
 COMMANDS: dict[str, Help] = {
     "simulate": Help(
         "run a model offline (no ROS graph) and write CSV or MCAP",
-        "Integrate the fuzzy model (dry_friction: the seed paper's equation (2); hdc: the "
-        "cylinder) with the fuzzy Euler method and a choice function, from an input profile, "
-        "and write the alpha-level bounds as CSV or an MCAP bag with the node's topics. "
-        "With --input FILE.mcap it re-simulates a node recording. With --controller pid "
-        "and --setpoint PROFILE it closes a position loop as hdc_node does with "
+        "Integrate the fuzzy model (hdc: the cylinder, the default; dry_friction: the seed "
+        "paper's equation (2)) with the fuzzy Euler method and a choice function, from an "
+        "input profile, and write the alpha-level bounds as CSV or an MCAP bag with the "
+        "node's topics. With --input FILE.mcap it re-simulates a node recording. With "
+        "--controller pid and --setpoint PROFILE it closes a position loop as hdc_node does with "
         "controller:=pid (docs/CONTROL.md). " + PROFILES_NOTE + ".",
         (
-            "fuzzy-hdc simulate --choice friction -K 11 --input sin -o run.csv --plot run.png",
-            "fuzzy-hdc simulate --input run.mcap -o re.csv   # re-simulate a node recording",
+            "fuzzy-hdc simulate --input sine:0.3,0.5 --t-end 4 -o run.mcap --plot run.png",
+            "fuzzy-hdc simulate --model dry_friction --choice friction -K 11 --input sin "
+            "-o paper.csv",
             "fuzzy-hdc simulate --params-file config/hdc.yaml --rate-hz 1000 --controller pid:40 "
             "--setpoint step:0.05,0.15,0.1 --t-end 1 -o step.csv   # closed loop",
         ),
@@ -86,8 +87,10 @@ COMMANDS: dict[str, Help] = {
     ),
     "demo": Help(
         "the main job: run, record and plot a demonstration",
-        "Start hdc_node with recording, drive it with a valve-voltage profile, stop it, "
-        "print the bag's info, plot the bands and re-simulate the bag offline.",
+        "Start hdc_node (the uncertain cylinder of config/hdc_uncertain.yaml) on a ROS domain "
+        "of its own with recording, wait for that node, drive it with a valve-voltage "
+        "profile, stop it, print the bag's info, plot the bands from the start of motion "
+        "and re-simulate the bag offline. Any failure is one line with its cause.",
         (
             "fuzzy-hdc demo -o out/demo",
             "fuzzy-hdc demo -o /tmp/demo --profile square:0.5,1 --duration 3",
@@ -122,11 +125,14 @@ COMMANDS: dict[str, Help] = {
     ),
     "plot": Help(
         "plot the alpha-level bands of a bag",
-        "Plot the alpha-level bands (support to core) of each state and the applied valve "
-        "voltage of a bag, to a PNG or a window.",
+        "Plot the alpha-level bands (support to core) of each state, their deviation from "
+        "the core midpoint and their support width (log axis), the applied valve voltage and "
+        "a closed loop's setpoint of a bag, to a PNG (or any format matplotlib writes). "
+        "--overlay draws a second bag on the same clock.",
         (
             "fuzzy-hdc plot run -o run.png",
-            "fuzzy-hdc plot out/demo/demo.mcap -o demo.png --title demo",
+            "fuzzy-hdc plot out/demo/demo.mcap -o demo.png --start 6 --end 12 --title demo",
+            "fuzzy-hdc plot node.mcap --overlay run -o both.png   # one run, two recordings",
         ),
     ),
     "reindex": Help(

@@ -33,7 +33,10 @@ CSV_BYTES_PER_VALUE = 24
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", help="dry_friction (default) or hdc")
+    p.add_argument(
+        "--model",
+        help="hdc (the cylinder; default) or dry_friction (the seed paper's equation (2))",
+    )
     p.add_argument(
         "--params-file",
         metavar="FILE.yaml",
@@ -44,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--choice",
         help="choice function: hukuhara, core_growth, certain, floor, friction (or the "
-        "paper's number 1..5); default: the model's (friction for dry_friction, floor for hdc)",
+        "paper's number 1..5); default: the model's (floor for hdc, friction for dry_friction)",
     )
     p.add_argument("-K", "--levels", type=int, help="alpha levels K >= 2 (11)")
     p.add_argument("--dt", type=float, help="integration step in s (model default)")
@@ -229,7 +232,7 @@ def build(args: argparse.Namespace):
     from fuzzy_hdc_ros.solver.factory import make_stepper
 
     base = _params_file(args.params_file) if args.params_file else None
-    model = registry.get(args.model or (base.model if base else "dry_friction"))
+    model = registry.get(args.model or (base.model if base else registry.DEFAULT))
     if base is not None and base.model != model.name:
         raise InvalidInputError(f"--model {model.name} contradicts {args.params_file}")
     other = base.other if base else {}
@@ -396,9 +399,9 @@ def run(args: argparse.Namespace) -> int:
         from fuzzy_hdc_ros.cli.simulate_control import run_closed_loop
 
         loop, inputs = run_closed_loop(args, stepper, inputs)
-        sol = loop.solution
+        sol, setpoint = loop.solution, loop.setpoint
     else:
-        sol = run_solution(args, stepper, inputs, size.every)
+        sol, setpoint = run_solution(args, stepper, inputs, size.every), None
     if args.output and args.output.endswith(".mcap"):
         from fuzzy_hdc_ros.device.recording import final_data
         from fuzzy_hdc_ros.offline.output import write_bag
@@ -417,9 +420,11 @@ def run(args: argparse.Namespace) -> int:
         if args.overlay_extension and not isinstance(stepper, ExtensionStepper):
             args.solution = "extension"
             ext, _ = build(args)
-            over = run_solution(args, ext, inputs, size.every)
+            every = max(1, round(args.sample_period / ext.dt))  # its own step
+            over = run_solution(args, ext, inputs, every)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
-        plot_solution(sol, args.plot, f"{title}, dt={stepper.dt:g} s", inputs, over, labels)
+        title = f"{title}, dt={stepper.dt:g} s"
+        plot_solution(sol, args.plot, title, inputs, over, labels, setpoint)
     if not args.quiet:
         ext = isinstance(stepper, ExtensionStepper)
         share = stepper.error_share() if ext else None

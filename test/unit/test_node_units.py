@@ -194,8 +194,8 @@ def test_output_publishes_and_records_in_one_call():
         def write(self, topic, data, t):
             self.single.append((topic, data, t))
 
-        def close(self):
-            self.closed = True
+        def close(self, final_data=None):
+            self.closed = final_data
 
         def failure(self):
             return None
@@ -221,7 +221,8 @@ def test_output_publishes_and_records_in_one_call():
     out.send_head(9, ("a",), [b"9"])
     out.record("/ns/cmd", b"10", 10)
     out.send_head(11, ("b",), [b"11"])
-    out.close()
+    out.close({"fuzzy_hdc.error_estimate": "{}"})
+    assert rec.closed == {"fuzzy_hdc.error_estimate": "{}"}  # the end's custom_data, passed on
     assert pubs["a"].sent[-3:] == [b"6", b"8", b"9"] and pubs["b"].sent[-2:] == [b"7", b"11"]
     assert rec.groups == [
         (("/ns/a", "/ns/b", "/ns/a"), [b"6", b"7", b"8"], 8),

@@ -99,5 +99,7 @@ setup(
             "hdc_position_controller = fuzzy_hdc_ros.node.controller_main:main",
             "hdc_multi = fuzzy_hdc_ros.node.multi:main",
         ],
+        # the test kit: the hdc_device fixture in every pytest run of this environment
+        "pytest11": ["fuzzy_hdc = fuzzy_hdc_ros.testing.plugin"],
     },
 )

@@ -50,6 +50,31 @@ def fresh_context(domain_id: int | None = None, args: list[str] | None = None) -
     return ctx
 
 
+def fresh_default_context(domain_id: int | None = None, args: list[str] | None = None) -> Any:
+    """rclpy's default ``Context`` (what nodes created without ``context=`` use), initialized
+    as :func:`fresh_context` does, without rclpy's signal handlers (pytest keeps Ctrl-C).
+    End it with :func:`end_default_context`."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    os.environ.update(DISCOVERY)
+    domain = random_domain() if domain_id is None else domain_id
+    rclpy.init(args=args, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+    return rclpy.get_default_context()
+
+
+def end_default_context(ctx: Any) -> None:
+    """Shut rclpy's default context ``ctx`` down (a later ``rclpy.init`` starts a new one)
+    and release its middleware (the DDS participant) now rather than at garbage collection."""
+    import rclpy
+
+    if ctx is rclpy.get_default_context():
+        rclpy.try_shutdown()
+    else:
+        ctx.try_shutdown()
+    ctx.destroy()
+
+
 def wait_until(cond: Callable[[], Any], limit: float = LIMIT, step: float = 0.01) -> bool:
     """Poll ``cond`` every ``step`` s until it holds or ``limit`` s pass (for conditions
     outside an executor: a process, a thread, a file); returns whether it holds."""

@@ -151,23 +151,22 @@ def assert_settles(
 
 def assert_contains(
     history: History, values: float | np.ndarray | Callable[[np.ndarray], np.ndarray],
-    alpha: float = 0.0, after: float = -math.inf, before: float = math.inf,
+    alpha: float = 0.0, after: float = -math.inf, before: float = math.inf, tol: float = 0.0,
 ) -> None:  # fmt: skip
-    """The cut at ``alpha`` holds ``values`` at every instant of the window: a number, an
-    array (one value per instant of the whole history), or a function of the model time
-    (array in, array out)."""
+    """The cut at ``alpha``, widened by ``tol`` on each side, holds ``values`` at every
+    instant of the window: a number, an array (one value per instant of the whole history),
+    or a function of the model time (array in, array out)."""
     __tracebackhide__ = True
-    if callable(values):
-        full = np.asarray(values(history.t), dtype=float)
-    else:
-        full = np.broadcast_to(np.asarray(values, dtype=float), history.t.shape)
+    full = np.asarray(values(history.t) if callable(values) else values, dtype=float)
+    if full.ndim == 0:
+        full = np.full(history.t.shape, float(full))
     if full.shape != history.t.shape:
         raise ValueError(f"{len(full)} values for {len(history)} instants of {history.name}")
     keep = (history.t >= after) & (history.t <= before)
     w = _window(history, after, before)
     v = full[keep]
     clo, chi = w.cut(alpha)
-    below, above = clo - v, v - chi
+    below, above = clo - tol - v, v - chi - tol
     bad = (below > 0) | (above > 0)
     if not bad.any():
         return

@@ -23,6 +23,26 @@ REFUSED = {
 }
 
 
+def _lock_step_node(**kwargs: Any) -> Any:
+    """An ``HdcNode`` whose publishers' QoS event handlers (rclpy's defaults: a warning for
+    an incompatible subscriber) are not handed to the executor: they are most of the node's
+    waitables, which rclpy's Python executor adds to every wait, several per tick here."""
+    from fuzzy_hdc_ros.node.node import HdcNode
+
+    class LockStepHdcNode(HdcNode):
+        _shown: tuple[int, list[Any]] = (-1, [])
+
+        @property
+        def waitables(self) -> Any:
+            every = list(HdcNode.waitables.fget(self))
+            if len(every) != self._shown[0]:  # publishers came or went
+                hidden = {id(h) for p in self.publishers for h in p.event_handlers}
+                self._shown = (len(every), [w for w in every if id(w) not in hidden])
+            return iter(self._shown[1])
+
+    return LockStepHdcNode(**kwargs)
+
+
 def resolve_params_file(path: str | Path, test_dir: Path | None = None) -> Path:
     """``path`` as given (absolute or from the working directory), else next to the test
     file, else a file of this package (``config/hdc_uncertain.yaml``); FileNotFoundError
@@ -61,7 +81,6 @@ class HdcDevice:
         from rclpy.parameter import Parameter
 
         from fuzzy_hdc_ros.device.params_file import unmatched
-        from fuzzy_hdc_ros.node.node import HdcNode
 
         parameters = dict(parameters or {})
         for name, why in REFUSED.items():
@@ -75,7 +94,7 @@ class HdcDevice:
             cli = ["--ros-args", "--params-file", str(path)]
         overrides = [Parameter(k, value=v) for k, v in parameters.items()]
         overrides.append(Parameter("use_sim_time", value=True))
-        self.node = node = HdcNode(
+        self.node = node = _lock_step_node(
             namespace=self.namespace,
             context=world.context,
             tick_thread=False,

@@ -154,10 +154,10 @@ class World:
         end = time.monotonic() + LIMIT_S
         again = time.monotonic() + AGAIN_S
         self._clock.publish(msg)
-        while not self._shown(t_ns):
+        while True:
             self.settle()
             if self._shown(t_ns):
-                break
+                return
             now = time.monotonic()
             if now > end:
                 behind = [n.get_fully_qualified_name() for n in self._lagging(t_ns)]
@@ -169,7 +169,6 @@ class World:
                 again = now + AGAIN_S
             else:
                 time.sleep(0.0005)
-        self.settle()
 
     def _lagging(self, t_ns: int) -> list[Any]:
         out = []
@@ -188,8 +187,9 @@ class World:
         from rclpy.executors import TimeoutException
 
         ex, ran, batch = self.executor, 0, 0
+        publishers = [p for n in self._nodes for p in n.publishers]
         while True:
-            self._wait_acked()
+            self._wait_acked(publishers)
             try:
                 handler, _entity, _node = ex.wait_for_ready_callbacks(timeout_sec=0)
             except TimeoutException:  # the wait's batch is done (a fresh one: nothing)
@@ -206,13 +206,12 @@ class World:
             if ran > MAX_CALLBACKS:
                 raise LockStepError(f"the graph ran {ran} callbacks in one step and is not quiet")
 
-    def _wait_acked(self) -> None:
-        for n in self._nodes:
-            for p in n.publishers:
-                if not p.wait_for_all_acked(self._acked):
-                    raise LockStepError(
-                        f"{p.topic_name}: a subscriber did not acknowledge within {LIMIT_S:g} s"
-                    )
+    def _wait_acked(self, publishers: list[Any]) -> None:
+        for p in publishers:
+            if not p.wait_for_all_acked(self._acked):
+                raise LockStepError(
+                    f"{p.topic_name}: a subscriber did not acknowledge within {LIMIT_S:g} s"
+                )
 
     # ------------------------------------------------------------------ teardown
     def close(self) -> None:

@@ -1,0 +1,1 @@
+"""A user's package: a proportional position controller for the virtual cylinder."""

@@ -220,7 +220,8 @@ class HdcDevice:
         by_name = {p.topic_name: p for p in self.node.publishers}
         pubs = {c.topic: by_name[self.node.resolve_topic_name(c.topic)] for c in dev.outputs}
         subs = [
-            (c, i.subscriptions[0]) for c, i in zip(dev.inputs, self.node.intake.inputs, strict=True)
+            (c, i.subscriptions[0])
+            for c, i in zip(dev.inputs, self.node.intake.inputs, strict=True)
         ]
         rec = open_recorder(cfg, dev.outputs, pubs, subs)
         if rec is None or rec.error:
@@ -260,7 +261,9 @@ class HdcDevice:
         device is paused or held."""
         n = self._pass()
         if n > 1:
-            raise RuntimeError(f"{self.namespace}: {n} ticks at once at {now_ns} ns (lock step lost)")
+            raise RuntimeError(
+                f"{self.namespace}: {n} ticks at once at {now_ns} ns (lock step lost)"
+            )
         if n and self.device.ticks % self._publish_every == 0:
             dev = self.device
             self._t.append(float(dev.stepper.t))

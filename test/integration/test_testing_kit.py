@@ -135,7 +135,7 @@ def test_what_the_kit_sets_itself_is_refused(hdc_device, tmp_path: Path):
         hdc_device(model="hdc", publish_clock=True)
     with pytest.raises(ValueError, match="use_sim_time cannot be set"):
         hdc_device(model="hdc", use_sim_time=False)
-    with pytest.raises(FileNotFoundError, match="params file nowhere.yaml not found"):
+    with pytest.raises(FileNotFoundError, match=r"params file nowhere\.yaml not found"):
         hdc_device(params_file="nowhere.yaml")
     other = tmp_path / "other.yaml"
     other.write_text("/cyl/fuzzy_hdc:\n  ros__parameters:\n    model: hdc\n")

@@ -67,7 +67,9 @@ def test_assert_within_names_the_state_level_bounds_and_the_first_worst_last_ins
 
 
 def test_assert_within_says_so_when_the_window_holds_no_instant():
-    with pytest.raises(AssertionError, match=r"no published state with 5 <= t <= inf s .*0 \.\. 2 s"):
+    with pytest.raises(
+        AssertionError, match=r"no published state with 5 <= t <= inf s .*0 \.\. 2 s"
+    ):
         assert_within(step_response(), 0.0, 1.0, after=5.0)
 
 
@@ -118,6 +120,10 @@ def test_a_cut_is_taken_at_a_level_of_the_device_only():
     h = step_response()
     lo, hi = h.cut(0.5)
     assert np.allclose(hi - lo, 0.002) and h.at(20).cut(0.5) == (lo[20], hi[20])
-    assert h.at(20).core() == pytest.approx(0.15) and h.at(0).support() == pytest.approx((0.098, 0.102))
-    with pytest.raises(ValueError, match=r"alpha = 0.3 is not one of the device's levels \(0, 0.5, 1\)"):
+    assert h.at(20).core() == pytest.approx(0.15) and h.at(0).support() == pytest.approx(
+        (0.098, 0.102)
+    )
+    with pytest.raises(
+        ValueError, match=r"alpha = 0.3 is not one of the device's levels \(0, 0.5, 1\)"
+    ):
         h.cut(0.3)

@@ -1,9 +1,9 @@
 """The controller against the uncertain cylinder: a 30 mm step from mid-stroke."""
 
+from hdc_p_controller.controller import PController
 from rclpy.parameter import Parameter
 
 from fuzzy_hdc_ros.testing import assert_settles, assert_within
-from hdc_p_controller.controller import PController
 
 SETPOINT = 0.13  # m; the cylinder starts at rest at 0.1 m
 
@@ -13,7 +13,10 @@ def test_the_attainable_position_band_settles_within_2_mm(hdc_device):
     dev.add_node(
         PController(
             namespace=dev.namespace,
-            parameter_overrides=[Parameter("setpoint", value=SETPOINT), Parameter("kp", value=20.0)],
+            parameter_overrides=[
+                Parameter("setpoint", value=SETPOINT),
+                Parameter("kp", value=20.0),
+            ],
         )
     )
     dev.advance(2.0)

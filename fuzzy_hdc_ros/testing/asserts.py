@@ -132,7 +132,9 @@ def assert_settles(
     if t_settle is None:
         clo, chi = w.cut(alpha)
         n = len(w) - 1
-        out = f"{_g(lo - clo[n])}{u} below" if clo[n] < lo else f"{_g(chi[n] - hi)}{u} above"
+        sides = [f"{_g(lo - clo[n])}{u} below"] if clo[n] < lo else []
+        sides += [f"{_g(chi[n] - hi)}{u} above"] if chi[n] > hi else []
+        out = " and ".join(sides)
         raise AssertionError(
             what.format("does not settle within")
             + f": at the end of the history, t = {_g(w.t[n])} s, it is "

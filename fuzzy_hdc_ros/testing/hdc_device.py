@@ -161,6 +161,11 @@ class HdcDevice:
         self.world.advance(seconds)
         return self.device.total_ticks - before
 
+    def settle(self) -> int:
+        """Run the callbacks that are ready now (a message the test published, a latched
+        one a node just got) without moving the clock; how many ran."""
+        return self.world.settle()
+
     def command(self, valve_voltage: float, disturbance_force: float | None = None) -> None:
         """Publish a valve voltage (and a disturbance force) to the device: it acts from the
         next tick on (the device holds it, within ``command_timeout``)."""

@@ -2,10 +2,10 @@
 a setpoint step settles as docs/CONTROL.md predicts, a stale position gives U = 0, pause,
 reset, diagnostics and parameter checks.
 
-The step runs in lock step: the device is paced by a ``/clock`` that this test advances by
-one tick only after the controller's U for the last position has reached the device, so
-each U acts in the next tick whatever the machine's load (the in-tick controller's timing,
-docs/CONTROL.md), and the run can be compared with the offline closed loop exactly."""
+The step runs in lock step (the ``hdc_device`` fixture of the test kit, docs/TESTING.md):
+each U acts in the tick after the position it was computed from, whatever the machine's
+load (the in-tick controller's timing, docs/CONTROL.md), so the run can be compared with
+the offline closed loop exactly."""
 
 from __future__ import annotations
 
@@ -25,12 +25,6 @@ from std_srvs.srv import SetBool, Trigger
 from fuzzy_hdc_ros.testing.graph import fresh_context, spin_for, spin_until
 
 RATE = 200.0
-#: lock step: the clock is published again after this long without progress (s)
-CLOCK_AGAIN_S = 1.0
-#: ... and a step fails after this long without progress (s)
-STALL_S = 60.0
-#: the bound of a whole lock-stepped run: this plus so much per tick (s)
-LOCK_STEP_S, LOCK_STEP_PER_TICK_S = 60.0, 1.0
 
 
 class Loop:
@@ -82,65 +76,6 @@ class Loop:
         assert self.spin_until(fut.done)
         return fut.result()
 
-    def lock_step(self, ticks: int) -> None:
-        """Advance the device's /clock tick by tick; before each step wait until the tick
-        ran, the controller took its position and the device received the U."""
-        from rosgraph_msgs.msg import Clock
-
-        pub = getattr(self, "_clock", None)
-        dev = self.device.device
-        if pub is None:
-            pub = self._clock = self.probe.create_publisher(Clock, "/clock", 10)
-            assert self.spin_until(
-                lambda: (
-                    pub.get_subscription_count() >= 1
-                    and self.device.count_subscribers("/t/position") >= 2
-                )  # controller, probe
-            )
-            self._t = 1_000 * 1_000_000_000
-            self._publish_clock(self._t)  # the schedule starts here: no tick
-            assert self.spin_until(lambda: self.device.get_clock().now().nanoseconds > 0)
-            # ... once the tick thread has seen this instant: a pass that first reads the
-            # clock after the next /clock starts the schedule there, a period later
-            assert self.spin_until(lambda: dev.pacer.start_ns == self._t)
-        period = round(dev.cfg.period * 1e9)
-        end = time.monotonic() + LOCK_STEP_S + ticks * LOCK_STEP_PER_TICK_S
-        for _ in range(ticks):
-            k = dev.total_ticks + 1
-            self._t += period
-            self._publish_clock(self._t + 1000)  # a little past the slot: the tick is due
-            self._wait_for_tick(k, end)
-
-    def _wait_for_tick(self, k: int, end: float) -> None:
-        """Spin until tick ``k`` ran, the controller took its position and the device got
-        its U. rclpy's time source takes ``/clock`` best effort, so the clock is published
-        again whenever nothing moved for CLOCK_AGAIN_S (the same instant: no second tick);
-        the wait fails after STALL_S without progress, or at ``end``."""
-        dev, ctl = self.device.device, self.ctl.controller
-
-        def state() -> tuple[int, int, int]:
-            return dev.total_ticks, ctl.positions, dev.u_cmd.received
-
-        last, moved = state(), time.monotonic()
-        again = moved
-        while not (last[0] == k and last[1] == k and last[2] >= k):
-            now = time.monotonic()
-            assert now - moved < STALL_S and now < end, (*last, k)
-            if now - again > CLOCK_AGAIN_S:
-                self._publish_clock(self._t + 1000)
-                again = now
-            self.ex.spin_once(timeout_sec=0.02)
-            got = state()
-            if got != last:
-                last, moved, again = got, time.monotonic(), time.monotonic()
-
-    def _publish_clock(self, ns: int) -> None:
-        from rosgraph_msgs.msg import Clock
-
-        m = Clock()
-        m.clock.sec, m.clock.nanosec = divmod(ns, 1_000_000_000)
-        self._clock.publish(m)
-
     def ready(self) -> None:
         """Controller subscribed, period known, setpoint publisher matched."""
         assert self.spin_until(
@@ -169,29 +104,36 @@ def loop():
     g.close()
 
 
-def test_setpoint_step_settles_within_two_percent_of_the_stroke_as_predicted():
+def test_setpoint_step_settles_within_two_percent_of_the_stroke_as_predicted(hdc_device):
     """The device starts at rest at 0.1 m with a setpoint of 0.15 m: the position enters and
     stays in the 2 % band (4 mm) at the first-order prediction (within 10 %), and the run
     equals the offline closed loop (the same code at the same timing) exactly."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
     from fuzzy_hdc_ros.device import control_loop as cl
     from fuzzy_hdc_ros.device.control_spec import KP, device_specs
     from fuzzy_hdc_ros.models.hdc import HdcParams
+    from fuzzy_hdc_ros.node.controller_node import PositionControllerNode
     from fuzzy_hdc_ros.offline import closed_loop
     from fuzzy_hdc_ros.solver.factory import make_stepper
 
-    loop = Loop({**DEVICE, "use_sim_time": True}, {"stale_timeout": 60.0})
-    try:
-        assert loop.spin_until(lambda: loop.ctl.controller.period is not None)
-        loop.setpoint.publish(Float64(data=0.15))
-        assert loop.spin_until(lambda: loop.ctl.controller.loop.setpoint.value == 0.15)
-        t_pred = _predicted_settling(0.05, KP, _kv(HdcParams())[0], 0.004)
-        n = int(2 * t_pred * RATE)
-        loop.lock_step(n)
-        assert loop.spin_until(lambda: len(loop.y) >= n)
-        y = np.array(loop.y[:n])  # y[i]: at the end of tick i + 1
-        health = loop.ctl.controller.health(time.monotonic_ns())
-    finally:
-        loop.close()
+    dev = hdc_device(**DEVICE)
+    # a stale position (steady clock) would give U = 0: no wall-clock bound in lock step
+    ctl = PositionControllerNode(
+        namespace=dev.namespace, parameter_overrides=[Parameter("stale_timeout", value=60.0)]
+    )
+    dev.add_node(ctl)
+    probe = dev.add_node(rclpy.create_node("probe", namespace=dev.namespace))
+    assert ctl.controller.period is not None  # the device's latched model_config
+    probe.create_publisher(Float64, "position_setpoint", 10).publish(Float64(data=0.15))
+    dev.settle()
+    assert ctl.controller.loop.setpoint.value == 0.15
+    t_pred = _predicted_settling(0.05, KP, _kv(HdcParams())[0], 0.004)
+    n = int(2 * t_pred * RATE)
+    assert dev.advance(n / RATE) == n
+    y = dev.history("position").core()  # y[i]: at the end of tick i + 1
+    health = ctl.controller.health(time.monotonic_ns())
     outside = np.nonzero(np.abs(y - 0.15) > 0.004)[0]
     t_settle = (outside[-1] + 2) / RATE
     assert t_settle == pytest.approx(t_pred, rel=0.1)

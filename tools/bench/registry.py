@@ -26,6 +26,7 @@ WORKLOADS = (
     "bags",
     "start",
     "sweep",
+    "kit",
 )
 #: a row id: lowercase words joined by dots, dashes or underscores (an anchor on the page)
 ROW_ID = re.compile(r"^[a-z0-9][a-z0-9_.-]*$")

@@ -33,12 +33,13 @@
   <!-- dask.distributed needs it (and tools/bench/sweep.py reads the Dask processes' CPU times) -->
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-setuptools</exec_depend>
+  <!-- fuzzy_hdc_ros.testing: the test kit is a pytest plugin -->
+  <exec_depend>python3-pytest</exec_depend>
   <!-- launch/*.launch.py -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
   <!-- test-only; mcap-ros2-support resolves to pip through its rosdep key -->
-  <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>mcap-ros2-support</test_depend>

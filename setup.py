@@ -32,6 +32,7 @@ INSTALL_REQUIRES = [
     "dask>=2024.8",
     "distributed>=2024.8",
     "pyarrow>=15",
+    "pytest>=8,<10",  # fuzzy_hdc_ros.testing, the test kit's pytest plugin
 ]
 
 

@@ -34,6 +34,9 @@ def hdc_device(request: pytest.FixtureRequest) -> Iterator[Callable[..., HdcDevi
     failed one, every device, every added node, the executor and rclpy's default context
     are shut down and the bags finalized.
     """
+    from fuzzy_hdc_ros.resources import default_ament_prefix
+
+    default_ament_prefix()  # a venv install: rmw and message definitions under sys.prefix
     from fuzzy_hdc_ros.testing.hdc_device import HdcDevice
     from fuzzy_hdc_ros.testing.lockstep import World
 

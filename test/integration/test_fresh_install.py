@@ -2,7 +2,7 @@
 user runs them: no AMENT_PREFIX_PATH, no NUMBA_CACHE_DIR. The install pulls in what the
 package imports (install_requires), the numba kernels come precompiled with the wheel (no
 compile on the first start: numba's cache log shows no save), ``hdc_node`` publishes and
-records, ``fuzzy-hdc --help`` and ``simulate`` work."""
+records, ``fuzzy-hdc --help`` and ``simulate`` work, and the test kit runs the example package."""
 
 from __future__ import annotations
 
@@ -105,3 +105,17 @@ def test_installed_node_publishes_and_records(venv, tmp_path):
     assert "no definition" not in err and _compiled(err) == [], err[-3000:]
     with BagReader(bag) as r:
         assert r.topics["/fresh/position"].message_count >= 1
+
+
+def test_installed_test_kit_runs_the_example_package(venv, tmp_path):
+    """The pytest plugin of the installed package (entry point pytest11) runs the example
+    package's test with the installed params file (share/fuzzy_hdc_ros/config)."""
+    user = tmp_path / "hdc_p_controller"
+    shutil.copytree(REPO / "examples" / "hdc_p_controller", user,
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    res = subprocess.run(
+        [str(venv / "bin" / "pytest"), "-q", "-p", "no:cacheprovider"],
+        env=_user_env(random.randint(1, 200)), capture_output=True, text=True, timeout=900,
+        cwd=user,
+    )  # fmt: skip
+    assert res.returncode == 0 and "1 passed" in res.stdout, (res.stdout + res.stderr)[-3000:]

@@ -27,10 +27,10 @@ PARTICIPANT_THREAD = re.compile(r"^dds\.(udp|shm|tcp|ev|asyn)\.\d")
 
 
 def _user_env() -> dict[str, str]:
-    """This environment without the suite's additions (PYTHONPATH: test/support)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTEST_ADDOPTS")}
-    env.pop("PYTEST_XDIST_WORKER", None)
-    return env
+    """This environment without the suite's additions (PYTHONPATH: test/support; the
+    AMENT_PREFIX_PATH of the Makefile and test/conftest.py)."""
+    drop = ("PYTHONPATH", "PYTEST_ADDOPTS", "PYTEST_XDIST_WORKER", "AMENT_PREFIX_PATH")
+    return {k: v for k, v in os.environ.items() if k not in drop}
 
 
 def _run_pytest(cwd: Path, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen:

@@ -45,10 +45,10 @@ RUNTIME = {
     "psutil": "python3-psutil",  # dask.distributed (and tools/bench/sweep.py)
     "launch": "launch",  # launch/*.launch.py, run by ros2 launch
     "launch_ros": "launch_ros",
+    "pytest": "python3-pytest",  # fuzzy_hdc_ros.testing: the pytest plugin of the test kit
 }
 #: imports of the tests only -> package.xml key
 TEST_ONLY = {
-    "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
     "mcap_ros2": "mcap-ros2-support",
     "packaging": "python3-packaging",
@@ -57,6 +57,8 @@ TEST_ONLY = {
 }
 #: the tests' own modules (test/**/*.py)
 LOCAL_TEST_MODULES = {p.stem for p in (REPO / "test").rglob("*.py")}
+#: ... and the packages of examples/ (a user's package the tests run)
+LOCAL_TEST_MODULES |= {p.parent.name for p in (REPO / "examples").glob("*/*/__init__.py")}
 
 
 def imports(paths: list[Path]) -> set[str]:

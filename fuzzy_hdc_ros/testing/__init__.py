@@ -5,24 +5,34 @@ assertions on them (:mod:`.asserts`); docs/TESTING.md has the guide. ``graph`` h
 rclpy graph utilities of the project's own tests (fresh contexts on random domains, bounded
 waits, matching, teardown).
 
-Importing this package imports numpy, not rclpy (rclpy is imported when a device starts).
+pytest loads the plugin in every session of an environment with this package installed, so
+importing this package imports nothing: the names below load on first use
+(``from fuzzy_hdc_ros.testing import assert_within``), rclpy when a device starts.
 """
 
-from fuzzy_hdc_ros.testing.asserts import (
-    assert_contains,
-    assert_settles,
-    assert_width_below,
-    assert_within,
-    settling_time,
-)
-from fuzzy_hdc_ros.testing.bands import Band, History
+from __future__ import annotations
 
-__all__ = [
-    "Band",
-    "History",
-    "assert_contains",
-    "assert_settles",
-    "assert_width_below",
-    "assert_within",
-    "settling_time",
-]
+import importlib
+from typing import Any
+
+#: public name -> its module
+_WHERE = {
+    "Band": "bands",
+    "History": "bands",
+    "assert_contains": "asserts",
+    "assert_settles": "asserts",
+    "assert_width_below": "asserts",
+    "assert_within": "asserts",
+    "settling_time": "asserts",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -183,6 +183,7 @@ def _children() -> set[int]:
     return out
 
 
+@pytest.mark.slow
 def test_teardown_after_a_passing_and_a_failing_test_leaves_nothing_behind(tmp_path: Path):
     """The two tests run in this process (pytest.main): afterwards rclpy's default context
     is shut down, every node destroyed, no participant's DDS thread, no thread of the

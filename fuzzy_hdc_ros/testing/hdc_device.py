@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,8 @@ import numpy as np
 from fuzzy_hdc_ros.testing.bands import Band, History
 from fuzzy_hdc_ros.testing.lockstep import World
 
+#: published states a device keeps (the oldest go first): 1000 s of model time at 1 kHz
+HISTORY = 1_000_000
 #: parameters the kit sets itself: the clock is the test's
 REFUSED = {
     "use_sim_time": "the device always runs on the test's sim time",
@@ -115,9 +118,9 @@ class HdcDevice:
             self._ticked = node.runtime.ticked()
             self.state_names: tuple[str, ...] = tuple(node.model.state_names)
             self._publish_every = int(self.device.cfg.values["publish_every"])
-            self._t: list[float] = []
-            self._stamps: list[int] = []
-            self._x: list[np.ndarray] = []
+            self._t: deque[float] = deque(maxlen=HISTORY)
+            self._stamps: deque[int] = deque(maxlen=HISTORY)
+            self._x: deque[np.ndarray] = deque(maxlen=HISTORY)
             self._levels = np.asarray(self.device.stepper.levels, dtype=float).copy()
             self._advanced = False
             self._commands: dict[str, Any] = {}
@@ -194,7 +197,8 @@ class HdcDevice:
         return Band(name, self._t[-1], self._stamps[-1], self._levels, self._x[-1][i].copy())
 
     def history(self, name: str) -> History:
-        """Every published state ``name`` since the start, in order."""
+        """Every published state ``name`` since the start (the last :data:`HISTORY`), in
+        order."""
         i = self._index(name)
         n, k = len(self._x), len(self._levels)
         bounds = np.array([x[i] for x in self._x]) if n else np.zeros((0, k, 2))

@@ -188,14 +188,15 @@ class World:
 
         ex, ran, batch = self.executor, 0, 0
         publishers = [p for n in self._nodes for p in n.publishers]
+        self._wait_acked(publishers)
         while True:
-            self._wait_acked(publishers)
             try:
                 handler, _entity, _node = ex.wait_for_ready_callbacks(timeout_sec=0)
             except TimeoutException:  # the wait's batch is done (a fresh one: nothing)
                 if batch == 0:
                     return ran
                 batch = 0
+                self._wait_acked(publishers)  # what the batch published, before the next wait
                 continue
             handler()
             exc = handler.exception()

@@ -8,7 +8,9 @@ graph on the same domain moves its time. :meth:`World.advance` goes from due tic
 tick; at each one it
 
 1. publishes the tick's instant on ``/clock`` and spins until every sim-time node's clock
-   shows it and no callback is ready (the user's timers that came due have run);
+   shows it and no callback is ready (the user's timers that came due have run; when only
+   the nodes' time sources ran and no node has a sim-time timer, the clock's arrival is
+   all there was);
 2. runs the tick of every device due then, in this thread (the devices have no tick
    thread): each takes the newest command it holds, steps, and publishes its state;
 3. spins until no callback is ready, with every reliable publisher's messages acknowledged
@@ -155,9 +157,13 @@ class World:
         again = time.monotonic() + AGAIN_S
         self._clock.publish(msg)
         while True:
-            self.settle()
-            if self._shown(t_ns):
-                return
+            if self._clock_batch():  # only the time sources ran, and no sim-time timer waits
+                if self._shown(t_ns):
+                    return
+            else:
+                self.settle()
+                if self._shown(t_ns):
+                    return
             now = time.monotonic()
             if now > end:
                 behind = [n.get_fully_qualified_name() for n in self._lagging(t_ns)]
@@ -169,6 +175,29 @@ class World:
                 again = now + AGAIN_S
             else:
                 time.sleep(0.0005)
+
+    def _clock_batch(self) -> bool:
+        """Run the callbacks of one executor wait; whether they were the nodes' time
+        sources alone (the clock's arrival) and no node has a timer on a sim-time clock: then
+        nothing else can have become ready, and the step needs no further wait."""
+        from rclpy.clock_type import ClockType
+        from rclpy.executors import TimeoutException
+        from rclpy.time_source import TimeSource
+
+        alone = True
+        while True:
+            try:
+                handler, entity, _node = self.executor.wait_for_ready_callbacks(timeout_sec=0)
+            except TimeoutException:
+                break
+            handler()
+            exc = handler.exception()
+            if exc is not None:
+                raise exc
+            alone = alone and isinstance(getattr(entity.callback, "__self__", None), TimeSource)
+        return alone and not any(
+            t.clock.clock_type == ClockType.ROS_TIME for n in self._nodes for t in n.timers
+        )
 
     def _lagging(self, t_ns: int) -> list[Any]:
         out = []

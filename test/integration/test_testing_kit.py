@@ -28,16 +28,17 @@ def p_controller(namespace: str, kp: float = KP, setpoint: float = SETPOINT):
     return PController(namespace=namespace, parameter_overrides=params)
 
 
-def offline_closed_loop(stepper, ticks: int, substeps: int) -> np.ndarray:
-    """The position cuts (ticks, K, 2) of the P loop with every U acting one tick after the
-    state it was computed from (the first tick: U = 0)."""
-    out, u = [], 0.0
-    for _ in range(ticks):
+def offline_closed_loop(stepper, ticks: int, substeps: int, every: int = 1) -> np.ndarray:
+    """The position cuts (ticks, K, 2) of the P loop: before tick j (1, 2, ...) with j a
+    multiple of ``every`` U is computed from tick j - 1's state and held; tick 1 has U = 0."""
+    out, u, y = [], 0.0, None
+    for j in range(1, ticks + 1):
+        if j % every == 0 and y is not None:
+            u = max(-1.0, min(1.0, KP * (SETPOINT - y)))
         assert stepper.advance_held(substeps, [u, 0.0]) is None
         b = stepper.x[0].copy()
         out.append(b)
         y = 0.5 * (b[-1, 0] + b[-1, 1])
-        u = max(-1.0, min(1.0, KP * (SETPOINT - y)))
     return np.array(out)
 
 
@@ -71,6 +72,41 @@ def test_a_controller_run_equals_the_offline_closed_loop_bit_for_bit(hdc_device)
     last = dev.state("position")
     assert last.t == h.t[-1] and last.cut(0.0) == tuple(h.bounds[-1, 0])
     assert last.core() == pytest.approx(h.core()[-1], abs=0) and list(last.levels) == [0, 0.5, 1]
+
+
+class TimerController:
+    """A P controller on a sim-time timer of 2 ms (two ticks at 1 kHz): when it fires it
+    sends U from the latest position it holds (none before the first: no command)."""
+
+    def __init__(self, namespace: str) -> None:
+        import rclpy
+        from std_msgs.msg import Float64, Float64MultiArray
+
+        self.node = rclpy.create_node("timer_controller", namespace=namespace)
+        self.y: float | None = None
+        self.pub = self.node.create_publisher(Float64, "valve_voltage", 10)
+        self.node.create_subscription(Float64MultiArray, "position", self._on_position, 10)
+        self.node.create_timer(2e-3, self._on_timer)
+        self._msg = Float64
+
+    def _on_position(self, m) -> None:
+        self.y = 0.5 * (m.data[-2] + m.data[-1])
+
+    def _on_timer(self) -> None:
+        if self.y is not None:
+            self.pub.publish(self._msg(data=max(-1.0, min(1.0, KP * (SETPOINT - self.y)))))
+
+
+def test_a_sim_time_timer_that_comes_due_at_a_tick_runs_before_it(hdc_device):
+    """A timer due at tick j's instant (every second tick) runs before tick j: it sees tick
+    j - 1's state and its U acts on ticks j and j + 1 (the offline loop, bit for bit)."""
+    dev = hdc_device(params_file="config/hdc.yaml", alpha_levels=3, rate_hz=1000.0)
+    ctl = TimerController(dev.namespace)
+    dev.add_node(ctl.node)
+    assert dev.advance(0.2) == 200
+    cfg = dev.device.cfg
+    reference = offline_closed_loop(cfg.make_stepper(), 200, cfg.substeps, every=2)
+    np.testing.assert_array_equal(dev.history("position").bounds, reference)
 
 
 def test_two_devices_at_two_rates_share_the_clock_in_their_own_namespaces(hdc_device):

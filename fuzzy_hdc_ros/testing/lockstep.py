@@ -194,7 +194,8 @@ class World:
             exc = handler.exception()
             if exc is not None:
                 raise exc
-            alone = alone and isinstance(getattr(entity.callback, "__self__", None), TimeSource)
+            owner = getattr(getattr(entity, "callback", None), "__self__", None)
+            alone = alone and isinstance(owner, TimeSource)
         return alone and not any(
             t.clock.clock_type == ClockType.ROS_TIME for n in self._nodes for t in n.timers
         )

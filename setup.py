@@ -32,6 +32,7 @@ INSTALL_REQUIRES = [
     "dask>=2024.8",
     "distributed>=2024.8",
     "pyarrow>=15",
+    "pytest>=8,<10",  # fuzzy_hdc_ros.testing, the test kit's pytest plugin
 ]
 
 
@@ -99,5 +100,7 @@ setup(
             "hdc_position_controller = fuzzy_hdc_ros.node.controller_main:main",
             "hdc_multi = fuzzy_hdc_ros.node.multi:main",
         ],
+        # the test kit: the hdc_device fixture in every pytest run of this environment
+        "pytest11": ["fuzzy_hdc = fuzzy_hdc_ros.testing.plugin"],
     },
 )

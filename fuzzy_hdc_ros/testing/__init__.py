@@ -23,6 +23,7 @@ _WHERE = {
     "assert_settles": "asserts",
     "assert_width_below": "asserts",
     "assert_within": "asserts",
+    "hdc_device": "plugin",  # so that ``pytest -p fuzzy_hdc_ros.testing`` finds the fixture
     "settling_time": "asserts",
 }
 __all__ = sorted(_WHERE)

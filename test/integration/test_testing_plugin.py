@@ -17,8 +17,7 @@ def test_the_entry_point_names_the_plugin_module():
 
 def test_the_fixture_comes_from_the_plugin_module_and_from_the_package(pytester, monkeypatch):
     """Each of the two module names gives ``hdc_device``; without either there is none
-    (autoload off, so that
-    other installed plugins stay out of the inner runs)."""
+    (autoload off, so that other installed plugins stay out of the inner runs)."""
     monkeypatch.setenv("PYTEST_DISABLE_PLUGIN_AUTOLOAD", "1")
     pytester.makepyfile(test_it=TEST)
     for plugin in ("fuzzy_hdc_ros.testing.plugin", "fuzzy_hdc_ros.testing"):

@@ -266,10 +266,21 @@ def build(args: argparse.Namespace):
         edge_points=_first(args.edge_points, other.get("extension_edge_points"), 1),
         track=args.refine > 0 and not args.controller,
     )
+    check_guard(stepper)
     inputs = [signals.parse(args.input)]
     if len(model.inputs) > 1:
         inputs.append(signals.parse(args.disturbance))
     return stepper, inputs
+
+
+def check_guard(stepper) -> None:
+    """The step against the model's stable steps, as the node checks it (one line)."""
+    from fuzzy_hdc_ros.device.config import check_stable
+    from fuzzy_hdc_ros.solver.extension import ExtensionStepper
+
+    ext = isinstance(stepper, ExtensionStepper)
+    name, integrator = ("extension_dt", "extension") if ext else ("dt", stepper.method)
+    check_stable(stepper.model, stepper.params, name, stepper.dt, integrator)
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,10 @@
 :func:`build` is the one validation path of a complete parameter set: every value against
 its declaration (:meth:`ParamSpec.check`), the model's parameters by the model itself
 (``ModelSpec.make_params``), the initial state by the magnitudes of its units
-(:mod:`.limits`) and ``ModelSpec.check_initial``, and the substeps per tick (at most
-MAX_SUBSTEPS). Whether the configuration runs is the trial tick's question
-(:func:`.limits.trial`, called by the device). Steppers come from
+(:mod:`.limits`) and ``ModelSpec.check_initial``, the step against the model's stable
+steps (:func:`check_stable`), and the substeps per tick (at most MAX_SUBSTEPS). Whether
+the configuration runs is the trial tick's question (:func:`.limits.trial`, called by the
+device). Steppers come from
 :func:`fuzzy_hdc_ros.solver.factory.make_stepper`.
 """
 
@@ -25,6 +26,7 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import check_levels
 from fuzzy_hdc_ros.fuzzy.number import as_trapezoid
 from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.models.step_limits import check_step
 from fuzzy_hdc_ros.solver import choice as choices
 from fuzzy_hdc_ros.solver import factory
 from fuzzy_hdc_ros.solver.extension import ExtensionStepper
@@ -137,6 +139,14 @@ def substeps(rate_hz: float, dt: float, name: str = "dt") -> int:
     return int(m)
 
 
+def check_stable(model: ModelSpec, params: Any, name: str, dt: float, integrator: str) -> None:
+    """InvalidInputError (one line: the mode, its formula and parameters, the largest stable
+    step) when the step ``name`` = ``dt`` is unstable for a mode of the model's
+    linearization (``ModelSpec.step_limits``, :mod:`fuzzy_hdc_ros.models.step_limits`)."""
+    if model.step_limits is not None:
+        check_step(model.step_limits(params, integrator), float(dt), name)
+
+
 def _initial(name: str, v: Any) -> float | list[float]:
     abcd = as_trapezoid(v, f"initial_{name}")
     return abcd[0] if abcd[0] == abcd[3] else list(abcd)
@@ -156,6 +166,7 @@ def build(model: ModelSpec, specs: list[ParamSpec], values: Mapping[str, Any]) -
     n_sub = substeps(vals["rate_hz"], vals[name], name)
     param_values = {s.name: vals[s.name] for s in specs if s.group == "model"}
     params = model.make_params(param_values)
+    check_stable(model, params, name, vals[name], "extension" if name != "dt" else vals["method"])
     floors = {n: vals[f"uncertainty_floor_{n}"] for n in model.state_names}
     cparams = choices.pack_params(model.state_names, floors, vals["small_velocity"])
     init = {n: _initial(n, vals[f"initial_{n}"]) for n in model.state_names}

@@ -58,6 +58,10 @@ class ModelSpec:
     ``check_initial(params, values)`` (optional) rejects an initial state outside the
     model's domain with InvalidInputError; ``values`` maps state names to a crisp value or
     a trapezoid [a, b, c, d].
+    ``step_limits(params, integrator)`` (optional) lists the largest stable steps of the
+    model's linearized modes for an integrator (explicit, semi-implicit, extension:
+    :mod:`.step_limits`); ``physical_ranges(params, v_abs, inputs_abs)`` (optional) the
+    (lo, hi) each state must stay within, given the largest |velocity| and |input|.
     """
 
     name: str
@@ -82,6 +86,8 @@ class ModelSpec:
     #: the crisp right-hand side for the attainable set (models/crisp.py); None: no
     #: ``solution: extension`` for this model
     crisp: Any = None
+    step_limits: Callable[[Any, str], list[Any]] | None = None
+    physical_ranges: Callable[[Any, float, Any], list[tuple[float, float]]] | None = None
 
     def post_mask(self) -> np.ndarray:
         """int64 (n,): 1 where the semi-implicit kernel calls ``post`` after a component."""

@@ -24,6 +24,7 @@ from fuzzy_hdc_ros.models import dry_friction_crisp
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import FuzzyParams, Value, cut_blocks, param
 from fuzzy_hdc_ros.models.signatures import RHS, no_post
+from fuzzy_hdc_ros.models.step_limits import StepLimit, oscillator_dt
 
 _EPS, _DELTA, _LEVELS = 0, 1, 2
 #: the fuzzy-capable parameters, in the order of their cut blocks
@@ -92,6 +93,31 @@ def rhs(t, x, inputs, params, comp, out):
             out[1, j, 1] = ud_hi - ms_lo - av_lo - x[0, j, 0]
 
 
+def step_limits(p: DryFrictionParams, method: str) -> list[StepLimit]:
+    """The oscillator ``y'' + a y' + y`` (w = 1) damped by ``a`` alone, and inside the
+    friction transition (eps > 0) by ``a + mu / eps`` (:mod:`.step_limits`)."""
+    a_lo, a_hi = p.support("a")
+    out = [
+        StepLimit(
+            "oscillation",
+            f"{method} limit of y'' + a y' + y = 0",
+            oscillator_dt(method, 1.0, a_lo),
+            {"a": a_lo},
+        )
+    ]
+    if p.eps > 0:
+        mu = p.support("mu")[1]
+        out.append(
+            StepLimit(
+                "friction transition",
+                f"{method} limit of the damper a + mu/eps with the spring",
+                oscillator_dt(method, 1.0, a_hi + mu / p.eps),
+                {"a": a_hi, "mu": mu, "eps": p.eps},
+            )
+        )
+    return out
+
+
 MODEL = ModelSpec(
     name="dry_friction",
     states=(StateInfo("position", "m"), StateInfo("velocity", "m/s")),
@@ -107,6 +133,7 @@ MODEL = ModelSpec(
     default_dt=1e-5,
     picks=("friction_sign",),
     crisp=dry_friction_crisp.CRISP,
+    step_limits=step_limits,
 )
 
 

@@ -44,7 +44,7 @@ from numba import njit
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy import interval as iv
 from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_cut
-from fuzzy_hdc_ros.models import hdc_crisp
+from fuzzy_hdc_ros.models import hdc_crisp, hdc_limits
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import (
     FuzzyParams,
@@ -568,4 +568,6 @@ MODEL = ModelSpec(
     aux_active=_valve_dynamics_on,
     picks=PICKS,
     crisp=hdc_crisp.CRISP,
+    step_limits=hdc_limits.step_limits,
+    physical_ranges=hdc_limits.physical_ranges,
 )

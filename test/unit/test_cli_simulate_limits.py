@@ -13,7 +13,8 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.solver.factory import make_stepper
 
 BAD = [
-    (["--t-end", "1e12", "--dt", "1"], "1e+12 steps: more than 1e+10"),
+    (["--model", "dry_friction", "--crisp-friction", "--method", "semi-implicit",
+      "--t-end", "1e12", "--dt", "1"], "1e+12 steps: more than 1e+10"),
     (["--dt", "1e-300"], "2e+301 steps"),
     (["--dt", "1e-15"], "2e+16 steps"),
     (["-K", "102"], "K must be <= 101"),
@@ -60,7 +61,8 @@ def test_the_output_size_is_known_before_the_run_and_too_large_is_refused(tmp_pa
     assert q.every * (q.samples - 1) <= q.steps < q.every * q.samples
     # the refused run writes nothing
     out = tmp_path / "big.csv"
-    assert main(["simulate", "--t-end", "2e5", "--dt", "1e-2", "-o", str(out), "-q"]) == 2
+    stable = ["--model", "dry_friction", "--crisp-friction", "--method", "semi-implicit"]
+    assert main(["simulate", *stable, "--t-end", "2e5", "--dt", "1e-2", "-o", str(out), "-q"]) == 2
     assert not out.exists() and "--sample-period to at least" in capsys.readouterr().err
 
 

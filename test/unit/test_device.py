@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import math
 
@@ -273,9 +275,10 @@ def test_a_change_is_checked_against_the_whole_set():
 
 def test_divergence_holds_the_last_finite_state_until_reset():
     # explicit Euler of v' = -a v with a dt = 100: the velocity grows 99-fold per step. The
-    # trial tick refuses such a configuration, so the run is given a stepper built from it
+    # step guard refuses such a configuration, so the run is given a stepper built from it
     dev, sink, clock, _steady = _device(choice="hukuhara")
-    bad = configs.build(DF, all_specs(DF), {**dev.cfg.values, "a": 1e6})
+    values = {**dev.cfg.param_values, "a": 1e6}
+    bad = dataclasses.replace(dev.cfg, params=DF.make_params(values), param_values=values)
     dev.stepper = bad.make_stepper()
     dev.tick(clock.t)
     assert _run(dev, clock, 3) == 1

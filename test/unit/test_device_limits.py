@@ -71,9 +71,9 @@ def test_initial_values_beyond_physical_magnitudes_are_rejected():
     [
         ({"mass": 1e-300}, "mass must be in [0.001, 1e+06] kg"),  # the model's range
         ({"bulk_modulus": 1e30}, "bulk_modulus must be in [1e+06, 1e+12] Pa"),
-        # each within its range, but the run leaves physical sense within one tick (the trial)
-        ({"valve_flow_gain": 1e10}, "rejected: within one tick (U = 0.3)"),  # the held command
-        ({"mass": 1e-3, "bulk_modulus": 1e12}, "rejected: within one tick"),  # too stiff for dt
+        # each within its range, but the step is unstable for dt (the step guard)
+        ({"valve_flow_gain": 1e10}, "dt = 1e-05 s is unstable: stop relaxation"),
+        ({"mass": 1e-3, "bulk_modulus": 1e12}, "dt = 1e-05 s is unstable"),  # too stiff for dt
     ],
 )
 def test_changes_without_physical_sense_are_rejected_and_the_run_goes_on(changes, word):
@@ -100,8 +100,9 @@ def test_a_sensible_live_change_passes_the_trial_and_applies():
 
 
 def test_a_start_configuration_that_diverges_is_refused_with_the_reason():
-    # explicit Euler of v' = -a v at a dt = 100: the velocity grows 99-fold per step
-    with pytest.raises(InvalidInputError, match="start configuration does not run"):
+    # explicit Euler of v' = -a v at a dt = 100: the velocity grows 99-fold per step; the
+    # step guard names the mode and the largest stable step (2 / a)
+    with pytest.raises(InvalidInputError, match=r"unstable: friction transition.*1.99e-06 s"):
         Device(DF, {**LIGHT, "a": 1e6, "choice": "hukuhara"})
 
 
@@ -112,7 +113,7 @@ def test_a_reset_that_cannot_run_is_refused_and_changes_nothing():
     dev.settings.values["a"] = 1e6  # a value that got past the set (as a model change could)
     x, t, cfg = dev.stepper.x.copy(), dev.stepper.t, dev.cfg
     ok, message = dev.reset()
-    assert not ok and message.startswith("reset refused: the initial state does not run")
+    assert not ok and message.startswith("reset refused: dt = 0.0001 s is unstable")
     assert dev.cfg is cfg and dev.stepper.t == t and dev.ticks == 3
     np.testing.assert_array_equal(dev.stepper.x, x)
     _run(dev, clock, 1)

@@ -1,0 +1,148 @@
+"""The cylinder's stable steps and physical state ranges (docs/HDC.md, "Step and range guard").
+
+Step limits (:func:`step_limits`), from the linearizations of docs/HDC.md's stability
+section, each at the end of a fuzzy parameter's support that binds:
+
+- stop relaxation (gH methods: each pressure update is explicit in its own pressure): at a
+  stop with the valve open the venting chamber at its dead volume relaxes at
+  ``lambda = E / V_pipe (G / sqrt(dp_lin) + 2 C_v + C_i)``: ``dt < 2 / lambda``. With the
+  exact square root (``dp_lin = 0``) the step ends in a 2-cycle of amplitude
+  ``(dt E G / V_pipe)^2 / 4``, bounded by RELAX_CYCLE of ``p0 - pt``:
+  ``dt < 2 sqrt(RELAX_CYCLE (p0 - pt)) V_pipe / (E G)``;
+- closed-valve oscillation: the hydraulic spring ``k = E (A_A^2 / V_A + A_B^2 / V_B)``,
+  largest at a stop, against the mass, damped by the viscous friction alone (the weakest
+  damping: F_c = F_s = 0), with :func:`~.step_limits.oscillator_dt` of the integrator;
+- friction transition (``eps > 0``): inside ``|v| < eps`` the fuzzy signum is a damper
+  ``mu + (F_c + F_s) / eps``, with the same spring.
+
+The attainable set's samples (``solution: extension``) take the friction and the orifices
+by the linearized trapezoidal rule (A-stable): only the oscillation bounds their step.
+
+Physical ranges (:func:`physical_ranges`): the position within the stroke, each pressure on
+or above the cavitation floor and below what the forces on the piston can hold: the supply,
+or the other chamber at supply plus the load and the friction (``F_c + F_s``) through the
+area ratio, plus the kinetic overshoot ``|v| sqrt(m E / V_pipe)`` (the piston's energy
+stored in the dead volume) and RANGE_MARGIN of the supply.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from fuzzy_hdc_ros.models.step_limits import (
+    EXTENSION,
+    StepLimit,
+    oscillator_dt,
+    relaxation_dt,
+)
+
+#: the largest 2-cycle of a stop pressure with the exact square root, relative to p0 - pt
+RELAX_CYCLE = 0.01
+#: the pressures' allowance above the force balance, relative to the supply pressure
+RANGE_MARGIN = 0.1
+
+
+def _lo(p, name: str) -> float:
+    return float(p.support(name)[0])
+
+
+def _hi(p, name: str) -> float:
+    return float(p.support(name)[1])
+
+
+def _spring(p) -> tuple[float, dict[str, float]]:
+    """Largest ``k / m`` over the stroke (at a stop: each term is convex in y), 1/s^2."""
+    aa, e, vp = _hi(p, "piston_area_a"), _hi(p, "bulk_modulus"), _lo(p, "pipe_volume")
+    ab = aa / _lo(p, "area_ratio")
+    m = _lo(p, "mass")
+    h = p.stroke
+    k = max(e * (aa * aa / (vp + aa * y) + ab * ab / (vp + ab * (h - y))) for y in (0.0, h))
+    used = {"bulk_modulus": e, "pipe_volume": vp, "mass": m, "piston_area_a": aa}
+    return k / m, used
+
+
+def step_limits(p, method: str) -> list[StepLimit]:
+    """The limits of ``method`` (explicit, semi-implicit or extension) for parameters ``p``
+    (:class:`~.hdc.HdcParams`); module docstring."""
+    out = []
+    w2, used = _spring(p)
+    m_hi = _hi(p, "mass")
+    mu_lo = _lo(p, "viscous_friction")
+    out.append(
+        StepLimit(
+            "closed-valve oscillation",
+            f"{method} limit of w^2 = E (A_A^2/V_A + A_B^2/V_B)/m at a stop, damping mu/m",
+            oscillator_dt(method, w2, mu_lo / m_hi),
+            {**used, "viscous_friction": mu_lo},
+        )
+    )
+    if p.eps > 0:
+        band = (
+            _hi(p, "viscous_friction")
+            + (_hi(p, "coulomb_friction") + _hi(p, "stiction_friction")) / p.eps
+        )
+        m_lo = used["mass"]
+        out.append(
+            StepLimit(
+                "friction transition",
+                f"{method} limit of the damper mu + (F_c + F_s)/eps with the spring",
+                oscillator_dt(method, w2, band / m_lo),
+                {
+                    "viscous_friction": _hi(p, "viscous_friction"),
+                    "coulomb_friction": _hi(p, "coulomb_friction"),
+                    "stiction_friction": _hi(p, "stiction_friction"),
+                    "eps": p.eps,
+                    "mass": m_lo,
+                },
+            )
+        )
+    if method == EXTENSION:
+        return out
+    e, vp, g = _hi(p, "bulk_modulus"), _lo(p, "pipe_volume"), _hi(p, "valve_flow_gain")
+    leak = 2.0 * _hi(p, "valve_leakage") + _hi(p, "piston_leakage")
+    dp = p.sqrt_regularization
+    named = {"bulk_modulus": e, "pipe_volume": vp, "valve_flow_gain": g}
+    if leak > 0:
+        named |= {n: _hi(p, n) for n in ("valve_leakage", "piston_leakage")}
+    if dp > 0:
+        out.append(
+            StepLimit(
+                "stop relaxation",
+                "dt < 2 / lambda, lambda = E/V_pipe (G/sqrt(dp_lin) + 2 C_v + C_i)",
+                relaxation_dt(e / vp * (g / math.sqrt(dp) + leak)),
+                {**named, "sqrt_regularization": dp},
+            )
+        )
+    else:
+        gap = _lo(p, "supply_pressure") - _hi(p, "tank_pressure")
+        cycle = 2.0 * math.sqrt(RELAX_CYCLE * gap) * vp / (e * g) if g > 0 else math.inf
+        out.append(
+            StepLimit(
+                "stop relaxation",
+                f"2-cycle (dt E G/V_pipe)^2/4 < {RELAX_CYCLE:g} (p0 - pt) (sqrt_regularization 0)",
+                min(cycle, relaxation_dt(e / vp * leak)),
+                named,
+            )
+        )
+    return out
+
+
+def physical_ranges(p, v_abs: float, inputs_abs: Sequence[float]) -> list[tuple[float, float]]:
+    """(lo, hi) per state for parameters ``p``, the largest |velocity| ``v_abs`` of the
+    state and the largest |input| (U, F_d) ``inputs_abs`` (module docstring). The velocity
+    is unbounded here (its range is the trial's magnitude)."""
+    fd = float(inputs_abs[1]) if len(inputs_abs) > 1 else 0.0
+    s_lo, s_hi = p.support("disturbance_spread")
+    friction = _hi(p, "coulomb_friction") + _hi(p, "stiction_friction")
+    p0 = _hi(p, "supply_pressure")
+    aa_lo, aa_hi = p.support("piston_area_a")
+    ab_lo, ab_hi = aa_lo / _hi(p, "area_ratio"), aa_hi / _lo(p, "area_ratio")
+    push_in = fd + max(s_hi, 0.0) + friction  # a force compressing chamber A
+    pull_out = fd + max(-s_lo, 0.0) + friction  # ... chamber B
+    kinetic = v_abs * math.sqrt(_hi(p, "mass") * _hi(p, "bulk_modulus") / _lo(p, "pipe_volume"))
+    extra = kinetic + RANGE_MARGIN * p0
+    pa_hi = max(p0, (ab_hi * p0 + push_in) / aa_lo) + extra
+    pb_hi = max(p0, (aa_hi * p0 + pull_out) / ab_lo) + extra
+    floor = p.cavitation_pressure
+    return [(0.0, p.stroke), (-math.inf, math.inf), (floor, pa_hi), (floor, pb_hi)]

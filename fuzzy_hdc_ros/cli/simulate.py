@@ -430,6 +430,7 @@ def run(args: argparse.Namespace) -> int:
             over = run_solution(args, ext, inputs, size.every)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
         plot_solution(sol, args.plot, f"{title}, dt={stepper.dt:g} s", inputs, over, labels)
+    fault = physical_fault(stepper, sol, inputs)
     if not args.quiet:
         ext = isinstance(stepper, ExtensionStepper)
         share = stepper.error_share() if ext else None
@@ -445,12 +446,27 @@ def run(args: argparse.Namespace) -> int:
             print(line)
         if ext:
             print(f"attainable set: {describe_design(stepper)}")
+        print(f"physical ranges: {'FAULT: ' + fault if fault else 'every state within them'}")
     if sol.failure is not None:
         raise sol.failure
     for target in (args.output, args.plot):
         if target:
             print(f"wrote {target}", file=sys.stderr)
+    if fault:
+        print(f"fuzzy-hdc simulate: fault: {fault}", file=sys.stderr)
+        return 1
     return 0
+
+
+def physical_fault(stepper, sol, inputs) -> str | None:
+    """The first sample of ``sol`` with a state outside the model's physical ranges
+    (:mod:`fuzzy_hdc_ros.models.state_ranges`), or None."""
+    import numpy as np
+
+    from fuzzy_hdc_ros.models.state_ranges import range_fault
+
+    values = np.abs([[sig(t) for sig in inputs] for t in sol.t]).reshape(len(sol.t), -1)
+    return range_fault(stepper.model, stepper.params, sol.x, values, sol.t)[0]
 
 
 def run_solution(args: argparse.Namespace, stepper, inputs, every: int):

@@ -3,7 +3,8 @@
 :func:`build` is the one validation path of a complete parameter set: every value against
 its declaration (:meth:`ParamSpec.check`), the model's parameters by the model itself
 (``ModelSpec.make_params``), the initial state by the magnitudes of its units
-(:mod:`.limits`) and ``ModelSpec.check_initial``, the step against the model's stable
+(:mod:`.limits`), ``ModelSpec.check_initial`` and the physical ranges
+(:mod:`fuzzy_hdc_ros.models.state_ranges`), the step against the model's stable
 steps (:func:`check_stable`), and the substeps per tick (at most MAX_SUBSTEPS). Whether
 the configuration runs is the trial tick's question (:func:`.limits.trial`, called by the
 device). Steppers come from
@@ -26,6 +27,7 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import check_levels
 from fuzzy_hdc_ros.fuzzy.number import as_trapezoid
 from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.models.state_ranges import range_fault
 from fuzzy_hdc_ros.models.step_limits import check_step
 from fuzzy_hdc_ros.solver import choice as choices
 from fuzzy_hdc_ros.solver import factory
@@ -177,5 +179,8 @@ def build(model: ModelSpec, specs: list[ParamSpec], values: Mapping[str, Any]) -
         except InvalidInputError as exc:
             raise InvalidInputError(f"initial state rejected: {exc}") from None
     x0 = initial_state(model, k, init)
+    why, _ = range_fault(model, params, x0, np.zeros(len(model.inputs)), 0.0)
+    if why is not None:
+        raise InvalidInputError(f"initial state rejected: {why}")
     control_loop.check_device(vals)
     return Config(model, vals, params, k, rule, cparams, n_sub, x0, param_values, init, floors)

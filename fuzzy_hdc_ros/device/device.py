@@ -47,9 +47,13 @@ from fuzzy_hdc_ros.device.settings import Change, Settings
 from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.interface import topics, wire
 from fuzzy_hdc_ros.models.base import ModelSpec
+from fuzzy_hdc_ros.models.state_ranges import range_fault
 
 #: emit(t_ns, topics, messages): messages[i] (serialized) goes to topics[i], stamped t_ns
 Emit = Callable[[int, Sequence[str], list[bytes]], None]
+#: ticks between two checks of the state against its physical ranges (also at every health
+#: report): a few microseconds of Python on the state the tick leaves
+RANGE_EVERY = 64
 #: the longest wait :meth:`Device.wait_s` returns (s): a paused or faulted device, or one
 #: whose clock has not started, is polled at least this often
 POLL_S = 0.05
@@ -90,6 +94,10 @@ class Device:
             self.inputs += (Channel(topics.POSITION_SETPOINT, topics.FLOAT64),)
         self.paused = False
         self.fault: str | None = None
+        #: the first state outside its physical range since the last (re)start (a fault in
+        #: the diagnostics; the model runs on), and how many checks found one
+        self.range_fault: str | None = None
+        self.range_faults = 0
         #: set by the owner when it shuts down: a batch of due ticks ends after the current one
         self.stopping = False
         self.total_ticks = 0
@@ -132,6 +140,9 @@ class Device:
         self._messages.configure(cfg)
         self.ticks = 0
         self.fault = None
+        self.range_fault = None
+        self.range_faults = 0
+        self._v_peak = (0.0, 0.0)  # the velocity allowance of the ranges (value, time)
         self.u_cmd.clear()
         self.f_cmd.clear()
         if self.loop is not None:
@@ -283,6 +294,8 @@ class Device:
             return False
         self.ticks += 1
         self.total_ticks += 1
+        if self.ticks % RANGE_EVERY == 0:
+            self.check_ranges()
         if self.ticks % self._publish_every == 0:
             self._emit(t, out.state_topics, out.state(t, st.x, inputs))
         return True
@@ -295,6 +308,21 @@ class Device:
             f"model diverged at t = {err.t:.6g} s: {err.state} is not finite; "
             "model held at the last finite state until ~/reset"
         )
+
+    def check_ranges(self) -> str | None:
+        """The state against the model's physical ranges (:mod:`~fuzzy_hdc_ros.models.state_ranges`,
+        with the inputs the last tick applied); the first violation is kept as
+        ``range_fault`` until the next reset, each one counted."""
+        st = self.stepper
+        inputs = np.abs(self._inputs)
+        why, self._v_peak = range_fault(
+            self.model, self.cfg.params, st.x, inputs, st.t, self._v_peak
+        )
+        if why is not None:
+            self.range_faults += 1
+            if self.range_fault is None:
+                self.range_fault = f"state outside its physical range: {why}"
+        return why
 
     def wait_s(self, now_ns: int) -> float:
         """Steady seconds from ``now_ns`` until the next tick is due (at most POLL_S)."""
@@ -358,6 +386,7 @@ class Device:
         new_rejects = rejected - w.rejected
         self._window = Window(now, p.ticks, p.late, rejected)
         rec_err = recorder.failure() if recorder is not None else None
+        self.check_ranges()
         st, x = self.stepper, self.stepper.x
         timed_out = u.timed_out or u.last_ns is None
         values: dict[str, Any] = {
@@ -373,6 +402,8 @@ class Device:
             "lag_s": p.lag_s,
             "paused": self.paused,
             "fault": self.fault or "",
+            "range_fault": self.range_fault or "",
+            "range_faults": self.range_faults,
             "applied_valve_voltage": float(self._inputs[0]),
             "command_timed_out": timed_out,
             "command_timeouts": u.timeouts,
@@ -405,7 +436,7 @@ class Device:
                 recording_error=rec_err or "",
             )
         level, message = assess(
-            self.fault,
+            self.fault or self.range_fault,
             self.paused,
             rec_err,
             d_late / max(d_ticks, 1),

@@ -61,7 +61,8 @@ class ModelSpec:
     ``step_limits(params, integrator)`` (optional) lists the largest stable steps of the
     model's linearized modes for an integrator (explicit, semi-implicit, extension:
     :mod:`.step_limits`); ``physical_ranges(params, v_abs, inputs_abs)`` (optional) the
-    (lo, hi) each state must stay within, given the largest |velocity| and |input|.
+    (lo, hi) each state must stay within, given the largest |velocity| so far and the
+    |inputs| (scalars, or arrays over samples: :mod:`.state_ranges`).
     """
 
     name: str
@@ -87,7 +88,10 @@ class ModelSpec:
     #: ``solution: extension`` for this model
     crisp: Any = None
     step_limits: Callable[[Any, str], list[Any]] | None = None
-    physical_ranges: Callable[[Any, float, Any], list[tuple[float, float]]] | None = None
+    physical_ranges: Callable[[Any, Any, Any], list[tuple[Any, Any]]] | None = None
+    #: ``range_memory(params)``: the rate (1/s) at which a past velocity's allowance in the
+    #: ranges fades (the slowest decay of the motion's energy); None: it never fades
+    range_memory: Callable[[Any], float] | None = None
 
     def post_mask(self) -> np.ndarray:
         """int64 (n,): 1 where the semi-implicit kernel calls ``post`` after a component."""

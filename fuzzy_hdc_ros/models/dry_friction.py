@@ -24,7 +24,7 @@ from fuzzy_hdc_ros.models import dry_friction_crisp
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import FuzzyParams, Value, cut_blocks, param
 from fuzzy_hdc_ros.models.signatures import RHS, no_post
-from fuzzy_hdc_ros.models.step_limits import StepLimit, oscillator_dt
+from fuzzy_hdc_ros.models.step_limits import EXTENSION, StepLimit, damping_dt, oscillator_dt
 
 _EPS, _DELTA, _LEVELS = 0, 1, 2
 #: the fuzzy-capable parameters, in the order of their cut blocks
@@ -94,8 +94,9 @@ def rhs(t, x, inputs, params, comp, out):
 
 
 def step_limits(p: DryFrictionParams, method: str) -> list[StepLimit]:
-    """The oscillator ``y'' + a y' + y`` (w = 1) damped by ``a`` alone, and inside the
-    friction transition (eps > 0) by ``a + mu / eps`` (:mod:`.step_limits`)."""
+    """The oscillator ``y'' + a y' + y`` (w = 1) damped by ``a``, and for the gH methods the
+    widths' damping limit ``dt a < 1`` (:mod:`.step_limits`; the friction transition is no
+    limit of the runs, as for the cylinder: :mod:`.hdc_limits`)."""
     a_lo, a_hi = p.support("a")
     out = [
         StepLimit(
@@ -105,15 +106,9 @@ def step_limits(p: DryFrictionParams, method: str) -> list[StepLimit]:
             {"a": a_lo},
         )
     ]
-    if p.eps > 0:
-        mu = p.support("mu")[1]
+    if method != EXTENSION:
         out.append(
-            StepLimit(
-                "friction transition",
-                f"{method} limit of the damper a + mu/eps with the spring",
-                oscillator_dt(method, 1.0, a_hi + mu / p.eps),
-                {"a": a_hi, "mu": mu, "eps": p.eps},
-            )
+            StepLimit("viscous damping", "gH widths: dt a < 1", damping_dt(a_hi), {"a": a_hi})
         )
     return out
 

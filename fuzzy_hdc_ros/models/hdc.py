@@ -570,4 +570,5 @@ MODEL = ModelSpec(
     crisp=hdc_crisp.CRISP,
     step_limits=hdc_limits.step_limits,
     physical_ranges=hdc_limits.physical_ranges,
+    range_memory=hdc_limits.range_memory,
 )

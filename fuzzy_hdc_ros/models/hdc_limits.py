@@ -12,27 +12,38 @@ section, each at the end of a fuzzy parameter's support that binds:
 - closed-valve oscillation: the hydraulic spring ``k = E (A_A^2 / V_A + A_B^2 / V_B)``,
   largest at a stop, against the mass, damped by the viscous friction alone (the weakest
   damping: F_c = F_s = 0), with :func:`~.step_limits.oscillator_dt` of the integrator;
-- friction transition (``eps > 0``): inside ``|v| < eps`` the fuzzy signum is a damper
-  ``mu + (F_c + F_s) / eps``, with the same spring.
+- viscous damping (gH methods): ``v' = -mu/m v`` stepped with fuzzy widths keeps branch (ii)
+  of the gH difference (the widths contract) only while the step does not overshoot:
+  ``dt mu / m < 1`` (:func:`~.step_limits.damping_dt`; beyond it the supports grow to the
+  whole stroke within milliseconds). The friction transition ``|v| < eps`` (a damper
+  ``(F_c + F_s) / eps`` by its linearization, ``2 m eps / (F_c + F_s)`` = 2.2e-4 s for the
+  defaults) is no limit of the runs: the core leaves the band within a step, and runs at a
+  hundred times that linear limit stay bounded (test/unit/test_step_guard.py).
 
-The attainable set's samples (``solution: extension``) take the friction and the orifices
-by the linearized trapezoidal rule (A-stable): only the oscillation bounds their step.
+The attainable set's samples (``solution: extension``) take the friction, the orifices and
+the leaks by the linearized trapezoidal rule (A-stable): only the oscillation bounds their
+step (the kick-drift-kick limit of :mod:`.step_limits`).
 
 Physical ranges (:func:`physical_ranges`): the position within the stroke, each pressure on
 or above the cavitation floor and below what the forces on the piston can hold: the supply,
 or the other chamber at supply plus the load and the friction (``F_c + F_s``) through the
-area ratio, plus the kinetic overshoot ``|v| sqrt(m E / V_pipe)`` (the piston's energy
-stored in the dead volume) and RANGE_MARGIN of the supply.
+area ratio, plus the kinetic overshoot ``|v| sqrt(m E / V_pipe)`` (the piston's energy stored in the
+dead volume; |v| the largest so far, fading at the oscillation's slowest decay
+``mu / (2 m)``, :func:`range_memory`: the energy stays in the oil's oscillation after the
+piston stopped) and RANGE_MARGIN of the supply.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
 
 from fuzzy_hdc_ros.models.step_limits import (
     EXTENSION,
     StepLimit,
+    damping_dt,
     oscillator_dt,
     relaxation_dt,
 )
@@ -77,24 +88,14 @@ def step_limits(p, method: str) -> list[StepLimit]:
             {**used, "viscous_friction": mu_lo},
         )
     )
-    if p.eps > 0:
-        band = (
-            _hi(p, "viscous_friction")
-            + (_hi(p, "coulomb_friction") + _hi(p, "stiction_friction")) / p.eps
-        )
-        m_lo = used["mass"]
+    if method != EXTENSION:
+        mu_hi, m_lo = _hi(p, "viscous_friction"), used["mass"]
         out.append(
             StepLimit(
-                "friction transition",
-                f"{method} limit of the damper mu + (F_c + F_s)/eps with the spring",
-                oscillator_dt(method, w2, band / m_lo),
-                {
-                    "viscous_friction": _hi(p, "viscous_friction"),
-                    "coulomb_friction": _hi(p, "coulomb_friction"),
-                    "stiction_friction": _hi(p, "stiction_friction"),
-                    "eps": p.eps,
-                    "mass": m_lo,
-                },
+                "viscous damping",
+                "gH widths: dt mu/m < 1",
+                damping_dt(mu_hi / m_lo),
+                {"viscous_friction": mu_hi, "mass": m_lo},
             )
         )
     if method == EXTENSION:
@@ -128,11 +129,20 @@ def step_limits(p, method: str) -> list[StepLimit]:
     return out
 
 
-def physical_ranges(p, v_abs: float, inputs_abs: Sequence[float]) -> list[tuple[float, float]]:
-    """(lo, hi) per state for parameters ``p``, the largest |velocity| ``v_abs`` of the
-    state and the largest |input| (U, F_d) ``inputs_abs`` (module docstring). The velocity
-    is unbounded here (its range is the trial's magnitude)."""
-    fd = float(inputs_abs[1]) if len(inputs_abs) > 1 else 0.0
+def range_memory(p) -> float:
+    """The slowest decay (1/s) of the oscillation's amplitude, and so of the kinetic
+    overshoot's allowance: ``mu / (2 m)`` (friction, orifices and leaks only dissipate more)."""
+    return _lo(p, "viscous_friction") / (2.0 * _hi(p, "mass"))
+
+
+def physical_ranges(p, v_abs, inputs_abs) -> list[tuple[Any, Any]]:
+    """(lo, hi) per state for parameters ``p``, the largest |velocity| so far ``v_abs``
+    and the largest |input| (U, F_d) ``inputs_abs`` (last axis; both may carry a leading
+    axis of samples: the bounds are then arrays); module docstring. The velocity is
+    unbounded here (its range is the trial's magnitude)."""
+    v_abs = np.asarray(v_abs, dtype=float)
+    inputs_abs = np.asarray(inputs_abs, dtype=float)
+    fd = inputs_abs[..., 1] if inputs_abs.shape[-1] > 1 else np.zeros(inputs_abs.shape[:-1])
     s_lo, s_hi = p.support("disturbance_spread")
     friction = _hi(p, "coulomb_friction") + _hi(p, "stiction_friction")
     p0 = _hi(p, "supply_pressure")
@@ -142,7 +152,7 @@ def physical_ranges(p, v_abs: float, inputs_abs: Sequence[float]) -> list[tuple[
     pull_out = fd + max(-s_lo, 0.0) + friction  # ... chamber B
     kinetic = v_abs * math.sqrt(_hi(p, "mass") * _hi(p, "bulk_modulus") / _lo(p, "pipe_volume"))
     extra = kinetic + RANGE_MARGIN * p0
-    pa_hi = max(p0, (ab_hi * p0 + push_in) / aa_lo) + extra
-    pb_hi = max(p0, (aa_hi * p0 + pull_out) / ab_lo) + extra
+    pa_hi = np.maximum(p0, (ab_hi * p0 + push_in) / aa_lo) + extra
+    pb_hi = np.maximum(p0, (aa_hi * p0 + pull_out) / ab_lo) + extra
     floor = p.cavitation_pressure
     return [(0.0, p.stroke), (-math.inf, math.inf), (floor, pa_hi), (floor, pb_hi)]

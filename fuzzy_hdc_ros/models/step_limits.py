@@ -19,7 +19,8 @@ as the integrators step it:
   by bisection (``2 / w`` without damping; damping only widens it).
 
 A first-order relaxation ``p' = -lambda p`` stepped explicitly is stable for
-``dt lambda < 2``.
+``dt lambda < 2`` (:func:`relaxation_dt`); the fuzzy widths of a damped velocity under the
+gH methods need ``dt d < 1`` (:func:`damping_dt`).
 """
 
 from __future__ import annotations
@@ -58,6 +59,13 @@ class StepLimit:
 def relaxation_dt(rate: float) -> float:
     """Largest stable explicit step of ``p' = -rate p``: ``2 / rate`` (inf for rate <= 0)."""
     return 2.0 / rate if rate > 0 else math.inf
+
+
+def damping_dt(d: float) -> float:
+    """Largest gH step of ``v' = -d v`` with fuzzy widths: ``1 / d`` (inf for d <= 0). The
+    Euler step of a cut subtracts ``dt d`` times its width (branch (ii) of the gH
+    difference); past ``dt d = 1`` that difference does not exist and the widths grow."""
+    return 1.0 / d if d > 0 else math.inf
 
 
 def oscillator_dt(method: str, w2: float, d: float) -> float:

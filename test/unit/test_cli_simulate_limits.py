@@ -13,8 +13,20 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.solver.factory import make_stepper
 
 BAD = [
-    (["--model", "dry_friction", "--crisp-friction", "--method", "semi-implicit",
-      "--t-end", "1e12", "--dt", "1"], "1e+12 steps: more than 1e+10"),
+    (
+        [
+            "--model",
+            "dry_friction",
+            "--crisp-friction",
+            "--method",
+            "semi-implicit",
+            "--t-end",
+            "1e12",
+            "--dt",
+            "0.5",
+        ],
+        "2e+12 steps: more than 1e+10",
+    ),
     (["--dt", "1e-300"], "2e+301 steps"),
     (["--dt", "1e-15"], "2e+16 steps"),
     (["-K", "102"], "K must be <= 101"),

@@ -101,8 +101,8 @@ def test_a_sensible_live_change_passes_the_trial_and_applies():
 
 def test_a_start_configuration_that_diverges_is_refused_with_the_reason():
     # explicit Euler of v' = -a v at a dt = 100: the velocity grows 99-fold per step; the
-    # step guard names the mode and the largest stable step (2 / a)
-    with pytest.raises(InvalidInputError, match=r"unstable: friction transition.*1.99e-06 s"):
+    # step guard names the mode and the largest stable step (1 / a for the fuzzy widths)
+    with pytest.raises(InvalidInputError, match=r"unstable: viscous damping.*below 1e-06 s"):
         Device(DF, {**LIGHT, "a": 1e6, "choice": "hukuhara"})
 
 

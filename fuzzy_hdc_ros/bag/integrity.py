@@ -38,6 +38,8 @@ class Integrity:
     chunks_damaged: int = 0
     chunks_total: int = 0
     damage: list[str] = field(default_factory=list)
+    #: the damaged chunks as (offset, first, last message log time in ns) where known
+    damaged_chunks: list[tuple[int, int | None, int | None]] = field(default_factory=list)
     #: put before every warning (the file name)
     source: str = field(default="", repr=False)
     _seen: set[int] = field(default_factory=set, repr=False)
@@ -62,11 +64,15 @@ class Integrity:
             else:
                 self.chunks_without_crc += 1
 
-    def chunk_damaged(self, offset: int, reason: object) -> None:
-        """Report the chunk at ``offset`` as unusable (once per chunk)."""
+    def chunk_damaged(
+        self, offset: int, reason: object, span: tuple[int, int] | None = None
+    ) -> None:
+        """Report the chunk at ``offset`` as unusable (once per chunk); ``span``: the log
+        times of its first and last message, where an index says them."""
         if offset not in self._seen:
             self._seen.add(offset)
             self.chunks_damaged += 1
+            self.damaged_chunks.append((offset, *(span or (None, None))))
             self.report(f"chunk at offset {offset}: {reason}; its messages are skipped")
 
     def unchecked(self) -> list[str]:

@@ -181,7 +181,8 @@ class BagReader(Catalog):
                     counted[c] = counted.get(c, 0) + len(p)
             except BagFormatError as exc:
                 complete = False
-                self.integrity.chunk_damaged(ci.chunk_start_offset, exc)
+                span = (ci.message_start_time, ci.message_end_time)
+                self.integrity.chunk_damaged(ci.chunk_start_offset, exc, span)
                 continue
             self.integrity.chunk_ok(ci.chunk_start_offset, bool(chunk.uncompressed_crc))
             yield view

@@ -97,7 +97,8 @@ def _book(chunk: Chunk, offset: int, cat: Catalog, rec: Recovery) -> None:
         found, others = mcapio.walk(mcapio.chunk_data(chunk))
     except BagFormatError as exc:
         rec.damaged_chunks += 1
-        cat.integrity.chunk_damaged(offset, exc)
+        span = (chunk.message_start_time, chunk.message_end_time)  # the chunk's own header
+        cat.integrity.chunk_damaged(offset, exc, span)
         return
     cat.integrity.chunk_ok(offset, bool(chunk.uncompressed_crc))
     rec.complete_chunks += 1

@@ -149,6 +149,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_SAMPLE_PERIOD,
         help="output interval in s, rounded to whole steps (0.01)",
     )
+    p.add_argument(
+        "--allow-gaps",
+        action="store_true",
+        help="--input BAG: re-simulate only the intact spans of a damaged bag, each from its "
+        "recorded state (the skipped spans are listed)",
+    )
     p.add_argument("-o", "--output", help="write the table (.csv) or a bag (.mcap)")
     p.add_argument("--plot", help="write the alpha-band plot (.png)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
@@ -499,10 +505,12 @@ def describe_design(stepper) -> str:
 def _resimulate(args: argparse.Namespace) -> int:
     """``--input BAG`` (FILE.mcap or a bag directory): the node's recorded ticks again,
     compared with its bounds."""
+    from fuzzy_hdc_ros.cli.bag_output import warnings_as_lines
     from fuzzy_hdc_ros.offline.output import plot_solution, write_csv
     from fuzzy_hdc_ros.offline.resimulate import as_solution, resimulate
 
-    res = resimulate(args.input)
+    with warnings_as_lines():
+        res = resimulate(args.input, allow_gaps=args.allow_gaps)
     sol = as_solution(res)
     if args.output:
         if not args.output.endswith(".csv"):
@@ -515,4 +523,6 @@ def _resimulate(args: argparse.Namespace) -> int:
         f"messages, max |difference| = {res.max_abs_diff:.3g}"
         + "".join(f"; then, as the node: {e}, held until the next reset" for e in res.faults)
     )
+    for span in res.skipped:
+        print(f"skipped {span}")
     return 0

@@ -13,6 +13,17 @@ from fuzzy_hdc_ros.bag import metadata as md
 from fuzzy_hdc_ros.bag.integrity import Integrity
 from fuzzy_hdc_ros.bag.qos import QosProfile, parse_profiles
 
+#: the name of the writer's progress records (:meth:`~.writer.BagWriter.write_progress`)
+PROGRESS = "fuzzy_hdc.progress"
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A writer's progress record: the messages it had accepted and the last one's log time."""
+
+    accepted: int
+    last_log_time_ns: int
+
 
 @dataclass
 class TopicInfo:
@@ -64,9 +75,12 @@ class Catalog:
         self.data_end: int | None = None
         self.data_crc = 0
         self.loose = False
+        #: the latest writer progress record found (a scan books every one)
+        self.progress: Progress | None = None
 
     def add(self, record: Any) -> None:
-        """Book a Schema, Channel, Message or rosbag2 Metadata record (others are ignored)."""
+        """Book a Schema, Channel, Message, rosbag2 or progress Metadata record (others are
+        ignored)."""
         if isinstance(record, Message):
             self.count(record.channel_id, 1, record.log_time, record.log_time)
         elif isinstance(record, Schema):
@@ -74,6 +88,16 @@ class Catalog:
             self._schemas[record.id] = (record.name, record.encoding, text)
         elif isinstance(record, Channel) and record.id not in self.channels:
             self._add_channel(record)
+        elif isinstance(record, Metadata) and record.name == PROGRESS:
+            try:
+                p = Progress(
+                    int(record.metadata["accepted"]), int(record.metadata["last_log_time_ns"])
+                )
+            except (KeyError, ValueError):
+                self.integrity.report("a progress record is damaged; ignored")
+                return
+            if self.progress is None or p.accepted >= self.progress.accepted:
+                self.progress = p
         elif isinstance(record, Metadata) and record.name == "rosbag2":
             text = record.metadata.get("serialized_metadata")
             try:

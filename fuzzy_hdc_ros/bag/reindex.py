@@ -11,25 +11,87 @@ and offered QoS, so the copy has chunk and message indexes, statistics, a summar
 
 from __future__ import annotations
 
+import contextlib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from fuzzy_hdc_ros.bag import layout
+from fuzzy_hdc_ros.bag.catalog import Progress
 from fuzzy_hdc_ros.bag.errors import BagError
 from fuzzy_hdc_ros.bag.reader import BagReader
 from fuzzy_hdc_ros.bag.scan import Recovery
 from fuzzy_hdc_ros.bag.writer import open_bag
 
+#: custom_data key of the copy: the spans the source lost, as JSON ``[[start_ns, end_ns,
+#: why], ...]`` (re-simulation treats them as gaps)
+LOST_SPANS = "fuzzy_hdc.lost_spans"
+
 
 @dataclass
 class ReindexResult:
-    """What :func:`reindex_bag` wrote."""
+    """What :func:`reindex_bag` wrote, and what it could not: ``first_ns`` and ``last_ns``
+    the log times of the first and last message kept; ``progress`` the source's last writer
+    progress record (how far its writer had got, :class:`~.catalog.Progress`); ``lost`` the
+    spans lost inside the recording (damaged chunks: start, end, why)."""
 
     output: Path
     messages: int = 0
     topics: int = 0
     recovery: Recovery | None = None
     damage: list[str] = field(default_factory=list)
+    first_ns: int | None = None
+    last_ns: int | None = None
+    progress: Progress | None = None
+    lost: list[tuple[int, int, str]] = field(default_factory=list)
+
+    def lost_in_time(self) -> list[str]:
+        """What was lost, in time, one line each (empty when nothing was)."""
+        if self.first_ns is None or self.last_ns is None:
+            return []
+        t0 = self.first_ns
+        lines = [
+            f"{a * 1e-9 - t0 * 1e-9:.6g} .. {b * 1e-9 - t0 * 1e-9:.6g} s after the first "
+            f"message: {why}"
+            for a, b, why in self.lost
+        ]
+        p = self.progress
+        if p is not None and (p.last_log_time_ns > self.last_ns or p.accepted > self.messages):
+            span = max(p.last_log_time_ns - self.last_ns, 0) * 1e-9
+            upto = (p.last_log_time_ns - t0) * 1e-9
+            lines.append(
+                f"never reached the file: {max(p.accepted - self.messages, 0)} messages in the "
+                f"{span:.3g} s after the last one kept, up to {upto:.6g} s (the writer's last "
+                "progress record; what the recording node still held is not counted)"
+            )
+        elif self.recovery is not None:
+            lines.append(
+                "no progress record in the file says what came after the last message kept"
+            )
+        return lines
+
+    def describe_kept(self) -> str:
+        """``kept messages up to log time ... (... s after the first)``."""
+        if self.first_ns is None or self.last_ns is None:
+            return "no message kept"
+        return (
+            f"the last message kept is at log time {self.last_ns * 1e-9:.9f} s "
+            f"({(self.last_ns - self.first_ns) * 1e-9:.6g} s after the first)"
+        )
+
+
+def lost_spans(reader: BagReader, custom: dict[str, str]) -> list[tuple[int, int, str]]:
+    """The spans a bag lost inside it: those an earlier reindex recorded (``custom``'s
+    LOST_SPANS) and the damaged chunks the reader met, by start time."""
+    spans = []
+    with contextlib.suppress(ValueError, TypeError):
+        spans = [(int(a), int(b), str(w)) for a, b, w in json.loads(custom.get(LOST_SPANS, "[]"))]
+    for offset, a, b in reader.integrity.damaged_chunks:
+        if a is not None and b is not None:
+            spans.append(
+                (int(a), int(b), f"chunk at offset {offset} of {reader.path.name} damaged")
+            )
+    return sorted(spans)
 
 
 def default_output(path: str | Path) -> Path:
@@ -76,15 +138,19 @@ def reindex_bag(
             compression = first or "none"
         meta = reader.metadata or {}
         custom = meta.get("custom_data")
-        result = ReindexResult(out, recovery=reader.recovery)
+        custom = {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
+        result = ReindexResult(out, recovery=reader.recovery, progress=reader.progress)
+        for _ in reader.chunks():  # every chunk checked first: the damaged ones' spans
+            pass
+        result.lost = lost_spans(reader, custom)
+        if result.lost:
+            custom[LOST_SPANS] = json.dumps([list(x) for x in result.lost])
         with open_bag(
             out,
             compression=compression,
             overwrite=overwrite,
             ros_distro=reader.ros_distro or "jazzy",
-            custom_data={str(k): str(v) for k, v in custom.items()}
-            if isinstance(custom, dict)
-            else None,
+            custom_data=custom or None,
         ) as writer:
             for info in channels:
                 writer.add_topic(
@@ -97,5 +163,8 @@ def reindex_bag(
             result.topics = len(writer.topics)
             for m in reader.messages(raw=True):
                 result.messages += writer.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+                t = m.log_time_ns
+                result.first_ns = t if result.first_ns is None else min(result.first_ns, t)
+                result.last_ns = t if result.last_ns is None else max(result.last_ns, t)
         result.damage = list(reader.integrity.damage)
     return result

@@ -41,6 +41,7 @@ import numpy as np
 
 from fuzzy_hdc_ros.bag import layout, msgdefs
 from fuzzy_hdc_ros.bag import metadata as md
+from fuzzy_hdc_ros.bag.catalog import PROGRESS
 from fuzzy_hdc_ros.bag.errors import BagError, BagExistsError, BagWriteError
 from fuzzy_hdc_ros.bag.qos import QosProfile, dump_profiles
 
@@ -189,6 +190,7 @@ class BagWriter:
         self.failed = self.closed = False
         self.error: BaseException | None = None
         self.dropped = self.written = 0
+        self._progress_mark: tuple[int, int] | None = None
         try:
             self.file = TrackedFile(self.path, overwrite)
         except FileExistsError as exc:
@@ -409,6 +411,25 @@ class BagWriter:
             raise BagWriteError(text) from exc
         more = "; further messages are dropped" if doing == "writing" else ""
         warnings.warn(text + more, RuntimeWarning, stacklevel=4)
+
+    def write_progress(self) -> None:
+        """Write a ``fuzzy_hdc.progress`` metadata record now, outside the open chunk:
+        the messages accepted so far and the log time of the last one. After a kill it
+        says how far the writer had got, where the chunks still open are lost
+        (:func:`~.catalog.progress`). Nothing when no message came since the last one."""
+        with self._lock:
+            if self.closed or self.failed or self._end is None:
+                return
+            mark = (self.written, self._end)
+            if mark == self._progress_mark:
+                return
+            self._progress_mark = mark
+            try:
+                self._mcap.add_metadata(
+                    PROGRESS, {"accepted": str(self.written), "last_log_time_ns": str(self._end)}
+                )
+            except OSError as exc:
+                self._io_error(exc, refused=0)
 
     # ------------------------------------------------------------------ closing
     def _metadata(self) -> dict[str, Any]:

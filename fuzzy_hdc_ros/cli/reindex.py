@@ -56,4 +56,7 @@ def run(args: argparse.Namespace) -> int:
         f"Wrote {result.output}: {result.messages} messages on {result.topics} topics{lost}",
         file=sys.stderr,
     )
+    print(f"{result.describe_kept()}", file=sys.stderr)
+    for line in result.lost_in_time():
+        print(f"lost: {line}", file=sys.stderr)
     return 0

@@ -42,6 +42,9 @@ HEAD = struct.Struct("<cI")
 MAX_FRAME = 1 << 28
 #: the shortest time between two status lines while writing (s)
 STATUS_S = 0.1
+#: the shortest time between two progress records in the bag (s): after a kill the last
+#: one says how far the writer had got (what the open chunk held is lost)
+PROGRESS_S = 0.5
 
 
 def batch_payload(ids: bytes, times: np.ndarray, data: list[bytes]) -> bytes:
@@ -77,6 +80,7 @@ class _Session:
         self.names: list[str] = []
         self.dropped = 0  # messages refused here (no bag, a malformed or failed batch)
         self._last = 0.0
+        self._progressed = 0.0
 
     def handle(self, kind: bytes, payload: bytes) -> None:
         if kind == OPEN:
@@ -87,6 +91,9 @@ class _Session:
             self._batch(payload)
             if time.monotonic() - self._last >= STATUS_S:
                 self.status()
+            if self.writer is not None and time.monotonic() - self._progressed >= PROGRESS_S:
+                self._progressed = time.monotonic()
+                self.writer.write_progress()
 
     def _open(self, path: str, compression: str, data: dict, overwrite: bool) -> None:
         from fuzzy_hdc_ros.bag.errors import BagExistsError

@@ -209,9 +209,36 @@ class _Replay:
             res.ticks += 1
 
 
+def recorded_gaps(reader: Any) -> list[Gap]:
+    """The spans an earlier ``reindex`` found lost (the copy's ``custom_data``,
+    :data:`~fuzzy_hdc_ros.bag.reindex.LOST_SPANS`), as gaps in time order."""
+    from fuzzy_hdc_ros.bag.reindex import LOST_SPANS
+
+    custom = (reader.metadata or {}).get("custom_data") or {}
+    try:
+        spans = json.loads(custom.get(LOST_SPANS, "[]")) if isinstance(custom, dict) else []
+        return sorted(Gap(-1, int(a), int(b), str(why)) for a, b, why in spans)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{reader.path}: its record of lost spans is unusable: {exc}"
+        ) from None
+
+
 def _stream(reader: Any, wanted: set[str], gaps: list[Gap]):
     """``("message", BagMessage)`` in log-time order, chunk by chunk, with ``("gap", Gap)``
-    where a damaged chunk's messages would be (between the intact chunks around it)."""
+    where a damaged chunk's messages would be (between the intact chunks around it), and
+    where a recorded gap (offset -1) starts (before the first message after its start)."""
+    timed = [g for g in gaps if g.offset < 0]
+    for kind, item in _chunked(reader, wanted, [g for g in gaps if g.offset >= 0]):
+        while kind == "message" and timed and item.log_time_ns > timed[0].start_ns:
+            yield "gap", timed.pop(0)
+        yield kind, item
+    for g in timed:
+        yield "gap", g
+
+
+def _chunked(reader: Any, wanted: set[str], gaps: list[Gap]):
+    """:func:`_stream` for the damaged chunks."""
     from fuzzy_hdc_ros.bag.rclpy_serialization import deserializer
     from fuzzy_hdc_ros.bag.reader import BagMessage
 
@@ -260,7 +287,7 @@ def resimulate(path: str | Path, allow_gaps: bool = False) -> Resimulation:
                 f"{path}: not a hdc_node recording (needs the topics {CONFIG} and {VOLTAGE})"
             )
         t0 = reader.start_ns or 0
-        gaps = damaged_gaps(reader)
+        gaps = sorted(damaged_gaps(reader) + recorded_gaps(reader), key=lambda g: g.start_ns)
         if gaps and not allow_gaps:
             more = f" (and {len(gaps) - 1} more damaged chunk(s))" if len(gaps) > 1 else ""
             raise InvalidInputError(

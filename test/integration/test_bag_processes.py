@@ -6,9 +6,11 @@ exits 0 (the same checks without processes: test/unit/test_bag_*.py)."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -235,3 +237,70 @@ def test_play_reads_a_damaged_bag_without_traceback(tmp_path: Path):
         and f"chunk at offset {chunk.chunk_start_offset}" in proc.stderr
     )
     assert os.path.getsize(bad) == len(data)
+
+
+NODE_AND_WRITER = r"""
+import sys, time
+from fuzzy_hdc_ros.device.device import Device
+from fuzzy_hdc_ros.device.recording import Recorder, custom_data
+from fuzzy_hdc_ros.models import registry
+
+dev = Device(registry.get("hdc"), {"model": "hdc", "rate_hz": 1000.0, "alpha_levels": 3})
+rec = Recorder(sys.argv[1], "zstd", custom_data(dev.cfg))
+assert rec.error is None, rec.error
+for c in dev.outputs:
+    rec.add_topic("/" + c.topic, c.type)
+dev.start(lambda t, names, msgs: rec.write_group(["/" + n for n in names], msgs, t))
+flushed = rec.written
+while True:
+    dev.tick(time.time_ns())
+    if rec.written != flushed:  # a chunk reached the file
+        flushed = rec.written
+        print(flushed, flush=True)
+    time.sleep(dev.wait_s(time.monotonic_ns()))
+"""
+
+
+def test_reindex_says_what_a_killed_node_and_writer_never_wrote(tmp_path: Path):
+    """The node's device with its recorder (the writer process is its child) killed together
+    with SIGKILL between two chunk closes: the open chunk never reached the file. reindex
+    names the last message kept and, from the writer's last progress record, the span and
+    the count of messages that never reached the file."""
+    path = tmp_path / "killed.mcap"
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", NODE_AND_WRITER, str(path)],
+        stdout=subprocess.PIPE,
+        env=env,
+        text=True,
+        start_new_session=True,  # its own process group: the node and its writer process
+    )
+    try:
+        closes = 0
+        while closes < 3:  # chunks close about every second (the writer's chunk interval)
+            assert proc.stdout.readline(), "the node exited early"
+            closes += 1
+        time.sleep(0.75)  # past the next progress record, before the next close
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    kept = raw_set(path)
+    out = tmp_path / "copy.mcap"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzy_hdc_ros.cli.main", "reindex", str(path), "-o", str(out)],
+        capture_output=True, text=True, timeout=300, cwd=REPO, env=env,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    err = proc.stderr
+    assert "Traceback" not in err
+    last = max(t for _, t, _, _ in kept)
+    first = min(t for _, t, _, _ in kept)
+    assert f"the last message kept is at log time {last * 1e-9:.9f} s" in err
+    lost = [line for line in err.splitlines() if line.startswith("lost: never reached the file")]
+    assert len(lost) == 1, err
+    n, span = re.search(r"file: (\d+) messages in the ([\d.e+-]+) s after", lost[0]).groups()
+    n, span = int(n), float(span)
+    assert 0.3 < span < 1.2  # 0.75 s after a close, less the drain and the last record's age
+    rate = len(kept) / ((last - first) * 1e-9)
+    assert 0.5 * rate * span < n < 1.5 * rate * span  # the node's own message rate

@@ -126,3 +126,26 @@ def test_the_intact_spans_are_those_of_the_intact_bag(recorded, tmp_path):
     ref = {round(t, 9): x for t, x in zip(whole.t, whole.x, strict=True)}
     for t, x in zip(part.t, part.x, strict=True):
         assert (ref[round(t, 9)] == x).all()
+
+
+def test_a_reindexed_copy_keeps_the_lost_span_and_is_not_re_simulated_across_it(
+    recorded, tmp_path, capsys
+):
+    from fuzzy_hdc_ros.bag.reindex import reindex_bag
+
+    bag, chunks, _ = recorded
+    offset, length = chunks[len(chunks) // 2]
+    bad = tmp_path / "mid.mcap"
+    _flip(bag, bad, offset + length // 2)
+    with pytest.warns(Warning):
+        result = reindex_bag(bad, tmp_path / "copy.mcap")
+    assert len(result.lost) == 1 and f"chunk at offset {offset}" in result.lost[0][2]
+    assert any("damaged" in line for line in result.lost_in_time())
+    copy = tmp_path / "copy.mcap"
+    with BagReader(copy) as r:
+        assert r.verify().ok  # the copy itself is intact
+    code, out, err = _run(capsys, ["simulate", "--input", str(copy)])
+    assert code == 2 and f"chunk at offset {offset} of mid.mcap damaged" in err
+    code, out, err = _run(capsys, ["simulate", "--input", str(copy), "--allow-gaps"])
+    assert code == 0 and out.splitlines()[0].endswith("max |difference| = 0")
+    assert "resumed at the state recorded" in out

@@ -10,6 +10,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from fuzzy_hdc_ros.errors import InvalidInputError
 
 DEFAULT_T_END = 20.0
@@ -275,8 +277,56 @@ def build(args: argparse.Namespace):
     check_guard(stepper)
     inputs = [signals.parse(args.input)]
     if len(model.inputs) > 1:
-        inputs.append(signals.parse(args.disturbance))
+        limit = _first(other.get("max_disturbance_force"), _spec_default("max_disturbance_force"))
+        inputs.append(clamp_force(signals.parse(args.disturbance), float(limit), args.quiet))
     return stepper, inputs
+
+
+def _spec_default(name: str):
+    from fuzzy_hdc_ros.device.spec import all_specs
+    from fuzzy_hdc_ros.models import registry
+
+    return next(s.default for s in all_specs(registry.get("hdc")) if s.name == name)
+
+
+def clamp_force(sig, limit: float, quiet: bool = False):
+    """The disturbance profile clamped to +-``limit`` as the node clamps ``disturbance_force``
+    (``max_disturbance_force``), with a line on stderr when it changes; piecewise-constant
+    profiles (const, step, square) are clamped level by level, a sine or chirp that goes
+    beyond is refused (InvalidInputError: its clipped form is no profile)."""
+    from fuzzy_hdc_ros.solver import signals
+
+    p = [float(v) for v in sig.params]
+
+    def c(v: float) -> float:
+        return min(max(v, -limit), limit)
+
+    if sig.kind == signals.CONST:
+        text = f"const:{c(p[0])!r}"
+    elif sig.kind == signals.STEP:
+        text = f"step:{p[0]!r},{c(p[1])!r},{c(p[2])!r}"
+    elif sig.kind == signals.SQUARE:
+        hi, lo = c(p[0] + p[2]), c(-p[0] + p[2])
+        text = f"square:{(hi - lo) / 2!r},{p[1]!r},{(hi + lo) / 2!r}"
+    else:
+        amp, offset = (p[0], p[2]) if sig.kind == signals.SINE else (p[0], p[4])
+        peak = abs(amp) + abs(offset)
+        if peak > limit:
+            raise InvalidInputError(
+                f"--disturbance {sig.text} reaches {peak:g} N, beyond max_disturbance_force "
+                f"{limit:g} N (the node clamps at it); lower its amplitude or offset"
+            )
+        return sig
+    clamped = signals.parse(text)
+    if np.array_equal(clamped.params, sig.params):
+        return sig
+    if not quiet:
+        print(
+            f"fuzzy-hdc simulate: --disturbance {sig.text} clamped to {text} "
+            f"(max_disturbance_force = {limit:g} N, as the node clamps disturbance_force)",
+            file=sys.stderr,
+        )
+    return clamped
 
 
 def check_guard(stepper) -> None:

@@ -1,5 +1,6 @@
-"""Command checks: non-finite commands are rejected, out-of-range ones clamped, and U falls
-back to 0 after ``command_timeout`` seconds without a command. Counters for diagnostics."""
+"""Command checks: non-finite commands are rejected (malformed messages counted apart),
+out-of-range ones clamped, and U falls back to 0 after ``command_timeout`` seconds without a
+command. Counters for diagnostics."""
 
 from __future__ import annotations
 
@@ -16,14 +17,20 @@ class CommandInput:
     value: float = 0.0
     received: int = 0
     rejected: int = 0
+    #: messages that were no command at all (not a Float64: ``None`` from the wire)
+    malformed: int = 0
     clamped: int = 0
     timeouts: int = 0
     last_ns: int | None = None
     timed_out: bool = False
 
-    def accept(self, value: float, now_ns: int) -> bool:
-        """Take a command; False (and counted) when it is not a finite number."""
+    def accept(self, value: float | None, now_ns: int) -> bool:
+        """Take a command; False (and counted) when it is not a finite number (``None``: a
+        malformed message, counted as such)."""
         self.received += 1
+        if value is None:
+            self.malformed += 1
+            return False
         try:
             v = float(value)
         except (TypeError, ValueError):

@@ -103,11 +103,16 @@ class Setpoint:
     received: int = 0
     rejected: int = 0
     clamped: int = 0
+    malformed: int = 0
 
-    def accept(self, value: float, now_ns: int = 0) -> bool:
-        """Take a received setpoint; False (and counted) when it is not finite. (``now_ns``:
-        the signature of :class:`~.commands.CommandInput`; a setpoint never times out.)"""
+    def accept(self, value: float | None, now_ns: int = 0) -> bool:
+        """Take a received setpoint; False (and counted) when it is not finite (None: a
+        malformed message, counted apart). (``now_ns``: the signature of
+        :class:`~.commands.CommandInput`; a setpoint never times out.)"""
         self.received += 1
+        if value is None:
+            self.malformed += 1
+            return False
         try:
             v = float(value)
         except (TypeError, ValueError):
@@ -239,6 +244,7 @@ class ControlLoop:
             "stale_updates": c.stale_updates,
             "setpoints_received": s.received,
             "setpoints_rejected": s.rejected,
+            "setpoints_malformed": s.malformed,
             "setpoints_clamped": s.clamped,
             "kp": c.gains.kp,
             "ki": c.gains.ki,

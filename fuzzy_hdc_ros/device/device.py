@@ -42,7 +42,7 @@ from fuzzy_hdc_ros.device.outputs import (
     output_channels,
 )
 from fuzzy_hdc_ros.device.pacing import ModelClock, Pacer
-from fuzzy_hdc_ros.device.recording import Recorder, config_json
+from fuzzy_hdc_ros.device.recording import Recorder, check_record_path, config_json
 from fuzzy_hdc_ros.device.settings import Change, Settings
 from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.interface import topics, wire
@@ -81,6 +81,7 @@ class Device:
         self.model = model
         self.settings = Settings(model, values)
         v = self.cfg.values
+        check_record_path(str(v.get("record_path", "")))
         publish_clock = bool(v["publish_clock"])
         self.outputs = output_channels(model, publish_clock)
         self.inputs = input_channels(model)
@@ -219,9 +220,9 @@ class Device:
         return out
 
     # ------------------------------------------------------------------ inputs
-    def command(self, topic: str, value: float, now_ns: int) -> bool:
+    def command(self, topic: str, value: float | None, now_ns: int) -> bool:
         """A command received on ``topic`` (``valve_voltage`` or ``disturbance_force``) at
-        ``now_ns``; False (and counted) when it is rejected."""
+        ``now_ns``; False (and counted) when it is rejected (None: a malformed message)."""
         return self._commands[topic].accept(value, now_ns)
 
     def clock_changed(self) -> None:
@@ -381,10 +382,11 @@ class Device:
         w, p = self._window, self.pacer
         u, f = self.u_cmd, self.f_cmd
         rejected = u.rejected + f.rejected
+        malformed = u.malformed + f.malformed
         d_ticks, d_late = p.ticks - w.ticks, p.late - w.late
         rate = d_ticks / max((now - w.t_ns) * 1e-9, 1e-9)
-        new_rejects = rejected - w.rejected
-        self._window = Window(now, p.ticks, p.late, rejected)
+        new_rejects, new_malformed = rejected - w.rejected, malformed - w.malformed
+        self._window = Window(now, p.ticks, p.late, rejected, malformed)
         rec_err = recorder.failure() if recorder is not None else None
         self.check_ranges()
         st, x = self.stepper, self.stepper.x
@@ -409,6 +411,7 @@ class Device:
             "command_timeouts": u.timeouts,
             "commands_received": u.received + f.received,
             "rejected_commands": rejected,
+            "malformed_commands": malformed,
             "clamped_commands": u.clamped + f.clamped,
             "choice": self.cfg.rule.name,
             "alpha_levels": self.cfg.k,
@@ -445,5 +448,6 @@ class Device:
             new_rejects,
             timed_out,
             None if self.capacity is None or self.capacity.real_time else self.capacity.summary(),
+            new_malformed,
         )
         return Health(level, message, values)

@@ -33,6 +33,7 @@ class Window:
     ticks: int = 0
     late: int = 0
     rejected: int = 0
+    malformed: int = 0
 
 
 def assess(
@@ -45,6 +46,7 @@ def assess(
     new_rejects: int,
     timed_out: bool,
     slow: str | None = None,
+    new_malformed: int = 0,
 ) -> tuple[int, str]:
     """(level, message) of a report from this window's numbers; ``slow``: why the
     configuration cannot keep real time on this machine (a warning while it runs)."""
@@ -61,6 +63,8 @@ def assess(
         warnings.append(f"model lags the clock by {lag_s:.3g} s")
     if new_rejects:
         warnings.append(f"{new_rejects} non-finite command(s) rejected")
+    if new_malformed:
+        warnings.append(f"{new_malformed} malformed command message(s) rejected")
     if warnings:
         return WARN, "; ".join(warnings)
     if paused:

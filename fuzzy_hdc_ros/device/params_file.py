@@ -92,6 +92,15 @@ def params_files(argv: list[str]) -> list[str]:
     return out
 
 
+def yaml_error_line(exc: Exception) -> str:
+    """A PyYAML error as one line: the problem and where (line and column, 1-based)."""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    context = getattr(exc, "context", None)
+    return f"{problem}{where}" + (f" ({context})" if context else "")
+
+
 def unmatched(path: str | Path, node: str) -> list[str] | None:
     """The entry keys of params file ``path`` when none of them applies to ``node`` (rcl
     then ignores the file for it); None when one does or the file is not a mapping."""
@@ -120,8 +129,10 @@ def read_params_file(
     path = Path(path) if path is not None else default_path()
     try:
         doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise InvalidInputError(f"cannot read params file {path}: {exc}") from None
+    except OSError as exc:
+        raise InvalidInputError(f"cannot read params file {path}: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise InvalidInputError(f"{path}: not valid YAML: {yaml_error_line(exc)}") from None
     if not isinstance(doc, dict) or not doc:
         raise InvalidInputError(f"{path}: expected '<node>: {{ros__parameters: ...}}'")
     keys = [next(iter(doc))] if node is None else [k for k in doc if matches(str(k), node)]

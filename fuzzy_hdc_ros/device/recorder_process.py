@@ -108,8 +108,13 @@ class _Session:
                 custom_data=data,
                 overwrite=overwrite,
             )
-        except BagExistsError as exc:  # the node's parameter that replaces it
-            self.error = f"cannot record to {path}: {exc} (record_overwrite: true replaces it)"
+        except BagExistsError as exc:  # the node's parameter that replaces a regular file
+            hint = (
+                "record_overwrite: true replaces it"
+                if os.path.isfile(path)
+                else ("not a regular file: give a path for a new .mcap file")
+            )
+            self.error = f"cannot record to {path}: {exc} ({hint})"
         except Exception as exc:  # BagWriteError, OSError, a bad path
             self.error = f"cannot record to {path}: {exc}"
         self.status()

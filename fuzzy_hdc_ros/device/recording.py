@@ -34,6 +34,7 @@ import numpy as np
 
 from fuzzy_hdc_ros.device import recorder_process as process
 from fuzzy_hdc_ros.device.config import Config
+from fuzzy_hdc_ros.errors import InvalidInputError
 
 #: custom_data keys (strings) for the re-simulation
 KEYS = (
@@ -48,6 +49,25 @@ KEYS = (
     "fuzzy_hdc.parameters",
     "fuzzy_hdc.config",
 )
+
+
+def check_record_path(path: str) -> None:
+    """InvalidInputError (one line) when ``record_path`` can never become a bag file: a
+    directory, or an existing file that is not a regular one (``/dev/null``, a FIFO, a
+    socket). An existing regular file is the writer's case (``record_overwrite``)."""
+    if not path:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise InvalidInputError(
+            f"record_path {path} is a directory: give a file name for the bag, e.g. "
+            f"{p / 'run.mcap'}"
+        )
+    if p.exists() and not p.is_file():
+        raise InvalidInputError(
+            f"record_path {path} is not a regular file (a device, pipe or socket): give a "
+            "path for a new .mcap file"
+        )
 
 
 def config_json(cfg: Config, event: str, tick: int) -> dict[str, Any]:

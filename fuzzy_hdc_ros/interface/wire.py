@@ -43,12 +43,19 @@ float64 = encode_float64
 
 def command_value(data: bytes) -> float:
     """The value of a received std_msgs/Float64 (either byte order); NaN when malformed."""
+    v = command_or_none(data)
+    return math.nan if v is None else v
+
+
+def command_or_none(data: bytes) -> float | None:
+    """The value of a received std_msgs/Float64 (either byte order); None when the message
+    is malformed (not a Float64 in CDR), as opposed to a NaN or inf it may hold."""
     if len(data) >= 12 and data[:2] == b"\x00\x00":  # big-endian CDR
         return struct.unpack_from(">d", data, 4)[0]
     try:
         return decode_float64(data)
     except ValueError:
-        return math.nan
+        return None
 
 
 def string(text: str) -> bytes:

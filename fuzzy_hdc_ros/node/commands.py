@@ -109,7 +109,7 @@ class CommandIntake:
         for i in self.inputs:
             data = i.take()
             if data is not None:
-                device.command(i.topic, wire.command_value(data), now_ns)
+                device.command(i.topic, wire.command_or_none(data), now_ns)
                 self._record(i.resolved, data, now_ns)
                 n += 1
         return n

@@ -191,6 +191,8 @@ class _Replay:
             self.collected = {}
         elif topic == force:
             self.inputs.append(float(data))
+        else:
+            return  # a topic the re-simulation does not read
         n_in = len(self.model.inputs)
         if self.waiting is not None or st is None or self.held:
             return
@@ -207,6 +209,16 @@ class _Replay:
                 self.held = True
                 return
             res.ticks += 1
+
+
+def _bounds(reader: Any, name: str) -> bool:
+    """A bounds topic: Float64MultiArray named like a state of a registered model."""
+    from fuzzy_hdc_ros.models import registry
+
+    states = {s for m in registry.names() for s in registry.get(m).state_names}
+    return topics.last_name(name) in states and reader.topics[name].type.endswith(
+        "Float64MultiArray"
+    )
 
 
 def recorded_gaps(reader: Any) -> list[Gap]:
@@ -296,7 +308,9 @@ def resimulate(path: str | Path, allow_gaps: bool = False) -> Resimulation:
             )
         replay = _Replay(path, names, t0)
         force = names.get(FORCE)
-        wanted = {n for n in reader.topics if topics.last_name(n) != "joint_states"}
+        # the configuration, the applied inputs and the bounds (any model's state names)
+        keep = {CONFIG, VOLTAGE, FORCE}
+        wanted = {n for n in reader.topics if topics.last_name(n) in keep or _bounds(reader, n)}
         for kind, item in _stream(reader, wanted, gaps):
             if kind == "gap":
                 replay.gap(item)

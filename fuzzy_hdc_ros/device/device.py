@@ -316,9 +316,12 @@ class Device:
         ``range_fault`` until the next reset, each one counted."""
         st = self.stepper
         inputs = np.abs(self._inputs)
-        why, self._v_peak = range_fault(
-            self.model, self.cfg.params, st.x, inputs, st.t, self._v_peak
-        )
+        try:
+            why, self._v_peak = range_fault(
+                self.model, self.cfg.params, st.x, inputs, st.t, self._v_peak
+            )
+        except Exception as exc:  # the check never stops the model; it says it failed
+            why = f"the range check failed: {exc!r}"
         if why is not None:
             self.range_faults += 1
             if self.range_fault is None:

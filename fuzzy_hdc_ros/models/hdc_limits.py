@@ -35,6 +35,7 @@ piston stopped) and RANGE_MARGIN of the supply.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -135,24 +136,37 @@ def range_memory(p) -> float:
     return _lo(p, "viscous_friction") / (2.0 * _hi(p, "mass"))
 
 
-def physical_ranges(p, v_abs, inputs_abs) -> list[tuple[Any, Any]]:
-    """(lo, hi) per state for parameters ``p``, the largest |velocity| so far ``v_abs``
-    and the largest |input| (U, F_d) ``inputs_abs`` (last axis; both may carry a leading
-    axis of samples: the bounds are then arrays); module docstring. The velocity is
-    unbounded here (its range is the trial's magnitude)."""
-    v_abs = np.asarray(v_abs, dtype=float)
-    inputs_abs = np.asarray(inputs_abs, dtype=float)
-    fd = inputs_abs[..., 1] if inputs_abs.shape[-1] > 1 else np.zeros(inputs_abs.shape[:-1])
+@functools.lru_cache(maxsize=16)
+def _range_terms(p) -> tuple[float, ...]:
+    """The parameters' part of :func:`physical_ranges` (once per parameter set)."""
     s_lo, s_hi = p.support("disturbance_spread")
     friction = _hi(p, "coulomb_friction") + _hi(p, "stiction_friction")
     p0 = _hi(p, "supply_pressure")
     aa_lo, aa_hi = p.support("piston_area_a")
     ab_lo, ab_hi = aa_lo / _hi(p, "area_ratio"), aa_hi / _lo(p, "area_ratio")
-    push_in = fd + max(s_hi, 0.0) + friction  # a force compressing chamber A
-    pull_out = fd + max(-s_lo, 0.0) + friction  # ... chamber B
-    kinetic = v_abs * math.sqrt(_hi(p, "mass") * _hi(p, "bulk_modulus") / _lo(p, "pipe_volume"))
-    extra = kinetic + RANGE_MARGIN * p0
-    pa_hi = np.maximum(p0, (ab_hi * p0 + push_in) / aa_lo) + extra
-    pb_hi = np.maximum(p0, (aa_hi * p0 + pull_out) / ab_lo) + extra
+    kinetic = math.sqrt(_hi(p, "mass") * _hi(p, "bulk_modulus") / _lo(p, "pipe_volume"))
+    return (p0, aa_lo, aa_hi, ab_lo, ab_hi, max(s_hi, 0.0) + friction,
+            max(-s_lo, 0.0) + friction, kinetic)  # fmt: skip
+
+
+def physical_ranges(p, v_abs, inputs_abs) -> list[tuple[Any, Any]]:
+    """(lo, hi) per state for parameters ``p``, the largest |velocity| so far ``v_abs``
+    and the largest |input| (U, F_d) ``inputs_abs`` (floats, or arrays over samples: the
+    bounds are then arrays; a force input's |F_d| in the last place of each); module
+    docstring. The velocity is unbounded here (its range is the trial's magnitude)."""
+    p0, aa_lo, aa_hi, ab_lo, ab_hi, push, pull, kinetic = _range_terms(p)
+    if isinstance(v_abs, float):  # one state: plain floats (the device's running check)
+        fd = float(inputs_abs[1]) if len(inputs_abs) > 1 else 0.0
+        extra = v_abs * kinetic + RANGE_MARGIN * p0
+        pa_hi = max(p0, (ab_hi * p0 + fd + push) / aa_lo) + extra
+        pb_hi = max(p0, (aa_hi * p0 + fd + pull) / ab_lo) + extra
+    else:
+        v_abs = np.asarray(v_abs, dtype=float)
+        inputs_abs = np.asarray(inputs_abs, dtype=float)
+        shape = inputs_abs.shape[:-1]
+        fd = inputs_abs[..., 1] if inputs_abs.shape[-1] > 1 else np.zeros(shape)
+        extra = v_abs * kinetic + RANGE_MARGIN * p0
+        pa_hi = np.maximum(p0, (ab_hi * p0 + fd + push) / aa_lo) + extra
+        pb_hi = np.maximum(p0, (aa_hi * p0 + fd + pull) / ab_lo) + extra
     floor = p.cavitation_pressure
     return [(0.0, p.stroke), (-math.inf, math.inf), (floor, pa_hi), (floor, pb_hi)]

@@ -32,6 +32,32 @@ def velocity_allowance(
     return out
 
 
+def _state_fault(
+    model: ModelSpec,
+    params: object,
+    x: np.ndarray,
+    inputs_abs: Sequence[float],
+    t: float,
+    peak: tuple[float, float],
+) -> tuple[str | None, tuple[float, float]]:
+    """:func:`range_fault` for one state, in plain floats (the device's running check)."""
+    if model.physical_ranges is None:
+        return None, peak
+    support = x[:, 0].tolist()  # (n, 2): the support holds every cut
+    v = max(abs(support[1][0]), abs(support[1][1])) if model.n_states > 1 else 0.0
+    rate = 0.0 if model.range_memory is None else float(model.range_memory(params))
+    v = max(v, peak[0] * math.exp(-rate * max(t - peak[1], 0.0)))
+    ranges = model.physical_ranges(params, v, [float(u) for u in inputs_abs])
+    for info, (lo, hi), (s_lo, s_hi) in zip(model.states, ranges, support, strict=True):
+        if s_lo < lo or s_hi > hi:
+            u = info.unit
+            return (
+                f"{info.name} support [{s_lo:.4g}, {s_hi:.4g}] {u} at t = {t:.6g} s is outside "
+                f"its physical range [{float(lo):.4g}, {float(hi):.4g}] {u}"
+            ), (v, t)
+    return None, (v, t)
+
+
 def range_fault(
     model: ModelSpec,
     params: object,
@@ -46,7 +72,9 @@ def range_fault(
     the velocity allowance (value, time) after ``x``). ``inputs_abs``: |input| per input,
     (n_in,) or per sample (T, n_in); ``peak``: the allowance before ``x``
     (:func:`velocity_allowance`)."""
-    xs = x[None] if x.ndim == 3 else x
+    if x.ndim == 3:
+        return _state_fault(model, params, x, inputs_abs, float(t), peak)  # type: ignore[arg-type]
+    xs = x
     times = np.broadcast_to(np.atleast_1d(np.asarray(t, dtype=float)), (len(xs),))
     if model.physical_ranges is None:
         return None, peak

@@ -53,8 +53,13 @@ def _bad_cases(tmp: Path) -> list[tuple[list[str], str]]:
         (["-p", "initial_velocity:=1e308"], "no physical sense"),
         (["-p", "initial_pressure_a:=1e308"], "no physical sense"),
         (["-p", "mass:=1e-300"], "mass"),
-        (["-p", "valve_flow_gain:=1e10"], "does not run"),
-        ([*df, "-p", "a:=1e6"], "does not run"),
+        (["-p", "valve_flow_gain:=1e10"], "unstable: stop relaxation"),
+        ([*df, "-p", "a:=1e6"], "unstable: viscous damping"),
+        (["-p", "pipe_volume:=1e-8"], "largest stable dt is below 3.51e-09 s"),
+        (["-p", "viscous_friction:=5e6"], "unstable: viscous damping"),
+        (["-p", "initial_pressure_a:=5e7"], "outside its physical range"),
+        (["-p", f"record_path:={tmp}"], "is a directory"),
+        (["-p", "record_path:=/dev/null"], "not a regular file"),
         (["-p", "qos_overrides./valve_voltage.subscription_reliable.reliability:=foo"], "foo"),
     ]
 

@@ -33,9 +33,15 @@ class Recovery:
 
     def describe(self) -> str:
         """One line for users."""
+        tail = (
+            f"lost the last {self.lost_bytes} bytes"
+            if self.lost_bytes
+            else "no partial record after them (what the writer had not written yet is not "
+            "in the file: reindex says what its progress records know of it)"
+        )
         text = (
             f"bag has no usable summary ({self.reason}); recovered {self.messages} messages "
-            f"in {self.complete_chunks} complete chunks, lost the last {self.lost_bytes} bytes"
+            f"in {self.complete_chunks} complete chunks, {tail}"
         )
         if self.damaged_chunks:
             text += f", skipped {self.damaged_chunks} damaged chunks"

@@ -502,7 +502,8 @@ def run(args: argparse.Namespace) -> int:
             print(line)
         if ext:
             print(f"attainable set: {describe_design(stepper)}")
-        print(f"physical ranges: {'FAULT: ' + fault if fault else 'every state within them'}")
+        if stepper.model.physical_ranges is not None:
+            print(f"physical ranges: {'FAULT: ' + fault if fault else 'every state within them'}")
     if sol.failure is not None:
         raise sol.failure
     for target in (args.output, args.plot):

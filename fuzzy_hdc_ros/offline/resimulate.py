@@ -7,7 +7,9 @@ span named, or, with ``allow_gaps``, is skipped: the span after it starts again 
 complete recorded state (all bounds of one tick), or from the initial state at the next
 start or reset; a span that cannot start again (no configuration, a crisp auxiliary state such
 as a valve spool that the bag does not hold, an attainable set) is skipped up to the next
-start or reset. Model times after a gap are counted from the log times.
+start or reset. Model times after a gap are counted from the log times. What a damaged
+span held cannot be seen: a parameter change announced inside it (its ``model_config``
+lost) is not re-simulated after it.
 """
 
 from __future__ import annotations

@@ -73,6 +73,7 @@ def _run(capsys, argv):
     return code, out, err
 
 
+@pytest.mark.slow
 def test_every_damaged_chunk_is_refused_or_skipped_never_wrong(recorded, tmp_path, capsys):
     bag, chunks, config_chunk = recorded
     resumed = 0

@@ -466,6 +466,7 @@ def run(args: argparse.Namespace) -> int:
         sol = loop.solution
     else:
         sol = run_solution(args, stepper, inputs, size.every)
+    fault = physical_fault(stepper, sol, inputs)
     if args.output and args.output.endswith(".mcap"):
         from fuzzy_hdc_ros.offline.output import write_bag
 
@@ -486,7 +487,6 @@ def run(args: argparse.Namespace) -> int:
             over = run_solution(args, ext, inputs, size.every)
             labels = (f"gH {stepper.rule.name}", f"extension ({ext.design.size} samples)")
         plot_solution(sol, args.plot, f"{title}, dt={stepper.dt:g} s", inputs, over, labels)
-    fault = physical_fault(stepper, sol, inputs)
     if not args.quiet:
         ext = isinstance(stepper, ExtensionStepper)
         share = stepper.error_share() if ext else None

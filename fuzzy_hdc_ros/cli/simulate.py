@@ -466,7 +466,6 @@ def run(args: argparse.Namespace) -> int:
         sol = loop.solution
     else:
         sol = run_solution(args, stepper, inputs, size.every)
-    fault = physical_fault(stepper, sol, inputs)
     if args.output and args.output.endswith(".mcap"):
         from fuzzy_hdc_ros.offline.output import write_bag
 
@@ -502,8 +501,9 @@ def run(args: argparse.Namespace) -> int:
             print(line)
         if ext:
             print(f"attainable set: {describe_design(stepper)}")
-        if stepper.model.physical_ranges is not None:
-            print(f"physical ranges: {'FAULT: ' + fault if fault else 'every state within them'}")
+    fault = physical_fault(stepper, sol, inputs)
+    if not args.quiet and stepper.model.physical_ranges is not None:
+        print(f"physical ranges: {'FAULT: ' + fault if fault else 'every state within them'}")
     if sol.failure is not None:
         raise sol.failure
     for target in (args.output, args.plot):

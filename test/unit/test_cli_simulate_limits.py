@@ -88,7 +88,10 @@ def test_a_long_run_is_announced_with_its_estimate(monkeypatch, capsys):
     args = sim.add_arguments
     parser = argparse.ArgumentParser()
     args(parser)
-    ns = parser.parse_args(["--t-end", "1000", "--dt", "1e-4", "-K", "3"])  # 1e7 steps
+    # dry friction: 1e-4 s is within its stable steps (the cylinder's gH needs < 1.76e-5 s)
+    ns = parser.parse_args(
+        ["--model", "dry_friction", "--t-end", "1000", "--dt", "1e-4", "-K", "3"]
+    )
     est = sim.estimate_seconds(ns, 10_000_000)
     assert est is not None and est > 0
     assert sim.estimate_seconds(ns, sim.TIMED_ABOVE_STEPS) is None  # short runs: not timed

@@ -10,6 +10,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from fuzzy_hdc_ros.errors import InvalidInputError
 
 DEFAULT_T_END = 20.0
@@ -152,6 +154,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_SAMPLE_PERIOD,
         help="output interval in s, rounded to whole steps (0.01)",
     )
+    p.add_argument(
+        "--allow-gaps",
+        action="store_true",
+        help="--input BAG: re-simulate only the intact spans of a damaged bag, each from its "
+        "recorded state (the skipped spans are listed)",
+    )
     p.add_argument("-o", "--output", help="write the table (.csv) or a bag (.mcap)")
     p.add_argument("--plot", help="write the alpha-band plot (.png)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
@@ -269,10 +277,69 @@ def build(args: argparse.Namespace):
         edge_points=_first(args.edge_points, other.get("extension_edge_points"), 1),
         track=args.refine > 0 and not args.controller,
     )
+    check_guard(stepper)
     inputs = [signals.parse(args.input)]
     if len(model.inputs) > 1:
-        inputs.append(signals.parse(args.disturbance))
+        limit = _first(other.get("max_disturbance_force"), _spec_default("max_disturbance_force"))
+        inputs.append(clamp_force(signals.parse(args.disturbance), float(limit), args.quiet))
     return stepper, inputs
+
+
+def _spec_default(name: str):
+    from fuzzy_hdc_ros.device.spec import all_specs
+    from fuzzy_hdc_ros.models import registry
+
+    return next(s.default for s in all_specs(registry.get("hdc")) if s.name == name)
+
+
+def clamp_force(sig, limit: float, quiet: bool = False):
+    """The disturbance profile clamped to +-``limit`` as the node clamps ``disturbance_force``
+    (``max_disturbance_force``), with a line on stderr when it changes; piecewise-constant
+    profiles (const, step, square) are clamped level by level, a sine or chirp that goes
+    beyond is refused (InvalidInputError: its clipped form is no profile)."""
+    from fuzzy_hdc_ros.solver import signals
+
+    p = [float(v) for v in sig.params]
+
+    def c(v: float) -> float:
+        return min(max(v, -limit), limit)
+
+    if sig.kind == signals.CONST:
+        text = f"const:{c(p[0])!r}"
+    elif sig.kind == signals.STEP:
+        text = f"step:{p[0]!r},{c(p[1])!r},{c(p[2])!r}"
+    elif sig.kind == signals.SQUARE:
+        hi, lo = c(p[0] + p[2]), c(-p[0] + p[2])
+        text = f"square:{(hi - lo) / 2!r},{p[1]!r},{(hi + lo) / 2!r}"
+    else:
+        amp, offset = (p[0], p[2]) if sig.kind == signals.SINE else (p[0], p[4])
+        peak = abs(amp) + abs(offset)
+        if peak > limit:
+            raise InvalidInputError(
+                f"--disturbance {sig.text} reaches {peak:g} N, beyond max_disturbance_force "
+                f"{limit:g} N (the node clamps at it); lower its amplitude or offset"
+            )
+        return sig
+    clamped = signals.parse(text)
+    if np.array_equal(clamped.params, sig.params):
+        return sig
+    if not quiet:
+        print(
+            f"fuzzy-hdc simulate: --disturbance {sig.text} clamped to {text} "
+            f"(max_disturbance_force = {limit:g} N, as the node clamps disturbance_force)",
+            file=sys.stderr,
+        )
+    return clamped
+
+
+def check_guard(stepper) -> None:
+    """The step against the model's stable steps, as the node checks it (one line)."""
+    from fuzzy_hdc_ros.device.config import check_stable
+    from fuzzy_hdc_ros.solver.extension import ExtensionStepper
+
+    ext = isinstance(stepper, ExtensionStepper)
+    name, integrator = ("extension_dt", "extension") if ext else ("dt", stepper.method)
+    check_stable(stepper.model, stepper.params, name, stepper.dt, integrator)
 
 
 @dataclass(frozen=True)
@@ -440,12 +507,29 @@ def run(args: argparse.Namespace) -> int:
             print(line)
         if ext:
             print(f"attainable set: {describe_design(stepper)}")
+    fault = physical_fault(stepper, sol, inputs)
+    if not args.quiet and stepper.model.physical_ranges is not None:
+        print(f"physical ranges: {'FAULT: ' + fault if fault else 'every state within them'}")
     if sol.failure is not None:
         raise sol.failure
     for target in (args.output, args.plot):
         if target:
             print(f"wrote {target}", file=sys.stderr)
+    if fault:
+        print(f"fuzzy-hdc simulate: fault: {fault}", file=sys.stderr)
+        return 1
     return 0
+
+
+def physical_fault(stepper, sol, inputs) -> str | None:
+    """The first sample of ``sol`` with a state outside the model's physical ranges
+    (:mod:`fuzzy_hdc_ros.models.state_ranges`), or None."""
+    import numpy as np
+
+    from fuzzy_hdc_ros.models.state_ranges import range_fault
+
+    values = np.abs([[sig(t) for sig in inputs] for t in sol.t]).reshape(len(sol.t), -1)
+    return range_fault(stepper.model, stepper.params, sol.x, values, sol.t)[0]
 
 
 def run_solution(args: argparse.Namespace, stepper, inputs, every: int):
@@ -478,10 +562,12 @@ def describe_design(stepper) -> str:
 def _resimulate(args: argparse.Namespace) -> int:
     """``--input BAG`` (FILE.mcap or a bag directory): the node's recorded ticks again,
     compared with its bounds."""
+    from fuzzy_hdc_ros.cli.bag_output import warnings_as_lines
     from fuzzy_hdc_ros.offline.output import plot_solution, write_csv
     from fuzzy_hdc_ros.offline.resimulate import as_solution, resimulate
 
-    res = resimulate(args.input)
+    with warnings_as_lines():
+        res = resimulate(args.input, allow_gaps=args.allow_gaps)
     sol = as_solution(res)
     if args.output:
         if not args.output.endswith(".csv"):
@@ -494,4 +580,6 @@ def _resimulate(args: argparse.Namespace) -> int:
         f"messages, max |difference| = {res.max_abs_diff:.3g}"
         + "".join(f"; then, as the node: {e}, held until the next reset" for e in res.faults)
     )
+    for span in res.skipped:
+        print(f"skipped {span}")
     return 0

@@ -13,7 +13,20 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.solver.factory import make_stepper
 
 BAD = [
-    (["--t-end", "1e12", "--dt", "1"], "1e+12 steps: more than 1e+10"),
+    (
+        [
+            "--model",
+            "dry_friction",
+            "--crisp-friction",
+            "--method",
+            "semi-implicit",
+            "--t-end",
+            "1e12",
+            "--dt",
+            "0.5",
+        ],
+        "2e+12 steps: more than 1e+10",
+    ),
     (["--dt", "1e-300"], "2e+301 steps"),
     (["--dt", "1e-15"], "2e+16 steps"),
     (["-K", "102"], "K must be <= 101"),
@@ -60,7 +73,8 @@ def test_the_output_size_is_known_before_the_run_and_too_large_is_refused(tmp_pa
     assert q.every * (q.samples - 1) <= q.steps < q.every * q.samples
     # the refused run writes nothing
     out = tmp_path / "big.csv"
-    assert main(["simulate", "--t-end", "2e5", "--dt", "1e-2", "-o", str(out), "-q"]) == 2
+    stable = ["--model", "dry_friction", "--crisp-friction", "--method", "semi-implicit"]
+    assert main(["simulate", *stable, "--t-end", "2e5", "--dt", "1e-2", "-o", str(out), "-q"]) == 2
     assert not out.exists() and "--sample-period to at least" in capsys.readouterr().err
 
 
@@ -74,7 +88,10 @@ def test_a_long_run_is_announced_with_its_estimate(monkeypatch, capsys):
     args = sim.add_arguments
     parser = argparse.ArgumentParser()
     args(parser)
-    ns = parser.parse_args(["--t-end", "1000", "--dt", "1e-4", "-K", "3"])  # 1e7 steps
+    # dry friction: 1e-4 s is within its stable steps (the cylinder's gH needs < 1.76e-5 s)
+    ns = parser.parse_args(
+        ["--model", "dry_friction", "--t-end", "1000", "--dt", "1e-4", "-K", "3"]
+    )
     est = sim.estimate_seconds(ns, 10_000_000)
     assert est is not None and est > 0
     assert sim.estimate_seconds(ns, sim.TIMED_ABOVE_STEPS) is None  # short runs: not timed

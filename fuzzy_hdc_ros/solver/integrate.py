@@ -13,19 +13,17 @@ from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.fuzzy.number import as_trapezoid, trapezoid_cuts
 from fuzzy_hdc_ros.models.base import ModelSpec
-from fuzzy_hdc_ros.models.signatures import INPUT_DYNAMICS, POST, RHS
 from fuzzy_hdc_ros.solver import choice as choices
-from fuzzy_hdc_ros.solver import numba_internals
 from fuzzy_hdc_ros.solver.kernel import (
-    DIVERGED,
     EXPLICIT,
     FALLBACK_G,
     FALLBACK_I,
+    OK,
     SEMI_IMPLICIT,
-    integrate,
+    kernel_for,
 )
-from fuzzy_hdc_ros.solver.signals import N_PARAMS, Signal, pack
-from fuzzy_hdc_ros.solver.signatures import CHOOSE
+from fuzzy_hdc_ros.solver.problem import Drive, Problem, drive, problem
+from fuzzy_hdc_ros.solver.signals import N_PARAMS, Signal, constant, pack
 
 METHODS = {"explicit": EXPLICIT, "semi-implicit": SEMI_IMPLICIT}
 FALLBACKS = {"hukuhara": FALLBACK_I, "g-difference": FALLBACK_G}
@@ -96,7 +94,11 @@ class Stepper:
     copy it over (``new.aux[:] = old.aux``) together with ``x`` when a stepper replaces
     another mid-run. On construction the model's constraints
     (``post``, comp = -1) are applied to ``x``, so that the first step starts from a state
-    they accept (e.g. no velocity into an end stop).
+    they accept (e.g. no velocity into an end stop). Each call is one call of the model's
+    compiled kernel (:func:`~.kernel.kernel_for`) with the two structures of
+    :mod:`.problem`; the arrays it advances (``x``, ``counts``, ``aux``, ``cparams``) may
+    be replaced between calls by arrays of the same dtype, shape and C layout (another
+    layout is a TypeError).
     """
 
     model: ModelSpec
@@ -124,65 +126,54 @@ class Stepper:
         self.x = np.ascontiguousarray(self.x, dtype=np.float64)
         self.levels = alpha_levels(self.x.shape[1])
         self._packed = np.ascontiguousarray(self.params.pack(self.levels, self.dt), dtype=float)
-        self._order = np.array(self.model.update_order, dtype=np.int64)
         self.aux = np.zeros(len(self.model.aux_names))
         self._aux_on = self.model.aux_on(self.params)
-        self._no_aux = np.zeros(0)
-        self._post_mask = self.model.post_mask()
         self.model.post(self.x, self._packed, -1)
         self.counts = np.zeros((self.model.n_states, 3), dtype=np.int64)
-        self._none_s = np.zeros((0, *self.x.shape))
-        self._none_b = np.zeros((0, self.model.n_states), dtype=np.int8)
-        self._work = np.zeros((3, *self.x.shape))  # f, step backup, probes
-        n_in = len(self.model.inputs)
-        self._inputs = np.zeros(n_in)
-        self._held_kinds = np.zeros(n_in, dtype=np.int64)  # all CONST
-        self._held = np.zeros((n_in, N_PARAMS))
-        #: (entry point, rhs, choose, post, input_dynamics): advance_held's fast call
-        self._fast: Any = None
-        self._fast_checked: tuple = ()
-        entry = numba_internals.entry_point(integrate)
-        if entry is not None:
-            try:
-                self._fast = (
-                    entry,
-                    numba_internals.FunctionAddress(self.model.rhs, RHS),
-                    numba_internals.FunctionAddress(self.rule.func, CHOOSE),
-                    numba_internals.FunctionAddress(self.model.post, POST),
-                    numba_internals.FunctionAddress(self.model.input_dynamics, INPUT_DYNAMICS),
-                )
-            except Exception:  # an unusual function object: the dispatcher handles it
-                self._fast = None
-
-    def _fast_ok(self) -> bool:
-        """The arrays the caller may replace still have the kernel's exact types.
-
-        The checked arrays themselves are kept (compared with ``is``, so a freed array's
-        reused id cannot pass); shape and dtype, which can be reassigned in place, are
-        compared on every call.
-        """
-        arrays = (self.x, self.counts, self.cparams, self._packed, self.aux)
-        checked = self._fast_checked
-        if len(checked) != 5 or any(a is not b for a, b in zip(arrays, checked, strict=True)):
-            ok = (
-                numba_internals.is_array(self.x, np.float64, 3)
-                and numba_internals.is_array(self.counts, np.int64, 2)
-                and numba_internals.is_array(self.cparams, np.float64, 1)
-                and numba_internals.is_array(self._packed, np.float64, 1)
-                and numba_internals.is_array(self.aux, np.float64, 1)
-            )
-            if not ok:
-                return False
-            self._fast_checked = arrays
-        x, c, a = self.x, self.counts, self.aux
-        return (
-            x.shape == self._work.shape[1:]
-            and c.shape == (x.shape[0], 3)
-            and x.dtype == np.float64
-            and c.dtype == np.int64
-            and a.shape == (len(self.model.aux_names),)
-            and a.dtype == np.float64
+        m = self.model
+        user = self.rule.func if self.rule.code == choices.USER else None
+        self._kernel = kernel_for(m.rhs, m.post, m.input_dynamics, user)
+        n, n_in = m.n_states, len(m.inputs)
+        self._scratch = (
+            np.array(m.update_order, dtype=np.int64),
+            m.post_mask(),
+            np.zeros(n_in),
+            np.zeros((3, *self.x.shape)),  # increment, step backup, probes
+            np.zeros((self.x.shape[1], 2)),
+            np.zeros(n, dtype=np.int8),
+            np.zeros(len(m.aux_names)),
         )
+        self._no_aux = np.zeros(0)
+        self._none_s = np.zeros((0, *self.x.shape))
+        self._none_b = np.zeros((0, n), dtype=np.int8)
+        #: the held inputs of advance_held, written into column 0 (kind CONST)
+        self._held = np.zeros((n_in, N_PARAMS))
+        self._held_drive = drive(
+            Drive(np.zeros(n_in, dtype=np.int64), self._held, 0, self._none_s, self._none_b)
+        )
+        self._fields: Problem | None = None
+        self._problem: Any = None
+
+    def _bound(self) -> Any:
+        """The kernel's Problem for the current arrays (rebuilt when one was replaced)."""
+        f = self._fields
+        if (
+            f is None
+            or f.x is not self.x
+            or f.counts is not self.counts
+            or f.cparams is not self.cparams
+            or (self._aux_on and f.aux is not self.aux)
+        ):
+            order, mask, inputs, work, row, taken, aux_backup = self._scratch
+            aux = self.aux if self._aux_on else self._no_aux
+            f = Problem(
+                self.x, aux, self.counts, self._packed, self.cparams, order, mask, inputs,
+                work, row, taken, aux_backup, self.dt, self.rule.code, self._method,
+                self._fallback,
+            )  # fmt: skip
+            self._problem = problem(f)
+            self._fields = f
+        return self._problem
 
     @property
     def t(self) -> float:
@@ -196,42 +187,34 @@ class Stepper:
         samples: np.ndarray | None = None,
         branches: np.ndarray | None = None,
     ) -> DivergenceError | None:
-        """Run n_steps; on divergence the state stays at the last finite value."""
-        kinds, spar = pack(list(signals))
-        return self._run(
-            n_steps, kinds, spar, sample_every, samples, branches, np.zeros(len(kinds))
-        )
+        """Run n_steps with one input profile per model input (missing ones: 0, extra ones
+        ignored); on divergence the state stays at the last finite value."""
+        n_in = len(self.model.inputs)
+        kinds, spar = pack(list(signals)[:n_in] + [constant(0.0)] * (n_in - len(signals)))
+        d = Drive(
+            kinds, spar, int(sample_every),
+            self._none_s if samples is None else samples,
+            self._none_b if branches is None else branches,
+        )  # fmt: skip
+        return self._run(n_steps, drive(d))
 
     def advance_held(self, n_steps: int, values: Sequence[float]) -> DivergenceError | None:
         """Run n_steps with the inputs held constant (zero-order hold, e.g. one node tick)."""
         self._held[:, 0] = values
-        return self._run(
-            n_steps, self._held_kinds, self._held, 0, None, None, self._inputs, fast=True
-        )
+        return self._run(n_steps, self._held_drive)
 
-    def _run(self, n_steps, kinds, spar, sample_every, samples, branches, inputs, fast=False):
-        """One kernel call; ``fast``: through the compiled entry point when the arrays allow."""
-        m = self.model
-        call, rhs, choose, post, dyn = integrate, m.rhs, self.rule.func, m.post, m.input_dynamics
-        if fast and self._fast is not None and self._fast_ok():
-            call, rhs, choose, post, dyn = self._fast
-        status, done, bad = call(
-            rhs, self.rule.code, choose, post, dyn,
-            self.x, float(self.t), self.dt, int(n_steps), kinds, spar, self._packed, self.cparams,
-            self._method, self._fallback, self._order, self._post_mask,
-            int(sample_every),
-            self._none_s if samples is None else samples,
-            self._none_b if branches is None else branches,
-            self.counts, self._work, inputs, self.aux if self._aux_on else self._no_aux,
-        )  # fmt: skip
-        return self._finish(status, done, bad)
+    def _run(self, n_steps: int, d: Any) -> DivergenceError | None:
+        """One kernel call."""
+        status, done, bad = self._kernel(self._bound(), d, self.t, n_steps)
+        if status == OK:
+            self.step_index += done
+            return None
+        return self._finish(done, bad)
 
-    def _finish(self, status: int, done: int, bad: int) -> DivergenceError | None:
+    def _finish(self, done: int, bad: int) -> DivergenceError:
         t_fail = self.t + (done + 1) * self.dt  # the step that ends here went non-finite
         self.step_index += done
-        if status == DIVERGED:
-            return DivergenceError(t_fail, self.model.state_names[bad])
-        return None
+        return DivergenceError(t_fail, self.model.state_names[bad])
 
 
 def simulate(

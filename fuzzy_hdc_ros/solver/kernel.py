@@ -1,4 +1,5 @@
-"""The compiled fuzzy Euler kernel: one function for every model, rule and integrator.
+"""The compiled fuzzy Euler kernel: one step loop for every model, rule and integrator,
+compiled once per model (its hooks called directly) and cached.
 
 Per step and per state component i, with increment ``g = h f(t, x)``:
 branch (i) ``x_i + g_i`` or branch (ii) ``(x_i- + g_i+, x_i+ + g_i-)``, the latter only when it
@@ -15,20 +16,32 @@ orderings.
 Before the rhs of each step, the model's ``input_dynamics`` hook turns the step's raw
 inputs into the ones the rhs sees and advances the crisp auxiliary state ``aux`` (not
 called when ``aux`` is empty: models without auxiliary dynamics, or with them off).
+
+:func:`kernel_for` gives the kernel of one model: a copy of :func:`_integrate` whose hooks
+(``_rhs``, ``_post``, ``_input_dynamics``, and a user rule's ``_choose``) are the model's
+compiled functions, so that they are called directly (no first-class function values: a
+call costs no typing of function arguments, and LLVM sees the callee). Each copy is cached
+by numba under a name that carries a hash of the sources it is compiled from (this module's
+and the hooks' files), so an edited model never loads a stale kernel. The arguments are two
+structrefs (:mod:`.problem`) and two numbers.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import types as pytypes
+from pathlib import Path
+from typing import Any
 
-import numpy as np
-from numba import njit, types
+from numba import config, njit, types
 
-from fuzzy_hdc_ros.models.signatures import INPUT_DYNAMICS_T, MATRIX, POST_T, RHS_T, STATE, VECTOR
+from fuzzy_hdc_ros.solver import choice, signals
 from fuzzy_hdc_ros.solver.choice import LINEAR_WIDTH, USER, builtin_choose
 from fuzzy_hdc_ros.solver.numba_internals import borrowed
+from fuzzy_hdc_ros.solver.problem import DRIVE, PROBLEM
 from fuzzy_hdc_ros.solver.signals import value
-from fuzzy_hdc_ros.solver.signatures import CHOOSE_T
 
 EXPLICIT, SEMI_IMPLICIT = 0, 1
 #: what replaces a chosen branch (ii) that does not exist: the paper's branch (i), or the
@@ -41,32 +54,8 @@ OK, DIVERGED = 0, 1
 #: counts columns: branch (i) taken, branch (ii) taken, (ii) chosen but not existing
 COUNT_I, COUNT_II, COUNT_FALLBACK = 0, 1, 2
 
-_SIG = types.Tuple((types.int64, types.int64, types.int64))(
-    RHS_T,  # rhs
-    types.int64,  # rule: a built-in rule code (choice.BUILTIN), or USER to call `choose`
-    CHOOSE_T,  # choose: the user's rule (ignored for built-in codes)
-    POST_T,  # post
-    INPUT_DYNAMICS_T,  # input_dynamics
-    STATE,  # x: state, advanced in place
-    types.float64,  # t0
-    types.float64,  # h
-    types.int64,  # n_steps
-    types.int64[::1],  # signal kinds
-    MATRIX,  # signal parameters
-    VECTOR,  # model parameters
-    VECTOR,  # choice parameters
-    types.int64,  # method
-    types.int64,  # fallback
-    types.int64[::1],  # update order (semi-implicit)
-    types.int64[::1],  # post_mask: call post after component i (semi-implicit)
-    types.int64,  # sample_every (0: no samples)
-    types.float64[:, :, :, ::1],  # samples (n_samples, n, K, 2)
-    types.int8[:, ::1],  # branch of each sampled step (n_samples, n)
-    types.int64[:, ::1],  # counts (n, 3), accumulated
-    types.float64[:, :, :, ::1],  # workspace (3, n, K, 2)
-    VECTOR,  # workspace for the inputs, one per signal
-    VECTOR,  # aux: crisp auxiliary state of input_dynamics, advanced in place
-)
+#: (status, steps done, first non-finite component) (problem, drive, t0, n_steps)
+SIGNATURE = types.UniTuple(types.int64, 3)(PROBLEM, DRIVE, types.float64, types.int64)
 
 
 @njit(cache=True, inline="always")
@@ -129,8 +118,14 @@ def _ii_exists(x, g, i):
     return True
 
 
-@njit(cache=True, inline="always")
-def _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams):
+# the hooks of one model: globals of each compiled copy of _integrate (see kernel_for)
+_rhs: Any = None
+_post: Any = None
+_input_dynamics: Any = None
+_choose: Any = None
+
+
+def _probe(t, x, inputs, params, i, f2, row, h, cparams):
     """The width probes of rule ``linear_width`` for component i (see its docstring): the
     increment with x_i collapsed to the upper and to the lower end of each cut, the other
     components as they are. Writes ``s_i`` and ``r_i`` into cparams; x is restored."""
@@ -139,13 +134,13 @@ def _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams):
         row[k, 0] = x[i, k, 0]
         row[k, 1] = x[i, k, 1]
         x[i, k, 0] = row[k, 1]
-    rhs(t, x, inputs, params, i, f2)
+    _rhs(t, x, inputs, params, i, f2)
     mid_hi = 0.5 * (f2[i, 0, 0] + f2[i, 0, 1])
     w_hi = f2[i, 0, 1] - f2[i, 0, 0]
     for k in range(kk):
         x[i, k, 0] = row[k, 0]
         x[i, k, 1] = row[k, 0]
-    rhs(t, x, inputs, params, i, f2)
+    _rhs(t, x, inputs, params, i, f2)
     mid_lo = 0.5 * (f2[i, 0, 0] + f2[i, 0, 1])
     w_lo = f2[i, 0, 1] - f2[i, 0, 0]
     for k in range(kk):
@@ -155,8 +150,7 @@ def _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams):
     cparams[3 * n + 1 + i] = h * 0.5 * (w_hi + w_lo)
 
 
-@njit(cache=True, inline="always")
-def _step_component(rule, choose, fallback, x, g, i, t, cparams, counts):
+def _step_component(rule, fallback, x, g, i, t, cparams, counts):
     """Choose and apply the branch of component i; returns (branch, finite).
 
     A chosen (ii) that does not exist becomes BRANCH_I or BRANCH_G (by ``fallback``),
@@ -164,7 +158,7 @@ def _step_component(rule, choose, fallback, x, g, i, t, cparams, counts):
     """
     ii = _ii_exists(x, g, i)
     if rule == USER:
-        b = choose(i, x, g, ii, t, cparams)
+        b = _choose(i, x, g, ii, t, cparams)
     else:
         b = builtin_choose(rule, i, x, g, ii, t, cparams)
     b = BRANCH_II if b != 0 else BRANCH_I
@@ -175,60 +169,29 @@ def _step_component(rule, choose, fallback, x, g, i, t, cparams, counts):
     return b, _apply(x, g, i, b)
 
 
-@njit(_SIG, cache=True, nogil=True)
-def integrate(
-    rhs,
-    rule,
-    choose,
-    post,
-    input_dynamics,
-    x,
-    t0,
-    h,
-    n_steps,
-    sig_kind,
-    sig_par,
-    params,
-    cparams,
-    method,
-    fallback,
-    order,
-    post_mask,
-    sample_every,
-    samples,
-    branches,
-    counts,
-    work,
-    inputs,
-    aux,
-):
-    """Advance x by n_steps Euler steps from t0; returns (status, steps_done, failed_state).
+def _integrate(problem, drive, t0, n_steps):
+    """Advance ``problem.x`` by n_steps Euler steps from t0; returns (status, steps_done,
+    failed_state).
 
-    ``work`` and ``inputs`` are caller-owned scratch arrays (no allocation per call).
-    Step k starts at ``t = t0 + k h`` (no accumulated sum). Every ``sample_every`` steps
-    the state and the branches of that step are stored. ``status`` is OK or DIVERGED (then
-    x and aux hold the last finite state and ``failed_state`` the first non-finite
+    Step k starts at ``t = t0 + k h`` (no accumulated sum). Every ``drive.sample_every``
+    steps the state and the branches of that step are stored. ``status`` is OK or DIVERGED
+    (then x and aux hold the last finite state and ``failed_state`` the first non-finite
     component).
     """
-    n = x.shape[0]
     # borrowed views: no reference-count atomics in the loop (see numba_internals.py)
-    x, params, cparams, counts, inputs, aux = (
-        borrowed(x),
-        borrowed(params),
-        borrowed(cparams),
-        borrowed(counts),
-        borrowed(inputs),
-        borrowed(aux),
-    )
-    f, backup = borrowed(work[0]), borrowed(work[1])
-    sig_kind, sig_par = borrowed(sig_kind), borrowed(sig_par)
-    order, post_mask = borrowed(order), borrowed(post_mask)
+    b = borrowed
+    x, aux, counts = b(problem.x), b(problem.aux), b(problem.counts)
+    params, cparams, order = b(problem.params), b(problem.cparams), b(problem.order)
+    post_mask, inputs, work = b(problem.post_mask), b(problem.inputs), b(problem.work)
+    row, taken, aux_backup = b(problem.row), b(problem.taken), b(problem.aux_backup)
+    h, rule, method, fallback = problem.h, problem.rule, problem.method, problem.fallback
+    sig_kind, sig_par, sample_every = b(drive.kinds), b(drive.spar), drive.sample_every
+    samples, branches = b(drive.samples), b(drive.branches)
+    n = x.shape[0]
     n_aux = aux.shape[0]
-    taken = np.zeros(n, dtype=np.int8)
-    aux_backup = np.empty(aux.shape[0])
+    f, backup = b(work[0]), b(work[1])
     probing = rule == LINEAR_WIDTH
-    f2 = borrowed(work[2]) if probing else f
-    row = np.empty((x.shape[1], 2))
+    f2 = b(work[2]) if probing else f
     for k in range(n_steps):
         t = t0 + k * h
         for j in range(sig_kind.shape[0]):
@@ -237,39 +200,39 @@ def integrate(
         if n_aux > 0:
             for j in range(n_aux):
                 aux_backup[j] = aux[j]
-            input_dynamics(inputs, aux, params)
+            _input_dynamics(inputs, aux, params)
         bad = -1
         fixed = 0
         if method == EXPLICIT:
             if probing:  # every probe on the state at the start of the step
                 for i in range(n):
-                    _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams)
-            rhs(t, x, inputs, params, -1, f)
+                    _probe(t, x, inputs, params, i, f2, row, h, cparams)
+            _rhs(t, x, inputs, params, -1, f)
             for i in range(n):
                 for kk in range(x.shape[1]):
                     f[i, kk, 0] *= h
                     f[i, kk, 1] *= h
             for i in range(n):
-                b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
+                b, fin = _step_component(rule, fallback, x, f, i, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i
-            fixed += post(x, params, -1)
+            fixed += _post(x, params, -1)
         else:
             for oi in range(order.shape[0]):
                 i = order[oi]
                 if probing:
-                    _probe(rhs, t, x, inputs, params, i, f2, row, h, cparams)
-                rhs(t, x, inputs, params, i, f)
+                    _probe(t, x, inputs, params, i, f2, row, h, cparams)
+                _rhs(t, x, inputs, params, i, f)
                 for kk in range(x.shape[1]):
                     f[i, kk, 0] *= h
                     f[i, kk, 1] *= h
-                b, fin = _step_component(rule, choose, fallback, x, f, i, t, cparams, counts)
+                b, fin = _step_component(rule, fallback, x, f, i, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i
                 if post_mask[i] != 0:
-                    fixed += post(x, params, i)
+                    fixed += _post(x, params, i)
         if bad < 0 and fixed > 0:
             for i in range(n):
                 for kk in range(x.shape[1]):
@@ -285,3 +248,89 @@ def integrate(
             samples[s] = x
             branches[s] = taken
     return OK, n_steps, -1
+
+
+#: the helpers that the compiled copies of _integrate inline (each compiled once for all)
+_INLINE = ("_probe", "_step_component")
+#: the sources every kernel is compiled from besides the hooks' own files
+_SOURCES = (
+    Path(__file__),
+    Path(choice.__file__),
+    Path(signals.__file__),
+    Path(__file__).parents[1] / "fuzzy" / "interval.py",
+    Path(__file__).parents[1] / "fuzzy" / "signum.py",
+    Path(__file__).parents[1] / "models" / "signatures.py",
+    Path(__file__).with_name("signatures.py"),
+    Path(__file__).with_name("problem.py"),
+)
+_KERNELS: dict[tuple[int, ...], Any] = {}
+
+
+def _py(func: Any) -> Any:
+    return getattr(func, "py_func", func)
+
+
+def _source(func: Any) -> Path | None:
+    try:
+        path = inspect.getsourcefile(_py(func))
+    except TypeError:
+        return None
+    return Path(path) if path else None
+
+
+def source_files(hooks: tuple[Any, ...]) -> list[Path] | None:
+    """The files a kernel for ``hooks`` is compiled from (None: a hook has no source file,
+    then the kernel is compiled without the disk cache)."""
+    files = {p.resolve() for p in _SOURCES}
+    for hook in hooks:
+        path = _source(hook)
+        if path is None:
+            return None
+        files.add(path.resolve())
+    return sorted(files)
+
+
+def kernel_name(label: str, files: list[Path]) -> str:
+    """The cached kernel's name: ``integrate_<label>_<hash of the files' contents>``."""
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return f"integrate_{label}_{digest.hexdigest()[:16]}"
+
+
+def label(rhs: Any, choose: Any = None) -> str:
+    """A readable part of a kernel's name: the rhs's module (and a user rule's name)."""
+    parts = [_py(rhs).__module__.rsplit(".", 1)[-1], _py(rhs).__name__]
+    if choose is not None:
+        parts.append(_py(choose).__name__)
+    return "_".join("".join(c if c.isalnum() else "_" for c in p) for p in parts)
+
+
+def kernel_for(rhs: Any, post: Any, input_dynamics: Any, choose: Any = None) -> Any:
+    """The compiled kernel of one model's hooks (``choose``: a user rule, None for the
+    built-in ones): made once per process, loaded from numba's cache when it holds it."""
+    hooks = (rhs, post, input_dynamics, choose if choose is not None else choice.hukuhara)
+    key = tuple(id(h) for h in hooks)
+    kernel = _KERNELS.get(key)
+    if kernel is None:
+        kernel = _KERNELS[key] = _compile(hooks, label(rhs, choose))
+    return kernel
+
+
+def _compile(hooks: tuple[Any, ...], name_label: str) -> Any:
+    files = source_files(hooks)
+    name = kernel_name(name_label, files) if files is not None else f"integrate_{name_label}"
+    env = dict(globals())
+    env.update(_rhs=hooks[0], _post=hooks[1], _input_dynamics=hooks[2], _choose=hooks[3])
+    inline = {} if config.DISABLE_JIT else {"inline": "always"}
+    for helper in _INLINE:  # each copy calls its own hooks from its own helpers
+        env[helper] = njit(**inline)(_clone(globals()[helper], env, helper))
+    func = _clone(_integrate, env, name)
+    return njit(SIGNATURE, cache=files is not None, nogil=True)(func)
+
+
+def _clone(func: Any, env: dict[str, Any], name: str) -> pytypes.FunctionType:
+    out = pytypes.FunctionType(func.__code__, env, name, func.__defaults__, func.__closure__)
+    out.__qualname__ = name
+    out.__doc__ = func.__doc__
+    return out

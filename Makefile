@@ -5,7 +5,7 @@ STAMP   := $(VENV)/.installed
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export PYTHONUNBUFFERED := 1
 
-.PHONY: demo test bench soak figures lint clean
+.PHONY: demo test check bench soak figures lint clean
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -16,8 +16,17 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc demo -o out/demo
 
+# pytest-xdist workers for make test (each takes one test file at a time; 0: one process)
+TEST_WORKERS ?= 2
+XDIST   := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
+
+# both lanes, test/unit and test/integration (what CI runs)
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(XDIST)
+
+# the fast answer: lint, then the unit lane (no process, no ROS graph, no network)
+check: lint
+	$(PY) -m pytest -q test/unit
 
 # every workload of tools/bench, then docs/BENCHMARKS.md; WORKLOAD=NAME re-runs one (or a
 # space-separated list) and replaces its table in the page

@@ -11,7 +11,7 @@ from setuptools.command.build_py import build_py
 PACKAGE = "fuzzy_hdc_ros"
 
 #: runtime dependencies: the names of requirements.txt (which pins the tested versions),
-#: as ranges; test/test_dependencies.py checks that the two agree. colcon installs none of
+#: as ranges; test/unit/test_dependencies.py checks that the two agree. colcon installs none of
 #: them (it passes --single-version-externally-managed): under ROS they come from rosdep
 #: (package.xml), except the pip-only ones listed there.
 INSTALL_REQUIRES = [
@@ -21,6 +21,7 @@ INSTALL_REQUIRES = [
     "numpy>=1.26,<3",
     "numba>=0.60,<1",
     "mcap>=1.2,<2",
+    "rosbags>=0.11,<0.12",
     "zstandard>=0.22",
     "lz4>=4.3,<5",
     "matplotlib>=3.8,<4",
@@ -39,7 +40,7 @@ class BuildPyWithJitCache(build_py):
 
     numba validates a cache entry by the source's content hash, the numba version and the
     CPU, so the entries stay valid when pip or colcon copy the tree into the install prefix
-    (test/test_fresh_install.py checks it). Skipped for editable installs, with
+    (test/integration/test_fresh_install.py checks it). Skipped for editable installs, with
     ``FUZZY_HDC_JIT_CACHE=0``, or when numba is not importable (a warning; the first start
     or ``fuzzy-hdc warmup`` compiles then).
     """
@@ -71,7 +72,7 @@ setup(
     cmdclass={"build_py": BuildPyWithJitCache},
     version="0.1.0",
     # the product only: tools/ (benchmarks, investigation harnesses) and test/ stay in the
-    # repository (test/test_package_build.py checks the wheel)
+    # repository (test/integration/test_package_build.py checks the wheel)
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),

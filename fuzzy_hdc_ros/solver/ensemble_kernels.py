@@ -4,7 +4,7 @@ implicit sub-steps, and the per-level envelope of the samples at output times.
 One step of length h for every sample (:mod:`fuzzy_hdc_ros.models.crisp`: kick group K,
 drift group D)::
 
-    kick  h/2:  x_K += (h/2) f_K / (1 - (h/4) min(J_KK, 0)),  then the kick bound
+    kick  h/2:  x_K += (h/2) f_K / (1 - (h/4) min(J_KK, 0)),  then the bound
     drift h:    x_D += h f_D / (1 - (h/2) min(J_DD, 0)),       then the constraints
     kick  h/2:  as the first
 
@@ -12,6 +12,11 @@ Each sub-step is the linearized trapezoidal rule on its group (second order, A-s
 the diagonal terms: the friction band, the orifices near zero pressure drop, the stop
 relaxation), the positive diagonal terms (negative damping) stay explicit, and the Strang
 composition is second order and keeps the hydraulic oscillation undamped for ``w h < 2``.
+The bound keeps the velocity from carrying the position through an end stop in the drift.
+States whose rate does not depend on themselves (``CrispModel.plain``: the position) skip the
+implicit factor. Kick-drift-kick measured faster here than drift-kick-drift: the chamber
+rates (two square roots, volume divisions) cost more than the friction's with its vector
+``exp``.
 The loops run over blocks of samples, all steps of a call for one block at a time (its data
 stays in the cache), the sample index innermost and unsigned (numba compiles a signed index
 with a negative-index wrap-around, which keeps LLVM from vectorizing the loop). Each shipped
@@ -60,24 +65,31 @@ class Envelope(NamedTuple):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work):
-    x = pr.x
-    accel(x, pr.p, pr.c, u, a, b, f, jac, work)
-    hh = 0.5 * dt
-    for i in kick:
+def _update(x, f, jac, stiff, plain, h, a, b):
+    """The linearized trapezoidal rule over h for the states of one group: ``stiff`` ones
+    with their diagonal Jacobian, ``plain`` ones (a Jacobian of 0) as ``x + h f``."""
+    for i in stiff:
         for s in range(a, b):
-            x[i, s] += hh * f[i, s - a] / (1.0 - 0.5 * hh * min(jac[i, s - a], 0.0))
-    bound(x, pr.c, dt, a, b)
+            x[i, s] += h * f[i, s - a] / (1.0 - 0.5 * h * min(jac[i, s - a], 0.0))
+    for i in plain:
+        for s in range(a, b):
+            x[i, s] += h * f[i, s - a]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _drift(rates, constrain, drift, pr, u, dt, a, b, f, jac, work):
-    x = pr.x
-    rates(x, pr.p, pr.c, u, dt, a, b, f, jac, work)
-    for i in drift:
-        for s in range(a, b):
-            x[i, s] += dt * f[i, s - a] / (1.0 - 0.5 * dt * min(jac[i, s - a], 0.0))
-    constrain(x, pr.c, a, b)
+def _kick(accel, bound, groups, pr, u, dt, a, b, f, jac, work):
+    """The kick group over dt / 2, then the bound for the next drift (of dt)."""
+    accel(pr.x, pr.p, pr.c, u, a, b, f, jac, work)
+    _update(pr.x, f, jac, groups[0], groups[1], 0.5 * dt, a, b)
+    bound(pr.x, pr.c, dt, a, b)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _drift(rates, constrain, groups, pr, u, dt, a, b, f, jac, work):
+    """The drift group over dt (the kick group frozen), then the constraints."""
+    rates(pr.x, pr.p, pr.c, u, dt, a, b, f, jac, work)
+    _update(pr.x, f, jac, groups[2], groups[3], dt, a, b)
+    constrain(pr.x, pr.c, a, b)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -104,7 +116,7 @@ def _collect(pr, a, b, o, env):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo, hi, every, env):
+def _run(accel, rates, bound, constrain, groups, n_work, pr, inputs, dt, lo, hi, every, env):
     """Advance samples [lo, hi) by ``len(inputs)`` steps (inputs[step]: the crisp inputs of
     that step); every ``every`` steps (0: never) merge them into ``env``. Returns the index
     of the first sample with a non-finite state after the call, or -1."""
@@ -120,9 +132,9 @@ def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo
         b = np.uint64(min(first + BLOCK, hi))
         for step in range(n_steps):
             u = inputs[step]
-            _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work)
-            _drift(rates, constrain, drift, pr, u, dt, a, b, f, jac, work)
-            _kick(accel, bound, kick, pr, u, dt, a, b, f, jac, work)
+            _kick(accel, bound, groups, pr, u, dt, a, b, f, jac, work)
+            _drift(rates, constrain, groups, pr, u, dt, a, b, f, jac, work)
+            _kick(accel, bound, groups, pr, u, dt, a, b, f, jac, work)
             if every > 0 and (step + 1) % every == 0:
                 _collect(pr, a, b, (step + 1) // every - 1, env)
     for s in range(lo, hi):
@@ -132,23 +144,91 @@ def _run(accel, rates, bound, constrain, kick, drift, n_work, pr, inputs, dt, lo
     return -1
 
 
-def _group(states: tuple[int, ...]) -> np.ndarray:
-    """A state group as a constant index array (numba cannot loop over an empty tuple)."""
-    return np.array(states, dtype=np.uint64)
+@njit(cache=True, nogil=True)
+def reset(env):
+    """Every bound of ``env`` back to (+inf, -inf), every holder to -1."""
+    for a in (env.lo_hi, env.half):
+        flat = a.reshape(-1, 2)
+        for q in range(flat.shape[0]):
+            flat[q, 0] = math.inf
+            flat[q, 1] = -math.inf
+    env.hold.reshape(-1)[:] = -1
 
 
-_HDC_KICK, _HDC_DRIFT = _group(hdc_crisp.CRISP.kick), _group(hdc_crisp.CRISP.drift)
-_DRY_KICK, _DRY_DRIFT = (
-    _group(dry_friction_crisp.CRISP.kick),
-    _group(dry_friction_crisp.CRISP.drift),
-)
+@njit(cache=True, nogil=True)
+def merge(dst, src):
+    """``dst`` becomes the envelope of ``dst`` and ``src`` (per own level, holders kept)."""
+    a, b = dst.lo_hi.reshape(-1, 2), src.lo_hi.reshape(-1, 2)
+    track = dst.hold.shape[0] > 0
+    ha, hb = dst.hold.reshape(-1, 2), src.hold.reshape(-1, 2)
+    for q in range(a.shape[0]):
+        if b[q, 0] < a[q, 0]:
+            a[q, 0] = b[q, 0]
+            if track:
+                ha[q, 0] = hb[q, 0]
+        if b[q, 1] > a[q, 1]:
+            a[q, 1] = b[q, 1]
+            if track:
+                ha[q, 1] = hb[q, 1]
+    c, d = dst.half.reshape(-1, 2), src.half.reshape(-1, 2)
+    for q in range(c.shape[0]):
+        c[q, 0] = min(c[q, 0], d[q, 0])
+        c[q, 1] = max(c[q, 1], d[q, 1])
+
+
+@njit(cache=True, nogil=True)
+def nest(env):
+    """In place: level k's bounds (and holders) over the samples of levels >= k."""
+    n_out, n, k = env.lo_hi.shape[0], env.lo_hi.shape[1], env.lo_hi.shape[2]
+    track = env.hold.shape[0] > 0
+    for o in range(n_out):
+        for i in range(n):
+            for j in range(k - 2, -1, -1):
+                for a, hold in ((env.lo_hi, True), (env.half, False)):
+                    if a[o, i, j + 1, 0] < a[o, i, j, 0]:
+                        a[o, i, j, 0] = a[o, i, j + 1, 0]
+                        if hold and track:
+                            env.hold[o, i, j, 0] = env.hold[o, i, j + 1, 0]
+                    if a[o, i, j + 1, 1] > a[o, i, j, 1]:
+                        a[o, i, j, 1] = a[o, i, j + 1, 1]
+                        if hold and track:
+                            env.hold[o, i, j, 1] = env.hold[o, i, j + 1, 1]
+
+
+@njit(cache=True, nogil=True)
+def growth(full, half, out, width):
+    """Per output o and state i: ``out[o, i]`` how far ``full`` reaches beyond ``half`` (the
+    largest over levels and both bounds, >= 0), ``width[o, i]`` the support width."""
+    for o in range(full.shape[0]):
+        for i in range(full.shape[1]):
+            g = 0.0
+            for j in range(full.shape[2]):
+                g = max(g, half[o, i, j, 0] - full[o, i, j, 0], full[o, i, j, 1] - half[o, i, j, 1])
+            out[o, i] = g
+            width[o, i] = full[o, i, 0, 1] - full[o, i, 0, 0]
+
+
+def _groups(crisp: CrispModel) -> tuple[np.ndarray, ...]:
+    """(kick with a Jacobian, kick without, drift with, drift without) as constant index
+    arrays (numba cannot loop over an empty tuple)."""
+
+    def arr(states) -> np.ndarray:
+        return np.array(list(states), dtype=np.uint64)
+
+    return (arr(i for i in crisp.kick if i not in crisp.plain),
+            arr(i for i in crisp.kick if i in crisp.plain),
+            arr(i for i in crisp.drift if i not in crisp.plain),
+            arr(i for i in crisp.drift if i in crisp.plain))  # fmt: skip
+
+
+_HDC, _DRY = _groups(hdc_crisp.CRISP), _groups(dry_friction_crisp.CRISP)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_hdc(pr, inputs, dt, lo, hi, every, env):
     """:func:`_run` for the cylinder (:mod:`fuzzy_hdc_ros.models.hdc_crisp`)."""
     m = hdc_crisp
-    return _run(m.accel, m.rates, m.bound, m.constrain, _HDC_KICK, _HDC_DRIFT, 1,
+    return _run(m.accel, m.rates, m.bound, m.constrain, _HDC, 1,
                 pr, inputs, dt, lo, hi, every, env)  # fmt: skip
 
 
@@ -156,7 +236,7 @@ def run_hdc(pr, inputs, dt, lo, hi, every, env):
 def run_dry_friction(pr, inputs, dt, lo, hi, every, env):
     """:func:`_run` for dry friction (:mod:`fuzzy_hdc_ros.models.dry_friction_crisp`)."""
     m = dry_friction_crisp
-    return _run(m.accel, m.rates, m.bound, m.constrain, _DRY_KICK, _DRY_DRIFT, 1,
+    return _run(m.accel, m.rates, m.bound, m.constrain, _DRY, 1,
                 pr, inputs, dt, lo, hi, every, env)  # fmt: skip
 
 
@@ -193,11 +273,11 @@ def entry(crisp: CrispModel):
     if id(crisp) in _CACHED:
         return _CACHED[id(crisp)]
     accel, rates, bound, constrain = crisp.accel, crisp.rates, crisp.bound, crisp.constrain
-    kick, drift, n_work = _group(crisp.kick), _group(crisp.drift), int(crisp.n_work)
+    groups, n_work = _groups(crisp), int(crisp.n_work)
 
     @njit(nogil=True, error_model="numpy")
     def run(pr, inputs, dt, lo, hi, every, env):  # pragma: no cover - compiled
-        return _run(accel, rates, bound, constrain, kick, drift, n_work,
+        return _run(accel, rates, bound, constrain, groups, n_work,
                     pr, inputs, dt, lo, hi, every, env)  # fmt: skip
 
     _CACHED[id(crisp)] = run

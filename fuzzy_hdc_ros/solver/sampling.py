@@ -13,10 +13,11 @@ trajectories. Per level, the design holds, in the unit coordinates of that level
 - refinement points, added by :func:`neighbours` around the samples that hold a bound.
 
 Every sample has a tier: 0 for the *half design* (the vertices, the edge points of the next
-coarser edge grid, the first half of the Sobol points, all but the last refinement round),
-1 for the rest. The envelope's growth from the half design to the whole one is the run's
-error estimate. A trajectory of level k is attainable at every level below k too, so the
-envelope at level k is taken over all samples of levels >= k: the cuts nest by construction.
+coarser edge grid, the first half of the Sobol points, the even refinement rounds), 1 for
+the rest (the other edge points and Sobol points, the odd refinement rounds). The envelope's
+growth from the half design to the whole one is the run's error estimate. A trajectory of
+level k is attainable at every level below k too, so the envelope at level k is taken over
+all samples of levels >= k: the cuts nest by construction.
 """
 
 from __future__ import annotations
@@ -79,15 +80,15 @@ class Design:
         """Indices of the dimensions whose cut at level k has a width (picks always)."""
         return np.flatnonzero(self.hi[k] > self.lo[k])
 
-    def extended(self, level: np.ndarray, unit: np.ndarray, kind: int) -> Design:
-        """This design with samples appended (tier 1; the former tier 1 becomes tier 0),
-        re-sorted by level (stable: existing samples keep their order)."""
+    def extended(self, level: np.ndarray, unit: np.ndarray, kind: int, tier: int) -> Design:
+        """This design with samples of one ``kind`` and ``tier`` appended, re-sorted by level
+        (stable: the existing samples keep their order and tiers)."""
         lv = np.concatenate([self.level, level.astype(np.int64)])
         order = np.argsort(lv, kind="stable")
         return Design(
             self.levels, self.lo, self.hi, self.n_inputs, lv[order],
             np.vstack([self.unit, unit])[order],
-            np.concatenate([np.zeros(self.size, np.int8), np.ones(len(level), np.int8)])[order],
+            np.concatenate([self.tier, np.full(len(level), tier, np.int8)])[order],
             np.concatenate([self.kind, np.full(len(level), kind, np.int8)])[order],
         )  # fmt: skip
 
@@ -193,11 +194,12 @@ def neighbours(
     """Refinement candidates: for each holder sample, the points ``step`` away along each of
     its level's uncertain dimensions (both ways, clipped to the box): moves along the box's
     edges and faces from a vertex or an edge point. Points the design has already are left
-    out; at most ``limit`` candidates (those of the first holders). Returns (level, unit)."""
+    out; at most ``limit`` candidates, the holders taken in turn from every level (so that
+    a small budget refines all levels alike). Returns (level, unit)."""
     have = {(int(k), u.tobytes()) for k, u in zip(des.level, _key(des.unit), strict=True)}
     lv: list[int] = []
     pts: list[np.ndarray] = []
-    for s in holders:
+    for s in _by_level_in_turn(des, np.asarray(holders, dtype=np.int64)):
         k = int(des.level[s])
         for j in des.uncertain(k):
             for sign in (-1.0, 1.0):
@@ -213,6 +215,12 @@ def neighbours(
                     return np.array(lv, np.int64), np.array(pts)
     dims = des.unit.shape[1]
     return np.array(lv, np.int64), np.array(pts).reshape(-1, dims)
+
+
+def _by_level_in_turn(des: Design, holders: np.ndarray) -> list[int]:
+    """The holders reordered: the first of each level, then the second of each, ..."""
+    groups = [list(holders[des.level[holders] == k]) for k in np.unique(des.level[holders])]
+    return [int(s) for turn in itertools.zip_longest(*groups) for s in turn if s is not None]
 
 
 def _key(unit: np.ndarray) -> np.ndarray:

@@ -101,7 +101,18 @@ def _late(times_ns: list[int], period: float) -> int:
     return int(np.sum(offs - np.median(offs) > period))
 
 
-def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict[str, Any]:
+def _run_once(
+    model: str,
+    record: str | None,
+    seconds: float,
+    env: dict,
+    extra: tuple[str, ...] = (),
+    diag_keys: tuple[str, ...] = (),
+    profile: Any = None,
+) -> dict[str, Any]:
+    """One run of the node (``extra``: more node arguments); ``diag_keys``: diagnostics
+    values to report as well (their last value, as numbers where they are); ``profile``:
+    U(t) to drive it with while it is measured (None: no command)."""
     import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -131,6 +142,7 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
     ]
     if record:
         cmd += ["-p", f"record_path:={record}"]
+    cmd += list(extra)
     domain = int(env["ROS_DOMAIN_ID"])
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -181,14 +193,22 @@ def _run_once(model: str, record: str | None, seconds: float, env: dict) -> dict
         cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         t_end = w0 + seconds
+        next_cmd = w0
         while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
-            ex.spin_once(timeout_sec=0.01)
+            if profile is not None and time.monotonic() >= next_cmd:  # driven at 50 Hz
+                pub.publish(Float64(data=float(profile(time.monotonic() - w0))))
+                next_cmd += 0.02
+            ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
         cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         wcpu1 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         n, n_stamps = len(arrivals), len(stamps)
         late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
         node_late = _diag_value(diags, "late_ticks_window", sum_all=True)
+        for key in diag_keys:
+            v = _diag_value(diags, key)
+            if v is not None:
+                out[key] = v
         node_dropped = _diag_value(diags, "dropped_ticks")
         node.destroy_subscription(pos_sub)
         node.destroy_subscription(joint_sub)
@@ -247,7 +267,11 @@ def _diag_value(diags: list[Any], key: str, sum_all: bool = False) -> float | No
         for st in m.status:
             for kv in st.values:
                 if kv.key == key:
-                    vals.append(float(kv.value))
+                    v = {"True": 1.0, "False": 0.0}.get(kv.value, kv.value)
+                    try:
+                        vals.append(float(v))
+                    except ValueError:
+                        continue
     if not vals:
         return None
     return sum(vals) if sum_all else vals[-1]

@@ -28,16 +28,14 @@ structrefs (:mod:`.problem`) and two numbers.
 
 from __future__ import annotations
 
-import hashlib
-import inspect
 import math
 import types as pytypes
-from pathlib import Path
 from typing import Any
 
 from numba import config, njit, types
 
-from fuzzy_hdc_ros.solver import choice, signals
+from fuzzy_hdc_ros.solver import choice
+from fuzzy_hdc_ros.solver import kernel_names as names
 from fuzzy_hdc_ros.solver.choice import LINEAR_WIDTH, USER, builtin_choose
 from fuzzy_hdc_ros.solver.numba_internals import borrowed
 from fuzzy_hdc_ros.solver.problem import DRIVE, PROBLEM
@@ -252,58 +250,7 @@ def _integrate(problem, drive, t0, n_steps):
 
 #: the helpers that the compiled copies of _integrate inline (each compiled once for all)
 _INLINE = ("_probe", "_step_component")
-#: the sources every kernel is compiled from besides the hooks' own files
-_SOURCES = (
-    Path(__file__),
-    Path(choice.__file__),
-    Path(signals.__file__),
-    Path(__file__).parents[1] / "fuzzy" / "interval.py",
-    Path(__file__).parents[1] / "fuzzy" / "signum.py",
-    Path(__file__).parents[1] / "models" / "signatures.py",
-    Path(__file__).with_name("signatures.py"),
-    Path(__file__).with_name("problem.py"),
-)
 _KERNELS: dict[tuple[int, ...], Any] = {}
-
-
-def _py(func: Any) -> Any:
-    return getattr(func, "py_func", func)
-
-
-def _source(func: Any) -> Path | None:
-    try:
-        path = inspect.getsourcefile(_py(func))
-    except TypeError:
-        return None
-    return Path(path) if path else None
-
-
-def source_files(hooks: tuple[Any, ...]) -> list[Path] | None:
-    """The files a kernel for ``hooks`` is compiled from (None: a hook has no source file,
-    then the kernel is compiled without the disk cache)."""
-    files = {p.resolve() for p in _SOURCES}
-    for hook in hooks:
-        path = _source(hook)
-        if path is None:
-            return None
-        files.add(path.resolve())
-    return sorted(files)
-
-
-def kernel_name(label: str, files: list[Path]) -> str:
-    """The cached kernel's name: ``integrate_<label>_<hash of the files' contents>``."""
-    digest = hashlib.sha256()
-    for path in files:
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    return f"integrate_{label}_{digest.hexdigest()[:16]}"
-
-
-def label(rhs: Any, choose: Any = None) -> str:
-    """A readable part of a kernel's name: the rhs's module (and a user rule's name)."""
-    parts = [_py(rhs).__module__.rsplit(".", 1)[-1], _py(rhs).__name__]
-    if choose is not None:
-        parts.append(_py(choose).__name__)
-    return "_".join("".join(c if c.isalnum() else "_" for c in p) for p in parts)
 
 
 def kernel_for(rhs: Any, post: Any, input_dynamics: Any, choose: Any = None) -> Any:
@@ -313,13 +260,13 @@ def kernel_for(rhs: Any, post: Any, input_dynamics: Any, choose: Any = None) -> 
     key = tuple(id(h) for h in hooks)
     kernel = _KERNELS.get(key)
     if kernel is None:
-        kernel = _KERNELS[key] = _compile(hooks, label(rhs, choose))
+        kernel = _KERNELS[key] = _compile(hooks, names.label(rhs, choose))
     return kernel
 
 
 def _compile(hooks: tuple[Any, ...], name_label: str) -> Any:
-    files = source_files(hooks)
-    name = kernel_name(name_label, files) if files is not None else f"integrate_{name_label}"
+    files = names.source_files(hooks)
+    name = names.kernel_name(name_label, files) if files else f"integrate_{name_label}"
     env = dict(globals())
     env.update(_rhs=hooks[0], _post=hooks[1], _input_dynamics=hooks[2], _choose=hooks[3])
     inline = {} if config.DISABLE_JIT else {"inline": "always"}

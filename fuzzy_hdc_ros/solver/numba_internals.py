@@ -1,27 +1,16 @@
 """The one place that uses numba internals, with a version check and the public fallback.
 
-Two speed-ups rely on numba details that are not public API:
-
 - :func:`borrowed` gives an array view without reference counting (null meminfo), so that
-  the kernel's calls to first-class model functions do not pay an atomic increment and
-  decrement per array per call;
-- :func:`entry_point` and :class:`FunctionAddress` call the kernel's compiled overload
-  directly, with the model and rule functions' addresses resolved once
-  (``numba.experimental.function_type._get_wrapper_address``), instead of going through the
-  dispatcher, which types every first-class function argument on every call.
-
-Both are used only for the numba versions in :data:`CHECKED` (the equality tests in
-``test/unit/test_solver.py`` compare them with the public path bit for bit) and when
-``FUZZY_HDC_NUMBA_INTERNALS`` is not ``0``. Otherwise :func:`borrowed` is the identity and
-:func:`entry_point` returns None, so the Stepper calls the numba dispatcher (the public path).
-With ``NUMBA_DISABLE_JIT=1`` the kernel is plain Python and neither applies.
-
-A third, :func:`kernel_cached`, reads numba's cache index before the kernel is imported (so
-that a first start can say it is compiling): under the same conditions, else None. A fourth,
-:func:`load_target`, imports numba's array implementations with ``scipy.linalg`` hidden, so
-that a start does not import scipy.linalg for nothing (the entry points call it first).
-What the fast paths gain is measured by ``make bench WORKLOAD=hdc`` (docs/BENCHMARKS.md, rows
-``hdc.call.*``).
+  the kernel's loop over a structref's arrays pays no atomic increment and decrement per
+  array per call of a model hook. It is used only for the numba versions in
+  :data:`CHECKED` and when ``FUZZY_HDC_NUMBA_INTERNALS`` is not ``0``; otherwise it is the
+  identity (the public path; ``test/integration/test_kernel_processes.py`` compares the two
+  bit for bit). With ``NUMBA_DISABLE_JIT=1`` the kernel is plain Python and it does not
+  apply.
+- :func:`kernel_cached` reads numba's cache index before any kernel is imported (so that a
+  first start can say it is compiling): under the same conditions, else None.
+- :func:`load_target` imports numba's array implementations with ``scipy.linalg`` hidden,
+  so that a start does not import scipy.linalg for nothing.
 """
 
 from __future__ import annotations
@@ -34,8 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numba
-import numpy as np
-from numba import config, njit, types
+from numba import config, njit
 
 #: numba (major, minor) versions whose internals these helpers were checked against
 CHECKED = ((0, 68),)
@@ -46,63 +34,12 @@ def _version() -> tuple[int, int]:
     return int(major), int(minor)
 
 
-def _get_wrapper_address() -> Any:
-    try:
-        from numba.experimental.function_type import _get_wrapper_address as get
-    except ImportError:
-        return None
-    return get
-
-
-_GET_ADDRESS = _get_wrapper_address()
 #: whether the internal fast paths are used in this process
 ENABLED = (
     not config.DISABLE_JIT
     and _version() in CHECKED
-    and _GET_ADDRESS is not None
     and os.environ.get("FUZZY_HDC_NUMBA_INTERNALS", "1") != "0"
 )
-
-
-class FunctionAddress(types.WrapperAddressProtocol):
-    """A jitted function as a first-class function value with its address resolved once."""
-
-    def __init__(self, func: Any, sig: Any) -> None:
-        self.func = func
-        self._sig = sig
-        self._addr = _GET_ADDRESS(func, sig)
-
-    def __wrapper_address__(self) -> int:
-        return self._addr
-
-    def signature(self) -> Any:
-        return self._sig
-
-
-def entry_point(dispatcher: Any) -> Any | None:
-    """The compiled entry point of a dispatcher with exactly one overload, else None (and
-    None whenever the internals are not :data:`ENABLED`).
-
-    It does no type checks: pass exactly the argument types of that overload.
-    """
-    if not ENABLED:
-        return None
-    overloads = getattr(dispatcher, "overloads", None)
-    if not overloads or len(overloads) != 1:
-        return None
-    return getattr(next(iter(overloads.values())), "entry_point", None)
-
-
-def is_array(a: Any, dtype: type, ndim: int) -> bool:
-    """``a`` is a C-contiguous, aligned ndarray of that dtype and ndim (what the kernel's
-    signature unboxes without checks)."""
-    return (
-        type(a) is np.ndarray
-        and a.dtype == dtype
-        and a.ndim == ndim
-        and a.flags.c_contiguous
-        and a.flags.aligned
-    )
 
 
 @njit(cache=True, inline="always")
@@ -134,10 +71,6 @@ def _make_borrowed() -> Any:
 borrowed = _make_borrowed() if ENABLED else _identity
 
 
-#: the kernel whose cache entry stands for the set (it takes most of the compile time)
-KERNEL = (Path(__file__).with_name("kernel.py"), "integrate")
-
-
 def _function(path: Path, name: str) -> pytypes.FunctionType | None:
     """A function object for top-level ``def name`` of ``path`` (compiled, not executed)."""
     code = compile(path.read_bytes(), str(path), "exec", dont_inherit=True)
@@ -149,16 +82,17 @@ def _function(path: Path, name: str) -> pytypes.FunctionType | None:
 
 def kernel_cached() -> tuple[bool, str] | None:
     """``(cached, cache_dir)``: whether numba's on-disk cache holds a valid entry of the
-    solver kernel for this CPU, and where numba keeps it, answered in milliseconds without
-    importing (and so compiling) the kernel; None when the internals are not :data:`ENABLED`
-    or moved (the caller then falls back to elapsed time).
+    kernel of every packaged model (:func:`.kernel.kernel_for`, the built-in rules) for
+    this CPU, and where numba keeps them, answered in milliseconds without importing (and
+    so compiling) a kernel or a model; None when the internals are not :data:`ENABLED` or
+    moved (the caller then falls back to elapsed time).
 
-    It reads the index the way numba does (``numba.core.caching.FunctionCache`` on a function
-    object made from the kernel's source). What numba 0.68 checks: the cache directory
-    (``NUMBA_CACHE_DIR`` if set, else a writable ``__pycache__`` next to the source, else the
-    user-wide cache), the index's numba version, the source's content hash (not its mtime,
-    so copies made by pip or colcon stay valid) and, per entry, the CPU (target triple, CPU
-    name and features) and the function's bytecode.
+    It reads each index the way numba does (``numba.core.caching.FunctionCache`` on a
+    function object made from the step loop's source under the kernel copy's name,
+    :mod:`.kernel_names`). What numba 0.68 checks: the cache directory
+    (``NUMBA_CACHE_DIR`` if set, else a writable ``__pycache__`` next to the source, else
+    the user-wide cache), the index's numba version, the source's stamp and, per entry,
+    the CPU (target triple, CPU name and features) and the function's bytecode.
     """
     if not ENABLED:
         return None
@@ -166,13 +100,21 @@ def kernel_cached() -> tuple[bool, str] | None:
         from numba.core.caching import FunctionCache
         from numba.core.registry import cpu_target
 
-        func = _function(*KERNEL)
-        if func is None:
-            return None
-        cache = FunctionCache(func)
-        index = cache._cache_file._load_index()
+        from fuzzy_hdc_ros.models.registry import MODULES
+        from fuzzy_hdc_ros.solver.kernel_names import KERNEL_FILE, model_kernel_name
+
         magic = cpu_target.target_context.codegen().magic_tuple()
-        return any(key[1] == magic for key in index), str(cache.cache_path)
+        cached, where = True, ""
+        for module in MODULES.values():
+            func, name = _function(KERNEL_FILE, "_integrate"), model_kernel_name(module)
+            if func is None or name is None:
+                return None
+            func.__qualname__ = name
+            cache = FunctionCache(func)
+            index = cache._cache_file._load_index()
+            cached = cached and any(key[1] == magic for key in index)
+            where = str(cache.cache_path)
+        return cached, where
     except Exception:  # an internal that moved: the public fallback
         return None
 

@@ -43,8 +43,8 @@ def test_kernel_runs_as_plain_python_with_jit_disabled():
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
-    """With the numba internals switched off (no borrowed views, no direct entry point; a
-    fresh JIT cache so the kernel is compiled without them) every result is bit-identical."""
+    """With the numba internals switched off (no borrowed views; a fresh JIT cache so the
+    kernels are compiled without them) every result is bit-identical."""
     from fuzzy_hdc_ros.solver import numba_internals
 
     assert numba_internals.ENABLED  # this machine's numba is a checked version
@@ -55,7 +55,6 @@ def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
         "from fuzzy_hdc_ros.solver.signals import parse\n"
         "assert not numba_internals.ENABLED and numba_internals.borrowed(1) == 1\n"
         "a = make_stepper('hdc', 5, 'floor')\n"
-        "assert a._fast is None\n"
         "for _ in range(20):\n"
         "    a.advance_held(50, [0.4, 50.0])\n"
         "b = make_stepper('dry_friction', 5, 'friction', 1e-4)\n"
@@ -77,7 +76,6 @@ def test_public_numba_path_is_bitwise_the_internal_one(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     a = make_stepper("hdc", 5, "floor")
-    assert a._fast is not None
     for _ in range(20):
         a.advance_held(50, [0.4, 50.0])
     b = make_stepper("dry_friction", 5, "friction", 1e-4)

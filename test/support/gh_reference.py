@@ -326,7 +326,8 @@ def main() -> int:
     arrays = compute(specs)
     commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True, check=False).stdout.strip()  # fmt: skip
-    meta = {"commit": commit, "command": "python test/support/gh_reference.py --write", "cases": specs}
+    command = "python test/support/gh_reference.py --write"
+    meta = {"commit": commit, "command": command, "cases": specs}
     if args.write:
         DATA.parent.mkdir(exist_ok=True)
         text = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)

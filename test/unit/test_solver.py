@@ -216,21 +216,19 @@ def test_ticks_equal_one_long_run_bitwise():
     ("model", "rule", "u"),
     [("dry_friction", "friction", [0.3]), ("hdc", "floor", [0.4, 50.0])],
 )
-def test_fast_tick_call_is_bitwise_the_dispatcher_call(model, rule, u):
+def test_replaced_state_arrays_are_taken_by_the_next_call(model, rule, u):
     a = make_stepper(model, 5, rule)
     b = make_stepper(model, 5, rule)
-    assert a._fast is not None  # the entry point of the cached kernel was found
-    b._fast = None  # the plain numba dispatcher call
-    for _ in range(20):
+    for i in range(20):
+        if i % 5 == 0:  # the caller replaces x and counts by copies (as a reset does)
+            a.x, a.counts = a.x.copy(), a.counts.copy()
         assert a.advance_held(50, u) is None and b.advance_held(50, u) is None
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.counts, b.counts)
     assert a.step_index == b.step_index == 1000
-    # a replaced state array of another layout is not passed to the unchecked entry point:
-    # the dispatcher rejects it as before
+    # a replaced state array of another layout is refused, not read with the wrong strides
     a.x = np.asfortranarray(a.x)
-    assert not a._fast_ok()
-    with pytest.raises(TypeError, match="No matching definition"):
+    with pytest.raises(TypeError):
         a.advance_held(1, u)
 
 

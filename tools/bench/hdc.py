@@ -10,7 +10,7 @@ import time
 
 from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import Stepper
-from tools.bench.registry import Row, Workload
+from tools.bench.registry import Row, Workload, at_most
 
 LEVELS = (3, 11, 21, 101)
 
@@ -22,17 +22,15 @@ def _stepper(method: str, k: int, dt: float) -> Stepper:
     return make_stepper("hdc", k, "floor", dt, method)
 
 
-def _call_overhead(fast: bool, calls: int = 2000, repeats: int = 5) -> float:
-    """Seconds per ``advance_held(1)`` call (one step: the Python around the kernel)."""
+def _call_time(n_steps: int, calls: int = 2000, repeats: int = 7) -> float:
+    """Seconds per ``advance_held(n_steps)`` call, the fastest of ``repeats`` timings."""
     st = _stepper("semi-implicit", 11, 1e-5)
-    if not fast:
-        st._fast = None  # the public path: the numba dispatcher types every argument
-    st.advance_held(1, [0.3, 0.0])
+    st.advance_held(n_steps, [0.3, 0.0])
     best = float("inf")
     for _ in range(repeats):
         t = time.perf_counter()
         for _ in range(calls):
-            st.advance_held(1, [0.3, 0.0])
+            st.advance_held(n_steps, [0.3, 0.0])
         best = min(best, (time.perf_counter() - t) / calls)
     return best
 
@@ -66,21 +64,15 @@ def rows() -> list[Row]:
                 "model s / wall s",
             )
         )
-    dispatcher, entry = _call_overhead(False), _call_overhead(True)
+    one, two = _call_time(1), _call_time(2)
     out.append(
         Row(
-            "hdc.call.dispatcher",
-            "one-step call through the numba dispatcher",
-            dispatcher * 1e6,
+            "hdc.call.fixed",
+            "fixed cost of one kernel call (`advance_held`: one-step call minus one step, "
+            "semi-implicit, K = 11)",
+            max(2.0 * one - two, 0.0) * 1e6,
             "us per call",
-        )
-    )
-    out.append(
-        Row(
-            "hdc.call.entry",
-            "one-step call through the direct entry point (`solver/numba_internals.py`)",
-            entry * 1e6,
-            "us per call",
+            at_most(5.0, 29),
         )
     )
     return out
@@ -91,7 +83,8 @@ WORKLOAD = Workload(
     title="Cylinder: the fuzzy Euler kernel",
     about="The cylinder (`hdc`, default parameters, rule `floor`, mid-stroke start, U = 0.3 "
     "held): steps per second of `Stepper.advance_held` per integrator and K, the real-time "
-    "factor at the documented step, and the cost of one call of one step (the Python around "
-    "the kernel, as a node tick pays it), each the fastest of several runs after a warm-up.",
+    "factor at the documented step, and the fixed cost of one kernel call (the Python around "
+    "the kernel and its entry, as a node tick pays it: a one-step call less one step), "
+    "each the fastest of several runs after a warm-up.",
     rows=rows,
 )

@@ -48,8 +48,9 @@ from fuzzy_hdc_ros.errors import DivergenceError, InvalidInputError
 from fuzzy_hdc_ros.interface import topics, wire
 from fuzzy_hdc_ros.models.base import ModelSpec
 
-#: emit(t_ns, topics, messages): messages[i] (serialized) goes to topics[i], stamped t_ns
-Emit = Callable[[int, Sequence[str], list[bytes]], None]
+#: emit(t_ns, topics, messages): messages[i] (serialized: bytes, or with ``start(reuse=True)``
+#: a tick's reused bytearrays) goes to topics[i], stamped t_ns
+Emit = Callable[[int, Sequence[str], list], None]
 #: the longest wait :meth:`Device.wait_s` returns (s): a paused or faulted device, or one
 #: whose clock has not started, is polled at least this often
 POLL_S = 0.05
@@ -111,12 +112,15 @@ class Device:
         return self.settings.cfg
 
     # ------------------------------------------------------------------ runs
-    def start(self, emit: Emit, emit_head: Emit | None = None) -> None:
+    def start(self, emit: Emit, emit_head: Emit | None = None, reuse: bool = False) -> None:
         """Hand every later message to ``emit``, starting with the latched ones; a tick's
         head (its applied inputs, before the step) to ``emit_head`` if given (the node's:
-        publish now, record with the tick's state, as one group)."""
+        publish now, record with the tick's state, as one group). ``reuse``: a tick's
+        messages are the device's own buffers, rewritten by the next tick (no copy per
+        tick; the consumer copies what it keeps), else immutable bytes."""
         self._emit = emit
         self._emit_head = emit if emit_head is None else emit_head
+        self._messages.reuse = reuse
         self._announce("start", levels=True)
 
     def _new_run(self) -> None:

@@ -54,7 +54,13 @@ class TickMessages:
     """The messages of one tick, in publication order, in two parts: the head (``/clock``
     when the device is the time source, then the applied inputs), published as the tick
     takes its inputs, before the step; then, on publishing ticks, the bounds of every state
-    and ``joint_states``, after the step. Both parts carry the tick's one stamp."""
+    and ``joint_states``, after the step. Both parts carry the tick's one stamp.
+
+    Every message is a pre-sized buffer made once (:meth:`configure`) and patched in place
+    per tick: a tick builds no message object. With ``reuse`` the same bytearrays (and
+    lists of them) are handed out every tick, valid until the next one (a consumer copies
+    what it keeps: ``bytes(m)``); without it, immutable copies.
+    """
 
     def __init__(self, cfg: Config, joint_name: str, publish_clock: bool) -> None:
         model = cfg.model
@@ -62,6 +68,7 @@ class TickMessages:
         self._clock = publish_clock
         self._n_states = model.n_states
         self._two_inputs = len(model.inputs) > 1
+        self.reuse = False
         head = (topics.CLOCK,) if publish_clock else ()
         applied = (topics.APPLIED_VALVE_VOLTAGE,)
         if self._two_inputs:
@@ -70,35 +77,48 @@ class TickMessages:
         bounds = topics.bounds_topics(model.state_names)
         self.state_topics: tuple[str, ...] = (*bounds, topics.JOINT_STATES)
         self._joint = wire.JointStateTemplate(joint_name)
+        self._clock_msg = bytearray(wire.clock(0, 0))
+        self._inputs_msgs = [bytearray(wire.float64(0.0)) for _ in applied]
+        self._head_msgs = ([self._clock_msg] if publish_clock else []) + self._inputs_msgs
         self.configure(cfg)
 
     def configure(self, cfg: Config) -> None:
-        """Take the layout (K) and the effort's parameters of ``cfg``."""
-        self._prefix = wire.bounds_prefix(cfg.k)
+        """Take the layout (K) and the effort's parameters of ``cfg``: the bounds buffers
+        (prefix, then the 2K doubles, written through a (K, 2) float view of each)."""
+        prefix = wire.bounds_prefix(cfg.k)
+        self._bounds = [bytearray(prefix) + bytes(16 * cfg.k) for _ in range(self._n_states)]
+        self._views = [
+            np.frombuffer(b, dtype=np.float64, offset=len(prefix)).reshape(cfg.k, 2)
+            for b in self._bounds
+        ]
+        self._state_msgs: list = [*self._bounds, self._joint.buffer]
         self._effort = effort_function(self._model, cfg.params)
 
-    def head(self, t_ns: int, inputs: np.ndarray) -> list[bytes]:
-        """The messages of :attr:`head_topics` of a tick stamped ``t_ns`` with ``inputs``."""
-        msgs = [wire.clock(*divmod(t_ns, _NS))] if self._clock else []
-        msgs.append(wire.float64(inputs[0]))
-        if self._two_inputs:
-            msgs.append(wire.float64(inputs[1]))
-        return msgs
+    def _out(self, msgs: list) -> list:
+        return msgs if self.reuse else [bytes(m) for m in msgs]
 
-    def state(self, t_ns: int, x: np.ndarray, inputs: np.ndarray) -> list[bytes]:
+    def head(self, t_ns: int, inputs: np.ndarray) -> list:
+        """The messages of :attr:`head_topics` of a tick stamped ``t_ns`` with ``inputs``."""
+        if self._clock:
+            wire.patch_clock(self._clock_msg, *divmod(t_ns, _NS))
+        msgs = self._inputs_msgs
+        wire.patch_float64(msgs[0], inputs[0])
+        if self._two_inputs:
+            wire.patch_float64(msgs[1], inputs[1])
+        return self._out(self._head_msgs)
+
+    def state(self, t_ns: int, x: np.ndarray, inputs: np.ndarray) -> list:
         """The messages of :attr:`state_topics`: the state ``x`` after the tick stamped
         ``t_ns``, which applied ``inputs``."""
         sec, nsec = divmod(t_ns, _NS)
-        prefix = self._prefix
-        msgs = [prefix + x[i].tobytes() for i in range(self._n_states)]
-        core = x[:2, -1].tolist()  # [[y_lo, y_up], [v_lo, v_up]] at the core
-        msgs.append(
-            self._joint.encode(
-                sec,
-                nsec,
-                0.5 * (core[0][0] + core[0][1]),
-                0.5 * (core[1][0] + core[1][1]),
-                self._effort(x, inputs),
-            )
+        views = self._views
+        for i in range(self._n_states):
+            np.copyto(views[i], x[i])
+        self._joint.patch(
+            sec,
+            nsec,
+            0.5 * (x[0, -1, 0] + x[0, -1, 1]),
+            0.5 * (x[1, -1, 0] + x[1, -1, 1]),
+            self._effort(x, inputs),
         )
-        return msgs
+        return self._out(self._state_msgs)

@@ -20,6 +20,8 @@ from fuzzy_hdc_ros.interface.cdr import (
 )
 
 _CDR = b"\x00\x01\x00\x00"
+_STAMP = struct.Struct("<iI")
+_DOUBLE = struct.Struct("<d")
 
 
 def bounds_prefix(k: int) -> bytes:
@@ -86,19 +88,39 @@ class JointStateTemplate:
             out += b"\x00" * 8
         self._buf = out
 
-    def encode(self, sec: int, nanosec: int, pos: float, vel: float, eff: float) -> bytes:
+    @property
+    def buffer(self) -> bytearray:
+        """The message's one buffer, which :meth:`patch` writes in place."""
+        return self._buf
+
+    def patch(self, sec: int, nanosec: int, pos: float, vel: float, eff: float) -> None:
+        """Write stamp, position, velocity and effort into :attr:`buffer`."""
         buf = self._buf
-        struct.pack_into("<iI", buf, 4, sec, nanosec)
+        _STAMP.pack_into(buf, 4, sec, nanosec)
         o = self._offsets
-        struct.pack_into("<d", buf, o[0], pos)
-        struct.pack_into("<d", buf, o[1], vel)
-        struct.pack_into("<d", buf, o[2], eff)
-        return bytes(buf)
+        _DOUBLE.pack_into(buf, o[0], pos)
+        _DOUBLE.pack_into(buf, o[1], vel)
+        _DOUBLE.pack_into(buf, o[2], eff)
+
+    def encode(self, sec: int, nanosec: int, pos: float, vel: float, eff: float) -> bytes:
+        """The message's bytes (a copy of :attr:`buffer` after :meth:`patch`)."""
+        self.patch(sec, nanosec, pos, vel, eff)
+        return bytes(self._buf)
 
 
 def clock(sec: int, nanosec: int) -> bytes:
     """rosgraph_msgs/Clock."""
     return _CDR + struct.pack("<iI", sec, nanosec)
+
+
+def patch_clock(buf: bytearray, sec: int, nanosec: int) -> None:
+    """Write the stamp into a rosgraph_msgs/Clock buffer (made from :func:`clock`)."""
+    _STAMP.pack_into(buf, 4, sec, nanosec)
+
+
+def patch_float64(buf: bytearray, value: float) -> None:
+    """Write the value into a std_msgs/Float64 buffer (made from :data:`float64`)."""
+    _DOUBLE.pack_into(buf, 4, value)
 
 
 def decode_bounds(data: bytes | memoryview) -> np.ndarray:

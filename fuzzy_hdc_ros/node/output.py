@@ -17,10 +17,15 @@ from fuzzy_hdc_ros.device.recording import Recorder, custom_data
 def fast_publish(pub: Publisher) -> Any:
     """The publisher's publish-serialized-bytes call: ``Publisher.handle.publish_raw``
     (``Publisher.publish`` also checks the type and takes the handle's context per call;
-    docs/NODE.md has the measurement), else ``Publisher.publish``. The node stops its tick
-    thread before it destroys the publishers."""
-    raw = getattr(pub.handle, "publish_raw", None)
-    return raw if callable(raw) else pub.publish
+    docs/NODE.md has the measurement), else ``Publisher.publish`` of a bytes copy. The node
+    stops its tick thread before it destroys the publishers."""
+    raw = getattr(pub.handle, "publish_raw", None)  # takes bytes and bytearray
+    return raw if callable(raw) else lambda data: pub.publish(bytes(data))
+
+
+def _kept(msgs: list) -> list[bytes]:
+    """Immutable copies of reused buffers (bytes stay themselves: ``bytes(b) is b``)."""
+    return [m if type(m) is bytes else bytes(m) for m in msgs]
 
 
 class Output:
@@ -35,13 +40,16 @@ class Output:
         #: a tick's head, published and not yet recorded: (t_ns, names, msgs)
         self._head: tuple[int, tuple[str, ...], list[bytes]] | None = None
 
-    def send(self, t_ns: int, names: Sequence[str], msgs: list[bytes]) -> None:
+    def send(self, t_ns: int, names: Sequence[str], msgs: list) -> None:
         """Publish ``msgs[i]`` on ``names[i]`` and record them all, stamped ``t_ns`` (after
-        a head of the same stamp, as one group with it)."""
+        a head of the same stamp, as one group with it). ``msgs`` may be buffers that the
+        caller rewrites afterwards (a tick's, :class:`~.outputs.TickMessages`): they are
+        published as they are and copied only for the recorder."""
         self._publish_all(names, msgs)
         rec = self.recorder
         if rec is None:
             return
+        msgs = _kept(msgs)
         head = self._head
         if head is not None and head[0] == t_ns:  # the tick's state after its head
             self._head = None
@@ -50,15 +58,15 @@ class Output:
         self._flush_head()
         rec.write_group(self._resolve(names), msgs, t_ns)
 
-    def send_head(self, t_ns: int, names: Sequence[str], msgs: list[bytes]) -> None:
+    def send_head(self, t_ns: int, names: Sequence[str], msgs: list) -> None:
         """Publish a tick's head now; it is recorded with what :meth:`send` gets next (the
         tick's state; alone when the tick published none)."""
         self._publish_all(names, msgs)
         if self.recorder is not None:
             self._flush_head()
-            self._head = (t_ns, tuple(names), msgs)
+            self._head = (t_ns, tuple(names), _kept(msgs))
 
-    def _publish_all(self, names: Sequence[str], msgs: list[bytes]) -> None:
+    def _publish_all(self, names: Sequence[str], msgs: list) -> None:
         publish = self._publish
         for name, msg in zip(names, msgs, strict=True):
             publish[name](msg)

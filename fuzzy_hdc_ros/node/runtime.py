@@ -119,7 +119,7 @@ class Runtime:
         ):
             srv = node.create_service(srv_type, name, handler, qos_profile=qos.SERVICE)
             self._keep(node.destroy_service, srv)
-        dev.start(out.send, out.send_head)
+        dev.start(out.send, out.send_head, reuse=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = float(dev.cfg.values["diagnostics_period"])
         timer = node.create_timer(period, self._on_diagnostics, clock=steady)
@@ -156,15 +156,21 @@ class Runtime:
 
     # ------------------------------------------------------------------ diagnostics
     def _on_diagnostics(self) -> None:
-        with self.lock:
-            try:
-                self._diagnostics()
-            except Exception as exc:  # diagnostics must never stop the device
-                self.node.get_logger().error(
-                    f"diagnostics failed: {exc}", throttle_duration_sec=10.0
-                )
+        """The report, off the tick path: the values are taken under the device's lock, the
+        message is built and serialized outside it, and only its publication takes the lock
+        again (the output and the recorder are the tick thread's too)."""
+        try:
+            with self.lock:
+                report = self._report()
+            data = serialize_message(diagnostics.array(*report))
+            with self.lock:
+                if self.out is not None:
+                    self.out.send(report[0], (topics.DIAGNOSTICS,), [data])
+        except Exception as exc:  # diagnostics must never stop the device
+            self.node.get_logger().error(f"diagnostics failed: {exc}", throttle_duration_sec=10.0)
 
-    def _diagnostics(self) -> None:
+    def _report(self) -> tuple[int, str, str, Any]:
+        """(stamp, name, hardware_id, health) of a report (under the lock)."""
         out, dev = self.out, self.device
         rec = out.recorder if out is not None else None
         health = dev.health(rec)
@@ -177,10 +183,7 @@ class Runtime:
         if rec is not None and rec.error and not rec.reported:
             self.node.get_logger().error(rec.error + "; further messages are dropped")
             rec.reported = True
-        now = dev.now()
-        msg = diagnostics.array(now, self._name, self._hardware_id, health)
-        if out is not None:
-            out.send(now, (topics.DIAGNOSTICS,), [serialize_message(msg)])
+        return dev.now(), self._name, self._hardware_id, health
 
     # ------------------------------------------------------------------ release
     def close(self) -> None:

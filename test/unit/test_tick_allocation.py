@@ -1,0 +1,127 @@
+"""A steady tick of the device as the node runs it (config/hdc.yaml at 1 kHz, K = 11, every
+tick published through :class:`~fuzzy_hdc_ros.node.output.Output`) allocates nothing that
+outlives it and builds no message: measured with tracemalloc. The reused buffers carry the
+same bytes as the immutable messages of a device without reuse, and the recorder gets
+copies that later ticks leave alone."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import yaml
+from repo_files import REPO
+
+from fuzzy_hdc_ros.device.device import Device
+from fuzzy_hdc_ros.device.params_file import flatten
+from fuzzy_hdc_ros.interface import topics
+from fuzzy_hdc_ros.models import registry
+from fuzzy_hdc_ros.node.output import Output
+
+T0 = 1_000 * 1_000_000_000
+
+
+class _Publisher:
+    """What Output uses of an rclpy publisher: ``handle.publish_raw`` and ``topic_name``;
+    it keeps the last object published, or with ``copy`` the bytes of each as published."""
+
+    def __init__(self, name: str, copy: bool) -> None:
+        self.sent: list[bytes] = []
+        self.types: set[type] = set()
+        self.last = None
+        self.copy = copy
+        self.handle = self
+        self.topic_name = f"/fuzzy_hdc/{name}"
+
+    def publish_raw(self, data) -> None:
+        self.last = data
+        if self.copy:
+            self.types.add(type(data))
+            self.sent.append(bytes(data))
+
+
+class _Recorder:
+    def __init__(self) -> None:
+        self.groups: list = []
+
+    def write_group(self, names, data, t_ns) -> None:
+        self.groups.append((names, data, t_ns))
+
+
+def _values() -> dict:
+    doc = yaml.safe_load((REPO / "config" / "hdc.yaml").read_text())
+    values = flatten(next(iter(doc.values()))["ros__parameters"])
+    values.update(rate_hz=1000.0, command_timeout=0.0, publish_every=1)
+    return values
+
+
+def _node_device(copy: bool, recorder=None, reuse: bool = True):
+    t = [T0]
+    dev = Device(registry.get("hdc"), _values(), clock=lambda: t[0], steady=lambda: t[0])
+    pubs = {c.topic: _Publisher(c.topic, copy) for c in dev.outputs}
+    out = Output(pubs, recorder)
+    dev.start(out.send, out.send_head, reuse=reuse)
+    period = round(dev.cfg.period * 1e9)
+
+    def run(n: int) -> None:
+        for i in range(n):
+            dev.command(topics.VALVE_VOLTAGE, 0.4 * np.sin(i * 1e-3), t[0])
+            t[0] += period
+            assert dev.tick(t[0]) == 1, dev.fault
+
+    dev.tick(t[0])
+    return dev, pubs, run
+
+
+def test_a_steady_tick_allocates_nothing_and_builds_no_message():
+    dev, pubs, run = _node_device(copy=False)
+    run(3000)  # warm-up: every buffer, cache and free list in place
+    state = [pubs[name].last for name in dev._messages.state_topics]
+    one_tick = sum(len(m) for m in state)  # the bytes of one tick's state messages
+    assert one_tick > 1000  # four bounds messages of 22 doubles and joint_states
+    tracemalloc.start()
+    try:
+        run(50)
+        start = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        run(2000)
+        end, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert end - start < 512, f"{end - start} B left behind by 2000 ticks"
+    # what a tick holds at any moment beyond the steady state (the Python numbers of its
+    # calls) stays below one copy of its messages: no message is built per tick
+    assert peak - start < one_tick, f"a tick's peak {peak - start} B, messages {one_tick} B"
+    # the published objects are the device's buffers, the same every tick
+    now = [pubs[name].last for name in dev._messages.state_topics]
+    assert all(a is b for a, b in zip(state, now, strict=True))
+
+
+def test_reused_buffers_carry_the_bytes_of_immutable_messages():
+    dev, pubs, run = _node_device(copy=True)
+    _ref, ref_pubs, ref_run = _node_device(copy=True, reuse=False)
+    run(40)
+    ref_run(40)
+    ticked = (*dev._messages.state_topics, *dev._messages.head_topics)
+    for name, pub in pubs.items():
+        want = ref_pubs[name]
+        assert pub.sent == want.sent and len(want.sent) >= 40 * (name in ticked), name
+        assert want.types <= {bytes}  # without reuse: immutable bytes
+        if name in ticked:
+            assert pub.types == {bytearray}  # with reuse: the device's buffers
+
+
+def test_the_recorder_gets_copies_that_later_ticks_leave_alone():
+    rec = _Recorder()
+    dev, pubs, run = _node_device(copy=False, recorder=rec)
+    _ref, ref_pubs, ref_run = _node_device(copy=True, reuse=False)
+    run(30)
+    ref_run(30)
+    resolved = {p.topic_name: name for name, p in pubs.items()}
+    recorded: dict[str, list] = {}
+    for names, data, _t in rec.groups:
+        for name, m in zip(names, data, strict=True):
+            assert type(m) is bytes
+            recorded.setdefault(resolved[name], []).append(m)
+    for name in (*dev._messages.state_topics, *dev._messages.head_topics):
+        assert recorded[name] == ref_pubs[name].sent, name  # every tick's own bytes

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,8 +27,10 @@ from fuzzy_hdc_ros.fuzzy.number import as_trapezoid
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.solver import choice as choices
 from fuzzy_hdc_ros.solver import factory
-from fuzzy_hdc_ros.solver.extension import ExtensionStepper
 from fuzzy_hdc_ros.solver.integrate import Initial, Stepper, initial_state, method_code
+
+if TYPE_CHECKING:  # the extension engine imports only with solution: extension
+    from fuzzy_hdc_ros.solver.extension import ExtensionStepper
 
 #: relative tolerance for 1/(rate_hz*dt) being an integer
 SUBSTEP_TOL = 1e-6
@@ -102,14 +104,14 @@ class Config:
         """A stepper with this configuration that goes on from ``old``: same state, model
         time and branch counts (a live parameter change). InvalidInputError when the kind of
         solution changed, or (extension) which parameters are fuzzy."""
-        if isinstance(old, ExtensionStepper):
+        if not isinstance(old, Stepper):  # the attainable set's
             st = self.make_stepper()
-            if not isinstance(st, ExtensionStepper):
+            if isinstance(st, Stepper):
                 raise InvalidInputError("solution changes at the next ~/reset")
             st.continue_from(old)
             return st
         st = self.make_stepper(old.x)
-        if isinstance(st, ExtensionStepper):
+        if not isinstance(st, Stepper):
             raise InvalidInputError("solution changes at the next ~/reset")
         st.step_index = old.step_index
         st.counts[:] = old.counts

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy.levels import check_levels
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.solver import choice as choices
-from fuzzy_hdc_ros.solver.extension import ExtensionStepper
 from fuzzy_hdc_ros.solver.integrate import Initial, Stepper, initial_state
+
+if TYPE_CHECKING:  # the extension engine imports only when a solution needs it
+    from fuzzy_hdc_ros.solver.extension import ExtensionStepper
 
 #: the two kinds of solution: the fuzzy Euler (gH) method, the sampled attainable set
 SOLUTIONS = ("gh", "extension")
@@ -73,6 +75,8 @@ def make_stepper(
     dt = spec.default_dt if dt is None else dt
     method = spec.default_method if method is None else method
     if solution == "extension":
+        from fuzzy_hdc_ros.solver.extension import ExtensionStepper
+
         return ExtensionStepper(
             spec, p, init, extension_dt, k, samples=samples, seed=seed, threads=threads,
             edge_points=edge_points, track=track, refine_live=refine_live,

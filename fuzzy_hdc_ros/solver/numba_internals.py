@@ -71,13 +71,16 @@ def _make_borrowed() -> Any:
 borrowed = _make_borrowed() if ENABLED else _identity
 
 
-def _function(path: Path, name: str) -> pytypes.FunctionType | None:
-    """A function object for top-level ``def name`` of ``path`` (compiled, not executed)."""
-    code = compile(path.read_bytes(), str(path), "exec", dont_inherit=True)
-    for const in code.co_consts:
-        if isinstance(const, pytypes.CodeType) and const.co_name == name:
-            return pytypes.FunctionType(const, {})
-    return None
+def _stand_in(path: Path, name: str) -> pytypes.FunctionType | None:
+    """A function object that numba's cache locates as top-level ``def name`` of ``path``
+    (its file and first line; the body is not compiled from the file)."""
+    lines = path.read_text().splitlines()
+    line = next((i + 1 for i, t in enumerate(lines) if t.startswith(f"def {name}(")), None)
+    if line is None:
+        return None
+    code = compile(f"def {name}(): pass", str(path), "exec", dont_inherit=True)
+    body = next(c for c in code.co_consts if isinstance(c, pytypes.CodeType))
+    return pytypes.FunctionType(body.replace(co_firstlineno=line), {})
 
 
 def kernel_cached() -> tuple[bool, str] | None:
@@ -88,10 +91,10 @@ def kernel_cached() -> tuple[bool, str] | None:
     moved (the caller then falls back to elapsed time).
 
     It reads each index the way numba does (``numba.core.caching.FunctionCache`` on a
-    function object made from the step loop's source under the kernel copy's name,
-    :mod:`.kernel_names`). What numba 0.68 checks: the cache directory
-    (``NUMBA_CACHE_DIR`` if set, else a writable ``__pycache__`` next to the source, else
-    the user-wide cache), the index's numba version, the source's stamp and, per entry,
+    stand-in for the step loop under the kernel copy's name, :mod:`.kernel_names`). What
+    numba 0.68 checks: the cache directory (``NUMBA_CACHE_DIR`` if set, else a writable
+    ``__pycache__`` next to the source, else the user-wide cache), the index's numba
+    version, the source's stamp and, per entry,
     the CPU (target triple, CPU name and features) and the function's bytecode.
     """
     if not ENABLED:
@@ -104,9 +107,10 @@ def kernel_cached() -> tuple[bool, str] | None:
         from fuzzy_hdc_ros.solver.kernel_names import KERNEL_FILE, model_kernel_name
 
         magic = cpu_target.target_context.codegen().magic_tuple()
+        func = _stand_in(KERNEL_FILE, "_integrate")
         cached, where = True, ""
         for module in MODULES.values():
-            func, name = _function(KERNEL_FILE, "_integrate"), model_kernel_name(module)
+            name = model_kernel_name(module)
             if func is None or name is None:
                 return None
             func.__qualname__ = name

@@ -155,6 +155,14 @@ def run_setting(
         counts = [len(a) for a in arrivals.values()]
         n_total = sum(counts)
         node_late = _node_late(diags)
+        per_device = _node_late_by_device(diags)
+        ticks = {ns: max(len(s), 1) * publish_every for ns, s in stamps.items()}
+        # a cylinder without diagnostics in the run has no count of its own: nan (not met)
+        worst_node = (
+            max(100.0 * per_device[ns] / ticks[ns] for ns in ticks)
+            if set(ticks) <= set(per_device)
+            else math.nan
+        )
         out.update(
             rate=float(np.median(counts)) / (w1 - w0) * publish_every,
             late_pct=late_pct,
@@ -163,6 +171,7 @@ def run_setting(
             worst_stamp_late_pct=worst_stamp_late_pct,
             slowest_rate=min(counts) / (w1 - w0) * publish_every,
             node_late_pct=100.0 * node_late / max(n_total * publish_every, 1),
+            worst_node_late_pct=worst_node,
             cpu_per_tick_us=(cpu1 - cpu0) / max(n_total * publish_every, 1) * 1e6,
             cores=(cpu1 - cpu0) / (w1 - w0),
         )
@@ -240,9 +249,11 @@ def _history_params(namespaces: list[str], publish_every: int) -> str:
 
 def sustained(result: dict[str, Any]) -> bool:
     """Whether a setting kept every cylinder at the tick rate with <= LATE_LIMIT % late
-    ticks by stamp (publishing ticks) and counted by the devices (every tick)."""
+    ticks by stamp (publishing ticks) and counted by the devices (every tick; all of them
+    and each)."""
     rate_ok = result.get("slowest_rate", 0.0) >= RATE_SHARE * RATE
-    late = (result.get(k, math.inf) for k in ("worst_stamp_late_pct", "node_late_pct"))
+    keys = ("worst_stamp_late_pct", "node_late_pct", "worst_node_late_pct")
+    late = (result.get(k, math.inf) for k in keys)
     return rate_ok and all(v <= LATE_LIMIT for v in late)
 
 
@@ -257,6 +268,21 @@ def _node_late(diags: list[Any]) -> float:
                 if kv.key == "late_ticks_window":
                     total += float(kv.value)
     return total
+
+
+def _node_late_by_device(diags: list[Any]) -> dict[str, float]:
+    """``late_ticks_window`` summed per device, by its namespace (the status name's part
+    before the node name)."""
+    out: dict[str, float] = {}
+    for m in diags:
+        for st in m.status:
+            if PREFIX not in st.name:
+                continue
+            ns = st.name.split(":", 1)[0].rsplit("/", 1)[0]
+            for kv in st.values:
+                if kv.key == "late_ticks_window":
+                    out[ns] = out.get(ns, 0.0) + float(kv.value)
+    return out
 
 
 def run(
@@ -316,6 +342,7 @@ ROWS = (
     ("late ticks by joint_states stamp, all cylinders", "stamp_late_pct", 2, "%"),
     ("late ticks by joint_states stamp, worst cylinder", "worst_stamp_late_pct", 2, "%"),
     ("late ticks counted by the nodes", "node_late_pct", 2, "%"),
+    ("late ticks counted by the nodes, worst cylinder", "worst_node_late_pct", 2, "%"),
     ("received rate per cylinder (median)", "rate", 1, "Hz"),
     ("received rate, slowest cylinder", "slowest_rate", 1, "Hz"),
     ("CPU per tick", "cpu_per_tick_us", 1, "us"),
@@ -347,6 +374,12 @@ PAGE_ROWS = (
         "%",
     ),
     ("late_node", "late ticks counted by the devices", "node_late_pct", "%"),
+    (
+        "late_node_worst",
+        "late ticks counted by the devices, worst cylinder",
+        "worst_node_late_pct",
+        "%",
+    ),
     ("late_arrival_worst", "late ticks by arrival here, worst cylinder", "worst_late_pct", "%"),
     ("rate_slowest", "received rate, slowest cylinder", "slowest_rate", "Hz"),
     ("cpu_tick", "CPU per tick", "cpu_per_tick_us", "us"),

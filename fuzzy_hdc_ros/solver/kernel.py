@@ -74,21 +74,25 @@ def _apply_g(x, g, i):
 
 @njit(cache=True, inline="always")
 def _apply(x, g, i, branch):
-    """Write branch 0 or 1 of component i into x; returns False on a non-finite result."""
+    """Write branch 0 or 1 of component i into x; returns False on a non-finite result
+    (checked without a branch per value)."""
     if branch == BRANCH_G:
         return _apply_g(x, g, i)
     ok = True
-    for k in range(x.shape[1]):
-        if branch == 0:
+    if branch == BRANCH_I:
+        for k in range(x.shape[1]):
             lo = x[i, k, 0] + g[i, k, 0]
             hi = x[i, k, 1] + g[i, k, 1]
-        else:
+            x[i, k, 0] = lo
+            x[i, k, 1] = hi
+            ok &= math.isfinite(lo) & math.isfinite(hi)
+    else:
+        for k in range(x.shape[1]):
             lo = x[i, k, 0] + g[i, k, 1]
             hi = x[i, k, 1] + g[i, k, 0]
-        x[i, k, 0] = lo
-        x[i, k, 1] = hi
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            ok = False
+            x[i, k, 0] = lo
+            x[i, k, 1] = hi
+            ok &= math.isfinite(lo) & math.isfinite(hi)
     return ok
 
 
@@ -101,19 +105,25 @@ def _copy(src, dst):
 
 
 @njit(cache=True, inline="always")
-def _ii_exists(x, g, i):
-    """Whether branch (ii) of component i is a fuzzy number: ordered and nested cuts."""
+def _scale(f, x, i, h):
+    """The increment ``g_i = h f_i``, in place of f_i; returns whether branch (ii) of
+    component i is a fuzzy number: ordered and nested cuts (every level is checked, no
+    early exit, so that the loop has no branch)."""
     kk = x.shape[1]
     plo = -math.inf
     phi = math.inf
+    bad = False
     for k in range(kk):
-        lo = x[i, k, 0] + g[i, k, 1]
-        hi = x[i, k, 1] + g[i, k, 0]
-        if lo > hi or lo < plo or hi > phi:
-            return False
+        g_lo = f[i, k, 0] * h
+        g_hi = f[i, k, 1] * h
+        f[i, k, 0] = g_lo
+        f[i, k, 1] = g_hi
+        lo = x[i, k, 0] + g_hi
+        hi = x[i, k, 1] + g_lo
+        bad |= (lo > hi) | (lo < plo) | (hi > phi)
         plo = lo
         phi = hi
-    return True
+    return not bad
 
 
 # the hooks of one model: globals of each compiled copy of _integrate (see kernel_for)
@@ -148,13 +158,13 @@ def _probe(t, x, inputs, params, i, f2, row, h, cparams):
     cparams[3 * n + 1 + i] = h * 0.5 * (w_hi + w_lo)
 
 
-def _step_component(rule, fallback, x, g, i, t, cparams, counts):
-    """Choose and apply the branch of component i; returns (branch, finite).
+def _step_component(rule, fallback, x, g, i, ii, t, cparams, counts):
+    """Choose and apply the branch of component i (``ii``: whether branch (ii) exists);
+    returns (branch, finite).
 
     A chosen (ii) that does not exist becomes BRANCH_I or BRANCH_G (by ``fallback``),
     counted in COUNT_FALLBACK; BRANCH_G also counts as (ii) in COUNT_II.
     """
-    ii = _ii_exists(x, g, i)
     if rule == USER:
         b = _choose(i, x, g, ii, t, cparams)
     else:
@@ -206,12 +216,11 @@ def _integrate(problem, drive, t0, n_steps):
                 for i in range(n):
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
             _rhs(t, x, inputs, params, -1, f)
+            for i in range(n):  # every increment before the first choice (rules read all)
+                taken[i] = _scale(f, x, i, h)  # whether (ii) exists, until the branch
             for i in range(n):
-                for kk in range(x.shape[1]):
-                    f[i, kk, 0] *= h
-                    f[i, kk, 1] *= h
-            for i in range(n):
-                b, fin = _step_component(rule, fallback, x, f, i, t, cparams, counts)
+                ii = taken[i] != 0
+                b, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i
@@ -222,10 +231,8 @@ def _integrate(problem, drive, t0, n_steps):
                 if probing:
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
                 _rhs(t, x, inputs, params, i, f)
-                for kk in range(x.shape[1]):
-                    f[i, kk, 0] *= h
-                    f[i, kk, 1] *= h
-                b, fin = _step_component(rule, fallback, x, f, i, t, cparams, counts)
+                ii = _scale(f, x, i, h)
+                b, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
                 taken[i] = b
                 if not fin and bad < 0:
                     bad = i

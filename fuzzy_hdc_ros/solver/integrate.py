@@ -138,10 +138,11 @@ class Stepper:
             np.array(m.update_order, dtype=np.int64),
             m.post_mask(),
             np.zeros(n_in),
-            np.zeros((3, *self.x.shape)),  # increment, step backup, probes
+            np.zeros((3, *self.x.shape)),  # increment, x at the start of the call, probes
             np.zeros((self.x.shape[1], 2)),
             np.zeros(n, dtype=np.int8),
             np.zeros(len(m.aux_names)),
+            np.zeros((n, 3), dtype=np.int64),
         )
         self._no_aux = np.zeros(0)
         self._none_s = np.zeros((0, *self.x.shape))
@@ -164,12 +165,14 @@ class Stepper:
             or f.cparams is not self.cparams
             or (self._aux_on and f.aux is not self.aux)
         ):
-            order, mask, inputs, work, row, taken, aux_backup = self._scratch
+            order, mask, inputs, work, row, taken, aux0, counts0 = self._scratch
             aux = self.aux if self._aux_on else self._no_aux
+            aux0 = aux0 if self._aux_on else self._no_aux
+            cparams0 = np.empty_like(self.cparams)
             f = Problem(
                 self.x, aux, self.counts, self._packed, self.cparams, order, mask, inputs,
-                work, row, taken, aux_backup, self.dt, self.rule.code, self._method,
-                self._fallback,
+                work, row, taken, aux0, counts0, cparams0, self.dt, self.rule.code,
+                self._method, self._fallback,
             )  # fmt: skip
             self._problem = problem(f)
             self._fields = f

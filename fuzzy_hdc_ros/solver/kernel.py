@@ -97,6 +97,12 @@ def _apply(x, g, i, branch):
 
 
 @njit(cache=True, inline="always")
+def _copy_flat(src, dst):
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+@njit(cache=True, inline="always")
 def _copy(src, dst):
     for i in range(src.shape[0]):
         for k in range(src.shape[1]):
@@ -184,30 +190,43 @@ def _integrate(problem, drive, t0, n_steps):
     Step k starts at ``t = t0 + k h`` (no accumulated sum). Every ``drive.sample_every``
     steps the state and the branches of that step are stored. ``status`` is OK or DIVERGED
     (then x and aux hold the last finite state and ``failed_state`` the first non-finite
-    component).
+    component; counts and cparams include the failed step's choices). The state is not
+    copied per step: the call keeps what it started from (x, aux, counts, cparams) and,
+    when step k diverges, starts again from there, runs the k finite steps once more (bit
+    for bit the same), keeps the state before step k and runs it again to fail as before.
     """
     # borrowed views: no reference-count atomics in the loop (see numba_internals.py)
     b = borrowed
     x, aux, counts = b(problem.x), b(problem.aux), b(problem.counts)
     params, cparams, order = b(problem.params), b(problem.cparams), b(problem.order)
     post_mask, inputs, work = b(problem.post_mask), b(problem.inputs), b(problem.work)
-    row, taken, aux_backup = b(problem.row), b(problem.taken), b(problem.aux_backup)
+    row, taken = b(problem.row), b(problem.taken)
+    aux0, counts0, cparams0 = b(problem.aux0), b(problem.counts0), b(problem.cparams0)
     h, rule, method, fallback = problem.h, problem.rule, problem.method, problem.fallback
     sig_kind, sig_par, sample_every = b(drive.kinds), b(drive.spar), drive.sample_every
     samples, branches = b(drive.samples), b(drive.branches)
     n = x.shape[0]
     n_aux = aux.shape[0]
-    f, backup = b(work[0]), b(work[1])
+    f, x0 = b(work[0]), b(work[1])
     probing = rule == LINEAR_WIDTH
     f2 = b(work[2]) if probing else f
-    for k in range(n_steps):
+    _copy(x, x0)
+    _copy_flat(aux, aux0)
+    _copy_flat(cparams, cparams0)
+    for i in range(n):
+        for c in range(3):
+            counts0[i, c] = counts[i, c]
+    failed_step, failed_state = -1, -1
+    steps = n_steps
+    k = 0
+    while k < steps:
+        if k == failed_step:  # the second run is at the failed step: keep the state before
+            _copy(x, x0)
+            _copy_flat(aux, aux0)
         t = t0 + k * h
         for j in range(sig_kind.shape[0]):
             inputs[j] = value(sig_kind[j], sig_par, j, t)
-        _copy(x, backup)
         if n_aux > 0:
-            for j in range(n_aux):
-                aux_backup[j] = aux[j]
             _input_dynamics(inputs, aux, params)
         bad = -1
         fixed = 0
@@ -220,8 +239,8 @@ def _integrate(problem, drive, t0, n_steps):
                 taken[i] = _scale(f, x, i, h)  # whether (ii) exists, until the branch
             for i in range(n):
                 ii = taken[i] != 0
-                b, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
-                taken[i] = b
+                br, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
+                taken[i] = br
                 if not fin and bad < 0:
                     bad = i
             fixed += _post(x, params, -1)
@@ -232,8 +251,8 @@ def _integrate(problem, drive, t0, n_steps):
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
                 _rhs(t, x, inputs, params, i, f)
                 ii = _scale(f, x, i, h)
-                b, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
-                taken[i] = b
+                br, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
+                taken[i] = br
                 if not fin and bad < 0:
                     bad = i
                 if post_mask[i] != 0:
@@ -244,14 +263,27 @@ def _integrate(problem, drive, t0, n_steps):
                     if not (math.isfinite(x[i, kk, 0]) and math.isfinite(x[i, kk, 1])):
                         bad = i
         if bad >= 0:
-            _copy(backup, x)
-            for j in range(n_aux):
-                aux[j] = aux_backup[j]
+            if failed_step < 0:  # the first run: again from the call's start, to this step
+                failed_step, failed_state = k, bad
+                _copy(x0, x)
+                _copy_flat(aux0, aux)
+                _copy_flat(cparams0, cparams)
+                for i in range(n):
+                    for c in range(3):
+                        counts[i, c] = counts0[i, c]
+                steps = k + 1
+                k = 0
+                continue
+            _copy(x0, x)  # the second run failed where the first did
+            _copy_flat(aux0, aux)
             return DIVERGED, k, bad
         if sample_every > 0 and (k + 1) % sample_every == 0:
             s = (k + 1) // sample_every - 1
             samples[s] = x
             branches[s] = taken
+        k += 1
+    if failed_step >= 0:
+        return DIVERGED, failed_step, failed_state
     return OK, n_steps, -1
 
 

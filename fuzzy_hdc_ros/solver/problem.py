@@ -40,10 +40,12 @@ class Problem(NamedTuple):
     order: np.ndarray  #: int64 update order (semi-implicit)
     post_mask: np.ndarray  #: int64 (n,): post after component i (semi-implicit)
     inputs: np.ndarray  #: (n_in,) scratch: the inputs of the step
-    work: np.ndarray  #: (3, n, K, 2) scratch: increment, step backup, probes
+    work: np.ndarray  #: (3, n, K, 2) scratch: increment, x at the start of the call, probes
     row: np.ndarray  #: (K, 2) scratch of the probes
     taken: np.ndarray  #: int8 (n,) scratch: the branches of the step
-    aux_backup: np.ndarray  #: scratch: aux at the start of the step
+    aux0: np.ndarray  #: scratch: aux at the start of the call
+    counts0: np.ndarray  #: (n, 3) int64 scratch: counts at the start of the call
+    cparams0: np.ndarray  #: scratch: cparams at the start of the call
     h: float  #: the step
     rule: int  #: a built-in rule code, or choice.USER
     method: int  #: kernel.EXPLICIT or kernel.SEMI_IMPLICIT
@@ -64,7 +66,8 @@ class Drive(NamedTuple):
 
 _PROBLEM_TYPES = (
     STATE, VECTOR, COUNTS, VECTOR, VECTOR, INDEX, INDEX, VECTOR, WORK, MATRIX,
-    types.int8[::1], VECTOR, types.float64, types.int64, types.int64, types.int64,
+    types.int8[::1], VECTOR, COUNTS, VECTOR, types.float64, types.int64, types.int64,
+    types.int64,
 )  # fmt: skip
 _DRIVE_TYPES = (INDEX, MATRIX, types.int64, SAMPLES, BRANCHES)
 
@@ -95,13 +98,13 @@ DRIVE = DriveType(list(zip(Drive._fields, _DRIVE_TYPES, strict=True)))
 
 @njit(PROBLEM(*_PROBLEM_TYPES), cache=True)
 def _new_problem(
-    x, aux, counts, params, cparams, order, post_mask, inputs, work, row, taken, aux_backup,
-    h, rule, method, fallback,
+    x, aux, counts, params, cparams, order, post_mask, inputs, work, row, taken, aux0,
+    counts0, cparams0, h, rule, method, fallback,
 ):  # fmt: skip
     p = structref.new(PROBLEM)
     p.x, p.aux, p.counts, p.params, p.cparams = x, aux, counts, params, cparams
     p.order, p.post_mask, p.inputs, p.work, p.row = order, post_mask, inputs, work, row
-    p.taken, p.aux_backup = taken, aux_backup
+    p.taken, p.aux0, p.counts0, p.cparams0 = taken, aux0, counts0, cparams0
     p.h, p.rule, p.method, p.fallback = h, rule, method, fallback
     return p
 

@@ -149,6 +149,13 @@ def register(rule: ChoiceRule) -> ChoiceRule:
     return rule
 
 
+def unregister(name: str) -> None:
+    """Forget a registered rule (steppers made with it keep it); the built-in ones stay."""
+    rule = _RULES.get(name)
+    if rule is not None and rule.code == USER:
+        del _RULES[name]
+
+
 for _rule in (
     ChoiceRule("hukuhara", hukuhara, "always branch (i)", HUKUHARA, paper_number=1),
     ChoiceRule(

@@ -19,9 +19,11 @@ state message's bytes).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +63,18 @@ def alternate(i, x, g, ii_exists, t, cparams):
     return 1 if ii_exists and (x[i, kc, 0] + x[i, kc, 1] > 0.0) == (i % 2 == 0) else 0
 
 
-USER_RULE = choice.register(choice.ChoiceRule("gh_reference_alternate", alternate, "test"))
+USER_RULE = choice.ChoiceRule("gh_reference_alternate", alternate, "test")
+
+
+@contextlib.contextmanager
+def _user_rule() -> Iterator[None]:
+    """The user rule registered while a stepper is made (it is no rule of the package's:
+    other tests of the same process list the registered rules)."""
+    choice.register(USER_RULE)
+    try:
+        yield
+    finally:
+        choice.unregister(USER_RULE.name)
 
 
 def _fixed_cases() -> list[dict[str, Any]]:
@@ -225,6 +238,11 @@ DEVICE_RUNS = (
 
 
 def _stepper(case: dict[str, Any]) -> Stepper:
+    with _user_rule():
+        return _make(case)
+
+
+def _make(case: dict[str, Any]) -> Stepper:
     if case["kind"] == "linear":
         model = LINEAR[case["model"]]
         p = model.make_params(case["params"])

@@ -25,12 +25,36 @@ def test_the_multi_benchmark_judges_a_setting_by_the_stamps_a_real_serializer_wr
     t[500] += 1_500_000
     t[501] += 500_001
     assert _late(t, 1e-3) == 1
-    ok = {"slowest_rate": 1000.0, "worst_stamp_late_pct": 0.1, "node_late_pct": 0.2}
+    ok = {
+        "slowest_rate": 1000.0,
+        "worst_stamp_late_pct": 0.1,
+        "node_late_pct": 0.2,
+        "worst_node_late_pct": 0.4,
+    }
     assert sustained(ok)
     assert not sustained({**ok, "worst_stamp_late_pct": 1.5})
     assert not sustained({**ok, "node_late_pct": 1.5})  # late ticks that published nothing
+    assert not sustained({**ok, "worst_node_late_pct": 2.5})  # one device late, not all
+    assert not sustained({**ok, "worst_node_late_pct": float("nan")})  # a device unheard
     assert not sustained({**ok, "slowest_rate": 700.0})  # ticks dropped, whatever the stamps
     assert not sustained({})
+
+
+def test_the_multi_benchmark_counts_late_ticks_per_device_by_its_namespace():
+    """Each device's ``late_ticks_window`` values are summed under its namespace, read from
+    the status name that the node gives its diagnostics (``/<ns>/fuzzy_hdc: fuzzy hdc``)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from tools.bench.multi import PREFIX, _node_late_by_device
+
+    def report(ns: str, late: int) -> DiagnosticArray:
+        kv = [KeyValue(key="ticks", value="9"), KeyValue(key="late_ticks_window", value=str(late))]
+        st = DiagnosticStatus(name=f"{ns}/fuzzy_hdc: fuzzy hdc", values=kv)
+        return DiagnosticArray(status=[st])
+
+    a, b = f"{PREFIX}0_1", f"{PREFIX}0_2"
+    diags = [report(a, 2), report(b, 0), report(a, 3), report("/other/cyl", 7)]
+    assert _node_late_by_device(diags) == {a: 5.0, b: 0.0}
 
 
 def test_the_multi_benchmark_deepens_the_joint_states_history_of_each_device_by_name():

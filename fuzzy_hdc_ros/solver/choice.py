@@ -129,8 +129,9 @@ def builtin_choose(rule, i, x, g, ii_exists, t, cparams):
 class ChoiceRule:
     """A named choice function (``paper_number``: its number in the seed paper's Section 4).
 
-    ``code`` is the kernel's built-in rule code; user rules keep the default USER and are
-    called through ``func`` (a first-class function call, slower than a built-in).
+    ``code`` is the kernel's built-in rule code; user rules keep the default USER and get
+    a kernel copy of their own that calls ``func`` directly (compiled on first use, then
+    cached when ``func`` has a source file).
     """
 
     name: str

@@ -57,7 +57,8 @@ LINEAR = {"decay": DECAY, "oscillator": OSCILLATOR}
 
 @njit(CHOOSE, cache=True)
 def alternate(i, x, g, ii_exists, t, cparams):
-    """A user rule (called through the kernel's first-class path): branch (ii) on odd
+    """A user rule (its own kernel copy calls it; once a first-class function argument of
+    the one kernel, at the commit of the reference): branch (ii) on odd
     steps of the core midpoint's sign, (i) otherwise."""
     kc = x.shape[1] - 1
     return 1 if ii_exists and (x[i, kc, 0] + x[i, kc, 1] > 0.0) == (i % 2 == 0) else 0

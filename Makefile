@@ -16,7 +16,8 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/fuzzy-hdc demo -o out/demo
 
-# pytest-xdist workers for make test (each takes one test file at a time; 0: one process)
+# pytest-xdist workers for make test and make check (each takes one test file at a time; 0:
+# one process)
 TEST_WORKERS ?= 2
 XDIST   := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
@@ -26,7 +27,7 @@ test: $(STAMP)
 
 # the fast answer: lint, then the unit lane (no process, no ROS graph, no network)
 check: lint
-	$(PY) -m pytest -q test/unit
+	$(PY) -m pytest -q $(XDIST) test/unit
 
 # every workload of tools/bench, then docs/BENCHMARKS.md; WORKLOAD=NAME re-runs one (or a
 # space-separated list) and replaces its table in the page

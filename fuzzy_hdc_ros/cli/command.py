@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from fuzzy_hdc_ros.errors import FuzzyHdcError
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -64,8 +66,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 #: bounds of --rate (messages per second) and of the waits (s)
 MIN_RATE, MAX_RATE = 1e-3, 1e5
-#: the first message must be acknowledged by the matched subscribers within this time
-FIRST_ACK_TIMEOUT = 10.0
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -96,16 +96,24 @@ def _check(args: argparse.Namespace) -> None:
         raise InvalidInputError(f"invalid topic name {args.topic!r}: {reason}") from None
 
 
-def run(args: argparse.Namespace) -> int:
-    """Publish until done or SIGINT/SIGTERM; 0 on success, 1 if no subscriber appeared.
+class NoSubscriberError(FuzzyHdcError):
+    """No matching subscriber (or no /clock) within ``--wait-timeout``: one line, exit 2."""
 
-    The profile's clock starts when the first message has been acknowledged by the matched
-    subscribers (a subscriber that the publisher sees may not have matched the publisher yet:
-    messages before that are lost or arrive late in a burst). ``--duration`` counts wall
-    time (ROS time with ``use_sim_time``); a publisher that falls behind its rate skips the
-    missed slots.
+
+#: how often the wait for subscribers looks at the graph (s)
+MATCH_POLL = 0.005
+
+
+def run(args: argparse.Namespace) -> int:
+    """Publish until done or SIGINT/SIGTERM; 0 on success. No subscriber within
+    ``--wait-timeout``: :class:`NoSubscriberError`.
+
+    The profile is evaluated once before the wait (its first call loads the compiled
+    signal), so that the first message leaves as soon as the subscribers match, and the
+    profile's clock starts with it. The publisher is reliable: a subscriber matched when a
+    message is sent gets it. ``--duration`` counts wall time (ROS time with
+    ``use_sim_time``); a publisher that falls behind its rate skips the missed slots.
     """
-    import sys
     import time
 
     from fuzzy_hdc_ros.solver.signals import parse
@@ -113,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     signal_ = parse(args.profile)
     _check(args)
     limit = 1 if args.once else args.times
+    first = signal_(0.0)
 
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
@@ -150,14 +159,11 @@ def run(args: argparse.Namespace) -> int:
                         if pub.get_subscription_count() < args.wait_matching
                         else "no /clock message (use_sim_time)"
                     )
-                    print(f"error: {what} after {args.wait_timeout:g} s", file=sys.stderr)
-                    return 1
-                executor.spin_once(timeout_sec=0.05)
+                    raise NoSubscriberError(f"{what} after {args.wait_timeout:g} s")
+                executor.spin_once(timeout_sec=MATCH_POLL)
             period = 1.0 / args.rate
-            publish(0.0, signal_(0.0))
-            if args.wait_matching > 0:
-                pub.wait_for_all_acked(Duration(seconds=FIRST_ACK_TIMEOUT))
             t0 = now()
+            publish(0.0, first)
             n = sent = 1  # the next schedule slot, the messages sent
             while not stop.is_set() and ctx.ok() and (limit is None or sent < limit):
                 due = t0 + n * period

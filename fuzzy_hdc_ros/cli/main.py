@@ -9,7 +9,9 @@ through :func:`fuzzy_hdc_ros.offline.warmup.prepare` (the first-start notice).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import re
 import sys
 import textwrap
 from collections.abc import Sequence
@@ -37,6 +39,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 #: sub-commands that run numba kernels in this process (the others start faster without)
 JIT_COMMANDS = frozenset({"simulate", "figures"})
+#: a negative number as an option's value (argparse's own pattern has no exponent, no inf)
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$", re.IGNORECASE)
 #: width of the wrapped descriptions
 WIDTH = 88
 
@@ -46,10 +50,30 @@ class UsageError(FuzzyHdcError):
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are a single line (no usage dump), exit code 2."""
+    """An ArgumentParser whose errors are a single line (no usage dump), exit code 2, and
+    where a negative number after an option that takes one value is that value
+    (``--duration -1``, ``--final -0.5``), also in a parser with an option that looks like a
+    negative number (``command -1``, which argparse would otherwise take it for)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[no-untyped-def]
+        if args is not None:
+            args = self._negative_values_joined(list(args))
+        return super().parse_known_args(args, namespace)
+
+    def _negative_values_joined(self, args: list[str]) -> list[str]:
+        """``OPTION -N`` -> ``OPTION=-N`` where OPTION takes exactly one value."""
+        out: list[str] = []
+        for arg in args:
+            prev = out[-1] if out else ""
+            action = self._option_string_actions.get(prev)
+            if action is not None and action.nargs is None and NEGATIVE_NUMBER.match(arg):
+                out[-1] = f"{prev}={arg}"
+            else:
+                out.append(arg)
+        return out
 
 
 def version() -> str:
@@ -115,8 +139,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command in JIT_COMMANDS:
             from fuzzy_hdc_ros.offline.warmup import prepare
 
-            prepare(args._prog, bag=False, interrupt_code=130)
-        return int(args._run(args) or 0)
+            with prepare(args._prog, interrupt_code=130):
+                code = int(args._run(args) or 0)
+        else:
+            code = int(args._run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
+    except BrokenPipeError:
+        return closed_pipe()
     except DivergenceError as exc:
         print(f"{args._prog}: error: {exc}", file=sys.stderr)
         return 1
@@ -125,6 +155,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def closed_pipe() -> int:
+    """stdout's reader went away (``fuzzy-hdc info BAG | head -1``): stop quietly, as a
+    command killed by SIGPIPE does (exit code 128 + SIGPIPE); what is left in the buffer goes
+    to /dev/null, so that the flush at exit raises nothing."""
+    import os
+    import signal
+
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """``fuzzy-hdc warmup``: compile every numba kernel into numba's on-disk cache, and the
-package's Python bytecode into its ``__pycache__``."""
+package's Python bytecode into its ``__pycache__``, with a progress bar (tqdm) naming each
+step."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.monotonic()
     with compile_notice(args._prog):
-        done = load(bag=not args.no_bag, bytecode=True)
+        done = load(bag=not args.no_bag, bytecode=True, progress=True)
     state = kernel_cached()
     where = f" (cache: {state[1]})" if state is not None else ""
     print(f"warmed up {', '.join(done)} in {time.monotonic() - t0:.1f} s{where}")

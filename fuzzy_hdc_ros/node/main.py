@@ -2,10 +2,11 @@
 
 SIGINT and SIGTERM stop the executor, finalize the bag and exit 0; an invalid start
 configuration (a bad argument, params file, remap, parameter value, or a model that does
-not run) prints one line ``hdc_node: error: <reason>`` and exits 2. The numba kernels are
-loaded (compiled, with a notice, when there is no JIT cache yet) once the arguments are
-accepted, so a bad argument fails at once. The start runs without garbage collections (see
-:func:`_started`).
+not run) prints one line ``hdc_node: error: <reason>`` and exits 2; an argument outside
+``--ros-args`` (which rcl ignores) gets a one-line warning. The numba kernels are loaded
+(those the node's model and solution use compiled, with a notice, when the JIT cache does
+not hold them) once the arguments are accepted, so a bad argument fails at once. The start
+runs without garbage collections (see :func:`_started`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import AbstractContextManager
 from typing import Any
 
 #: sys.setswitchinterval of the node process (s)
@@ -73,12 +75,13 @@ def _init(args: list[str], ctx: Any) -> str | None:
 def run(
     args: Sequence[str] | None = None,
     stop: threading.Event | None = None,
-    prepare: Callable[[], None] | None = None,
+    prepare: Callable[[], AbstractContextManager[Any]] | None = None,
     started: Callable[[], None] | None = None,
 ) -> int:
     """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code. ``prepare``
-    runs once the arguments are accepted, before the node is built (``main``: the kernels
-    are loaded or compiled with a notice); ``started`` once it is built, before it spins."""
+    gives the context the node is built in, entered once the arguments are accepted
+    (``main``: the kernels are loaded, and compiled with a notice where needed); ``started``
+    runs once it is built, before it spins."""
     from fuzzy_hdc_ros.node.executors import signals_set
 
     stop = stop or threading.Event()
@@ -92,7 +95,7 @@ def run(
 def _run(
     args: Sequence[str] | None,
     stop: threading.Event,
-    prepare: Callable[[], None] | None,
+    prepare: Callable[[], AbstractContextManager[Any]] | None,
     started: Callable[[], None] | None,
 ) -> int:
     import rclpy
@@ -100,21 +103,23 @@ def _run(
     ctx = rclpy.Context()
     node = None
     try:
-        err = _init(list(sys.argv if args is None else args), ctx)
+        argv = list(sys.argv if args is None else args)
+        err = _init(argv, ctx)
         if err is not None:
             print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
-        # after the arguments are checked: a bad argument fails before numba loads
-        if prepare is not None:
-            prepare()
+        _warn_outside_ros_args(argv)
         from fuzzy_hdc_ros.node.executors import make_executor, spin_until_stopped
-        from fuzzy_hdc_ros.node.node import HdcNode
 
-        with _stderr_held() as held:  # rclpy logs its own line before some errors
-            try:
-                node, err = HdcNode(context=ctx), None
-            except Exception as exc:  # a parameter, QoS override or model that cannot start
-                err = one_line(exc)
+        # after the arguments are checked: a bad argument fails before numba loads
+        with prepare() if prepare is not None else contextlib.nullcontext():
+            from fuzzy_hdc_ros.node.node import HdcNode
+
+            with _stderr_held() as held:  # rclpy logs its own line before some errors
+                try:
+                    node, err = HdcNode(context=ctx), None
+                except Exception as exc:  # a parameter, QoS override or model that cannot start
+                    err = one_line(exc)
         if err is not None:
             print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
@@ -132,6 +137,21 @@ def _run(
             node.destroy_node()
         ctx.try_shutdown()
     return 0
+
+
+def _warn_outside_ros_args(argv: list[str]) -> None:
+    """rcl reads ROS arguments only after ``--ros-args``; anything else is ignored: say so."""
+    from rclpy.utilities import remove_ros_args
+
+    ignored = remove_ros_args(argv)[1:]
+    if ignored:
+        shown = " ".join(ignored)
+        print(
+            f"{PROG}: warning: ignored argument(s) outside --ros-args: {shown} (ROS "
+            f"arguments follow --ros-args: {PROG} --ros-args {shown})",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def _warn_unmatched_params_files(node: Any, argv: list[str]) -> None:
@@ -193,7 +213,7 @@ def main(args: Sequence[str] | None = None) -> int:
     from fuzzy_hdc_ros.resources import default_ament_prefix
 
     default_ament_prefix()
-    return run(args, prepare=lambda: prepare(PROG, bag=False, interrupt_code=0), started=_started)
+    return run(args, prepare=lambda: prepare(PROG, interrupt_code=0), started=_started)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,21 @@
-"""Compile (or load from numba's cache) every kernel the node and the CLI use, and say so.
+"""Compile (or load from numba's cache) every kernel the node and the CLI use, and say so
+whenever a start compiles.
 
 A fresh install has no JIT cache: the first ``hdc_node`` or ``fuzzy-hdc`` run compiles the
-numba kernels for several seconds before anything happens. :func:`load` runs each compiled
-path once on tiny inputs, so that numba caches it (``cache=True``: a ``__pycache__`` next to
-the sources, or ``NUMBA_CACHE_DIR``); ``fuzzy-hdc warmup`` and the package build
-(``setup.py``'s ``build_py``, which colcon and ``pip install .`` run) call it, so a start after
-them loads everything from the cache. :func:`prepare` is what the entry points call first:
-it sets ``AMENT_PREFIX_PATH`` when unset and, when there is no cache yet, logs that it is
-compiling and how long that took. With a valid cache it only imports the solver (the
-compiled functions load as their modules import; a model's load when it is first used), so
-a start pays for the model it runs and nothing else.
+numba kernels it needs for several seconds before anything happens. :func:`load` runs each
+compiled path once on tiny inputs, so that numba caches it (``cache=True``: a ``__pycache__``
+next to the sources, or ``NUMBA_CACHE_DIR``); ``fuzzy-hdc warmup`` (with a progress bar) and
+the package build (``setup.py``'s ``build_py``, which colcon and ``pip install .`` run) call
+it, so a start after them loads everything from the cache.
+
+:func:`prepare` is what the entry points wrap their start in: it sets ``AMENT_PREFIX_PATH``
+when unset, imports the solver, and, under :func:`compile_notice`, lets the start compile
+lazily only what its model and solution use (the models compile when first used,
+:func:`fuzzy_hdc_ros.models.registry.get`; the attainable set's kernels when an ensemble first
+runs). :func:`compile_notice` listens to numba's ``numba:compile`` event (broadcast for every
+function numba compiles, never for one it loads from its cache): the notice is printed when
+the first compile starts, whatever the cache holds (none, a stale one, or the half of one a
+stopped compile left), and how long compiling took when the block ends.
 
 ``python -m fuzzy_hdc_ros.offline.warmup`` is :func:`load` for the build (no ROS needed;
 the bag part is skipped when mcap or PyYAML are not importable); it and ``fuzzy-hdc
@@ -28,44 +34,77 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-
-#: seconds of silence before the public fallback (cache state unknown) says it is compiling
-NOTICE_AFTER = 1.0
+from typing import Any
 
 
 def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def load(bag: bool = True, bytecode: bool = False) -> list[str]:
-    """Run every compiled path once (both models, each with both solutions, the held inputs
-    of a node tick and the signals of the CLI, a profile evaluated in Python, a first bag
-    written when ``bag``), and with ``bytecode`` the package byte-compiled (see
-    :func:`compile_bytecode`); returns what was done. One kernel signature serves every
-    method, choice rule and fallback (they are run-time codes), so one run per model and
-    solution compiles all of them."""
+def steps(bag: bool = True, bytecode: bool = False) -> list[tuple[str, Callable[[], Any]]]:
+    """What :func:`load` does, as ``(name, action)`` in order: both models, each with both
+    solutions (the held inputs of a node tick and the signals of the CLI), a profile
+    evaluated in Python, a first bag written when ``bag``, and with ``bytecode`` the package
+    byte-compiled (see :func:`compile_bytecode`). One kernel signature serves every method,
+    choice rule and fallback (they are run-time codes), so one run per model and solution
+    compiles all of them."""
+    from fuzzy_hdc_ros.models import registry
+    from fuzzy_hdc_ros.solver.factory import SOLUTIONS
+
+    out: list[tuple[str, Callable[[], Any]]] = [
+        (f"model {name}, {solution}", lambda n=name, s=solution: _run_model(n, s))
+        for name in registry.names()
+        for solution in SOLUTIONS
+    ]
+    out.append(("input profiles", _profiles))
+    if bag:
+        out.append(("bag writer", _bag))
+    if bytecode:
+        out.append(("bytecode", compile_bytecode))
+    return out
+
+
+def _run_model(name: str, solution: str) -> None:
     import numpy as np
 
-    from fuzzy_hdc_ros.models import registry
     from fuzzy_hdc_ros.solver import signals
-    from fuzzy_hdc_ros.solver.factory import SOLUTIONS, make_stepper
+    from fuzzy_hdc_ros.solver.factory import make_stepper
 
-    done = []
-    for name in registry.names():
-        for solution in SOLUTIONS:
-            extension = {"samples": 2, "threads": 1} if solution == "extension" else {}
-            stepper = make_stepper(name, 3, solution=solution, **extension)
-            n_in = len(stepper.model.inputs)
-            stepper.advance_held(2, np.zeros(n_in))  # the node's tick (compiled entry point)
-            stepper.advance(2, [signals.parse("sine:1,1")] * n_in)  # the CLI's signals
-        done.append(f"model {name}")
+    extension = {"samples": 2, "threads": 1} if solution == "extension" else {}
+    stepper = make_stepper(name, 3, solution=solution, **extension)
+    n_in = len(stepper.model.inputs)
+    stepper.advance_held(2, np.zeros(n_in))  # the node's tick (compiled entry point)
+    stepper.advance(2, [signals.parse("sine:1,1")] * n_in)  # the CLI's signals
+
+
+def _profiles() -> None:
+    from fuzzy_hdc_ros.solver import signals
+
     signals.parse("sine:1,1")(0.0)  # fuzzy-hdc command evaluates profiles in Python
-    done.append("input profiles")
-    if bag:
-        _bag()
-        done.append("bag writer")
-    if bytecode and compile_bytecode():
-        done.append("bytecode")
+
+
+def load(bag: bool = True, bytecode: bool = False, progress: bool = False) -> list[str]:
+    """Run :func:`steps`; returns the names of those done (``bytecode`` only when it could be
+    written). ``progress``: a tqdm bar on stderr naming the step running."""
+    todo = steps(bag=bag, bytecode=bytecode)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc="warmup", unit="step", file=sys.stderr, leave=True)
+    done = []
+    try:
+        for name, action in todo:
+            if bar is not None:
+                bar.set_description(name)
+            if action() is not False:
+                done.append(name)
+            if bar is not None:
+                bar.update()
+    finally:
+        if bar is not None:
+            bar.set_description("warmup")
+            bar.close()
     return done
 
 
@@ -94,113 +133,163 @@ def _bag() -> None:
         w.write_batch(["/u", "/u"], [b"\x00\x01\x00\x00" + bytes(12)] * 2, [1, 2])
 
 
+NOTICE = "compiling the numba kernels (not in the JIT cache yet; once per install, "
+NOTICE += "`fuzzy-hdc warmup` does it ahead) ..."
+
+
+def _fd_writer(fd: int) -> Callable[[str], None]:
+    """A line writer to ``fd`` (a copy of stderr taken before the block: a block that holds
+    fd 2, as ``hdc_node`` does while the node is built, does not hold the notice)."""
+
+    def write(text: str) -> None:
+        sys.stderr.flush()
+        os.write(fd, (text + "\n").encode(errors="replace"))
+
+    return write
+
+
+class _Compiles:
+    """numba's ``numba:compile`` listener of :func:`compile_notice`: the first compile starts
+    -> ``first()``; each outermost compile's start and end -> ``compiling(True/False)``;
+    the seconds spent in outermost compiles. numba compiles under one lock, so a depth
+    counter is enough."""
+
+    def __init__(self, first: Callable[[], None], compiling: Callable[[bool], None]) -> None:
+        from numba.core import event
+
+        outer = self
+
+        class Listener(event.Listener):
+            def on_start(self, ev: Any) -> None:
+                outer._start()
+
+            def on_end(self, ev: Any) -> None:
+                outer._end()
+
+        self.listener = Listener()
+        self._first, self._compiling = first, compiling
+        self.depth, self.count, self.seconds = 0, 0, 0.0
+        self._t0 = 0.0
+
+    def _start(self) -> None:
+        if self.depth == 0:
+            self._compiling(True)
+            if self.count == 0:
+                self._first()
+            self.count += 1
+            self._t0 = time.monotonic()
+        self.depth += 1
+
+    def _end(self) -> None:
+        self.depth = max(0, self.depth - 1)
+        if self.depth == 0:
+            self.seconds += time.monotonic() - self._t0
+            self._compiling(False)
+
+
 @contextlib.contextmanager
 def compile_notice(
-    prog: str, log: Callable[[str], None] = _stderr
-) -> Iterator[tuple[bool, str] | None]:
-    """Log before and after the block when it compiles kernels (no usable JIT cache); the
-    block gets the cache state.
+    prog: str,
+    log: Callable[[str], None] | None = None,
+    interrupt_code: int | None = None,
+) -> Iterator[None]:
+    """Log :data:`NOTICE` when numba starts compiling the first function in the block (not
+    when everything loads from the cache), and at its end how long compiling took and where
+    the cache is. ``log``: a line writer (default: stderr as it is when the block starts).
+    With ``interrupt_code``, SIGINT or SIGTERM while numba compiles end the process with that
+    code at once (main thread only; numba swallows a KeyboardInterrupt in parts of a compile,
+    and the start would go on; nothing is open yet that needs closing, and numba writes its
+    cache files atomically: a temporary file, then a rename)."""
+    from numba.core import event
 
-    Whether the cache is there comes from
-    :func:`fuzzy_hdc_ros.solver.numba_internals.kernel_cached` (``(cached, cache_dir)``, or
-    None when it cannot tell); then a line is logged after :data:`NOTICE_AFTER` s of
-    silence instead.
-    """
-    from fuzzy_hdc_ros.solver.numba_internals import kernel_cached
+    fd = None
+    if log is None:
+        fd = os.dup(sys.stderr.fileno())
+        log = _fd_writer(fd)
+    guard = _SignalExit(interrupt_code, prog, log)
+    collecting = _Collecting()
 
-    state = kernel_cached()
-    t0 = time.monotonic()
-    timer = None
-    said = threading.Event()
-    first = f"{prog}: compiling the numba kernels (no JIT cache yet; once per install, "
-    first += "`fuzzy-hdc warmup` does it ahead) ..."
-    if state is not None and not state[0]:
-        log(first)
-        said.set()
-    elif state is None:
+    def compiling(on: bool) -> None:
+        guard.arm(on)
+        collecting.arm(on)
 
-        def late() -> None:
-            said.set()
-            log(f"{prog}: loading the numba kernels (compiling them if not cached) ...")
-
-        timer = threading.Timer(NOTICE_AFTER, late)
-        timer.daemon = True
-        timer.start()
+    compiles = _Compiles(lambda: log(f"{prog}: {NOTICE}"), compiling)
+    event.register("numba:compile", compiles.listener)
     try:
-        yield state
+        yield
+        if compiles.count:
+            from fuzzy_hdc_ros.solver.numba_internals import kernel_cached
+
+            state = kernel_cached()
+            where = f"; cached in {state[1]}" if state is not None else ""
+            log(f"{prog}: numba kernels compiled in {compiles.seconds:.1f} s{where}")
     finally:
-        if timer is not None:
-            timer.cancel()
-    if said.is_set():
-        where = f"; cached in {state[1]}" if state is not None else ""
-        log(f"{prog}: numba kernels ready after {time.monotonic() - t0:.1f} s{where}")
+        event.unregister("numba:compile", compiles.listener)
+        compiling(False)
+        if fd is not None:
+            os.close(fd)
+
+
+class _SignalExit:
+    """While armed (main thread only): SIGINT or SIGTERM end the process with ``code``."""
+
+    def __init__(self, code: int | None, prog: str, log: Callable[[str], None]) -> None:
+        self.code, self.prog, self.log = code, prog, log
+        self._old: dict[int, Any] | None = None
+
+    def _stop(self, signum: int, frame: object) -> None:
+        self.log(f"{self.prog}: stopped while compiling the numba kernels")
+        os._exit(self.code if self.code is not None else 1)
+
+    def arm(self, on: bool) -> None:
+        if self.code is None or threading.current_thread() is not threading.main_thread():
+            return
+        if on and self._old is None:
+            self._old = {s: signal.signal(s, self._stop) for s in (signal.SIGINT, signal.SIGTERM)}
+        elif not on and self._old is not None:
+            for s, handler in self._old.items():
+                signal.signal(s, handler)
+            self._old = None
+
+
+class _Collecting:
+    """While armed: garbage collections on (compiling leaves much cyclic garbage; ``hdc_node``
+    starts without them), as they were after."""
+
+    def __init__(self) -> None:
+        self._was: bool | None = None
+
+    def arm(self, on: bool) -> None:
+        if on and self._was is None:
+            self._was = gc.isenabled()
+            gc.enable()
+        elif not on and self._was is not None:
+            if not self._was:
+                gc.disable()
+            self._was = None
 
 
 @contextlib.contextmanager
-def _exit_on_signals(code: int, prog: str, log: Callable[[str], None]) -> Iterator[None]:
-    """SIGINT or SIGTERM in the block ends the process with ``code`` at once (main thread
-    only). A KeyboardInterrupt cannot be relied on here: numba swallows it in parts of a
-    compile (the start then goes on). Nothing is open yet that needs closing, and numba
-    writes its cache files atomically (a temporary file, then a rename)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum: int, frame: object) -> None:
-        log(f"{prog}: stopped while loading the numba kernels")
-        os._exit(code)
-
-    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
-
-
 def prepare(
     prog: str,
-    log: Callable[[str], None] = _stderr,
-    bag: bool = True,
+    log: Callable[[str], None] | None = None,
     interrupt_code: int | None = None,
-) -> None:
-    """First call of an entry point: ``AMENT_PREFIX_PATH`` (see
-    :func:`fuzzy_hdc_ros.resources.default_ament_prefix`), then under
-    :func:`compile_notice` the solver imported (the kernel cache is valid: see
-    :func:`import_solver`) or every kernel compiled (:func:`load`). With ``interrupt_code``,
-    SIGINT or SIGTERM meanwhile end the process with that code (the node's 0, the CLI's
-    130)."""
+) -> Iterator[None]:
+    """Wrap an entry point's start: ``AMENT_PREFIX_PATH`` (see
+    :func:`fuzzy_hdc_ros.resources.default_ament_prefix`), numba's array implementations
+    (:func:`~fuzzy_hdc_ros.solver.numba_internals.load_target`), then, under
+    :func:`compile_notice` (with ``interrupt_code``: the node's 0, the CLI's 130), the solver
+    imported (:func:`import_solver`) and the block, which compiles what it uses (garbage
+    collections on while numba compiles, see :class:`_Collecting`)."""
     from fuzzy_hdc_ros.resources import default_ament_prefix
 
     default_ament_prefix()
-    guard = (
-        _exit_on_signals(interrupt_code, prog, log)
-        if interrupt_code is not None
-        else contextlib.nullcontext()
-    )
-    with guard:
-        from fuzzy_hdc_ros.solver.numba_internals import load_target
+    from fuzzy_hdc_ros.solver.numba_internals import load_target
 
-        load_target()  # numba without scipy.linalg (see there)
-        with compile_notice(prog, log) as state:
-            if state is not None and state[0]:
-                import_solver()
-            else:
-                with _collecting():
-                    load(bag=bag)
-
-
-@contextlib.contextmanager
-def _collecting() -> Iterator[None]:
-    """Garbage collections on inside (compiling leaves much cyclic garbage), as they were
-    after (``hdc_node`` starts without them)."""
-    was = gc.isenabled()
-    gc.enable()
-    try:
+    load_target()  # numba without scipy.linalg (see there)
+    with compile_notice(prog, log, interrupt_code):
+        import_solver()
         yield
-    finally:
-        if not was:
-            gc.disable()
 
 
 def import_solver() -> None:

@@ -11,10 +11,12 @@ envelope of all samples, that of the half design, and which sample holds each bo
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit, types
@@ -56,8 +58,7 @@ _INPUTS_SIG = types.void(
 )
 
 
-@njit(_INPUTS_SIG, cache=True)
-def _crisp_inputs(dyn, kinds, spar, held, t0, dt, aux, packed, out):
+def _crisp_inputs_py(dyn, kinds, spar, held, t0, dt, aux, packed, out):
     """out[step] = the inputs of each step (signals at the step's start, or ``held`` where
     ``kinds`` is empty) after the model's input dynamics, which advance ``aux``."""
     n_in = out.shape[1]
@@ -67,6 +68,13 @@ def _crisp_inputs(dyn, kinds, spar, held, t0, dt, aux, packed, out):
             tmp[m] = held[m] if kinds.shape[0] == 0 else value(kinds[m], spar, m, t0 + step * dt)
         dyn(tmp, aux, packed)
         out[step] = tmp
+
+
+@functools.cache
+def _crisp_inputs() -> Any:
+    """:func:`_crisp_inputs_py` compiled (or loaded from numba's cache) at its first use, not
+    at import: a start that runs no ensemble (the gH solution) does not pay for it."""
+    return njit(_INPUTS_SIG, cache=True)(_crisp_inputs_py)
 
 
 @dataclass
@@ -146,7 +154,7 @@ class Ensemble:
             out[:] = hv
             return out
         dyn = self.model.input_dynamics if self._aux_on else no_input_dynamics
-        _crisp_inputs(dyn, kinds, np.ascontiguousarray(spar, dtype=float), hv,
+        _crisp_inputs()(dyn, kinds, np.ascontiguousarray(spar, dtype=float), hv,
                            float(t0), self.dt, self.aux, self._packed, out)  # fmt: skip
         return out
 

@@ -18,6 +18,7 @@ import jit_probe
 import pytest
 from bag_helpers import probe_graph, ros_env, spin_until
 
+from fuzzy_hdc_ros.offline import warmup
 from fuzzy_hdc_ros.solver import numba_internals
 
 PROBE = str(Path(jit_probe.__file__).resolve())
@@ -79,9 +80,13 @@ def warm_cache(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
 @pytest.mark.timeout(1200)
 def test_warmup_compiles_once_and_says_so(warm_cache, tmp_path):
     cache, first = warm_cache
-    said = first.stderr.splitlines()
+    said = first.stderr.replace("\r", "\n").splitlines()
     assert any("compiling the numba kernels" in ln for ln in said), first.stderr
-    assert any("numba kernels ready after" in ln for ln in said), first.stderr
+    assert any("numba kernels compiled in" in ln for ln in said), first.stderr
+    # the progress bar names each step and ends full
+    steps = [name for name, _ in warmup.steps(bag=True, bytecode=True)]
+    assert all(any(name in ln for ln in said) for name in steps), first.stderr
+    assert any(f"{len(steps)}/{len(steps)}" in ln for ln in said), first.stderr
     env = _env(cache) | {"NUMBA_DEBUG_CACHE": "1"}
     for extra in ([], ["--solution", "extension", "--samples", "4", "--model", "hdc"]):
         out = tmp_path / "run.csv"
@@ -91,7 +96,7 @@ def test_warmup_compiles_once_and_says_so(warm_cache, tmp_path):
             env=env, capture_output=True, text=True, timeout=600,
         )  # fmt: skip
         assert again.returncode == 0, again.stderr
-        assert "compiling" not in again.stderr and "ready after" not in again.stderr
+        assert "compiling" not in again.stderr and "compiled in" not in again.stderr
         assert "[cache] data saved" not in again.stdout + again.stderr
         assert jit_probe.report(again.stderr)["compiled"] == [], extra
 
@@ -175,5 +180,41 @@ def test_node_stopped_while_compiling_exits_cleanly(sig, tmp_path):
     proc.send_signal(sig)
     _out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
-    assert "Traceback" not in err and "stopped while loading the numba kernels" in err
-    assert "ready after" not in err
+    assert "Traceback" not in err and "stopped while compiling the numba kernels" in err
+    assert "compiled in" not in err
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_a_start_after_a_stopped_compile_says_it_compiles(tmp_path):
+    """A node killed (SIGKILL) once the kernel's cache entry was written, before the rest of
+    its compile: the cache holds a valid kernel and not the model. The next start compiles
+    the rest and says so (before: it was silent, the kernel being cached), then runs."""
+    env = _env(tmp_path)
+    cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        end = time.monotonic() + 600
+        while not list(tmp_path.rglob("kernel.integrate*.nbi")) and proc.poll() is None:
+            assert time.monotonic() < end, "the kernel was never cached"
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        err = proc.communicate(timeout=60)[1]
+    assert "compiling the numba kernels" in err, err
+    assert "compiled in" not in err, err  # it stopped halfway
+    if numba_internals.kernel_cached() is not None:  # the internals read the cache
+        code = "from fuzzy_hdc_ros.solver.numba_internals import kernel_cached as k; print(k())"
+        half = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, timeout=120)  # fmt: skip
+        assert half.stdout.startswith("(True, "), half.stdout + half.stderr
+    again = subprocess.run(
+        [sys.executable, "-c", CLI, "simulate", "--model", "hdc", "--t-end", "0.001", "-K", "3",
+         "-o", str(tmp_path / "run.csv"), "-q"],
+        env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    lines = again.stderr.splitlines()
+    assert lines[0].startswith("fuzzy-hdc simulate: compiling the numba kernels"), again.stderr
+    assert lines[-1].startswith("fuzzy-hdc simulate: numba kernels compiled in"), again.stderr

@@ -1,35 +1,87 @@
-"""The first-start notice: what a start says while numba compiles, by the cache state (the
-compile is a sleep here; the real first start: test/integration/test_first_start.py)."""
+"""The compile notice: printed when numba compiles in the block (seen by numba's compile event),
+whatever the cache state, and not when nothing compiles; the progress of ``fuzzy-hdc warmup``
+(the real starts: test/integration/test_first_start.py)."""
 
 from __future__ import annotations
 
-import time
+import os
+
+import numba
+import pytest
 
 from fuzzy_hdc_ros.offline import warmup
-from fuzzy_hdc_ros.solver import numba_internals
 
 
-def _notice(monkeypatch, state, seconds: float) -> list[str]:
-    monkeypatch.setattr(numba_internals, "kernel_cached", lambda: state)
-    monkeypatch.setattr(warmup, "NOTICE_AFTER", 0.2)
+def _fresh_function():
+    """A jitted function no process has compiled (no cache: it compiles at its first call)."""
+
+    @numba.njit
+    def twice(x):
+        return 2 * x
+
+    return twice
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="nothing compiles")
+def test_the_notice_comes_with_the_first_compile_and_says_how_long_it_took():
+    lines: list[str] = []
+    f = _fresh_function()
+    with warmup.compile_notice("prog", lines.append):
+        assert lines == []  # entering says nothing: the cache state is not guessed
+        assert f(2) == 4
+        assert len(lines) == 1  # said before the block ends, while compiling
+        assert _fresh_function()(3) == 6  # a second compile: no second notice
+    assert len(lines) == 2, lines
+    assert lines[0].startswith("prog: compiling the numba kernels")
+    assert "fuzzy-hdc warmup" in lines[0]
+    assert lines[1].startswith("prog: numba kernels compiled in ")
+    seconds = float(lines[1].removeprefix("prog: numba kernels compiled in ").split()[0])
+    assert seconds > 0
+
+
+def test_no_notice_when_nothing_compiles():
+    f = _fresh_function()
+    f(1)  # compiled before the block
     lines: list[str] = []
     with warmup.compile_notice("prog", lines.append):
-        time.sleep(seconds)
-    return lines
+        assert f(5) == 10
+    assert lines == []
 
 
-def test_notice_when_the_cache_is_missing(monkeypatch):
-    lines = _notice(monkeypatch, (False, "/cache/dir"), 0.0)
-    assert len(lines) == 2 and "compiling" in lines[0] and "fuzzy-hdc warmup" in lines[0]
-    assert lines[1].startswith("prog: numba kernels ready after") and "/cache/dir" in lines[1]
+def test_garbage_collection_is_on_only_while_compiling():
+    import gc
+
+    seen: list[bool] = []
+    f = _fresh_function()
+    gc.disable()
+    try:
+        with warmup.compile_notice("prog", lambda line: seen.append(gc.isenabled())):
+            f(1)
+            after_compile = gc.isenabled()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+    if os.environ.get("NUMBA_DISABLE_JIT") != "1":
+        assert seen[0] is True  # the notice is logged from inside the compile
+        assert after_compile is False
 
 
-def test_no_notice_with_a_cache(monkeypatch):
-    assert _notice(monkeypatch, (True, "/cache/dir"), 0.3) == []
+def test_warmup_steps_cover_every_model_and_solution():
+    from fuzzy_hdc_ros.models import registry
+    from fuzzy_hdc_ros.solver.factory import SOLUTIONS
+
+    names = [name for name, _ in warmup.steps(bag=True, bytecode=True)]
+    expected = [f"model {m}, {s}" for m in registry.names() for s in SOLUTIONS]
+    assert names == [*expected, "input profiles", "bag writer", "bytecode"]
+    assert [n for n, _ in warmup.steps(bag=False)] == [*expected, "input profiles"]
 
 
-def test_unknown_cache_state_falls_back_to_elapsed_time(monkeypatch):
-    assert _notice(monkeypatch, None, 0.0) == []  # fast: nothing to say
-    lines = _notice(monkeypatch, None, 0.6)
-    assert len(lines) == 2 and "compiling them if not cached" in lines[0]
-    assert "ready after" in lines[1]
+def test_warmup_progress_names_each_step(capsys, monkeypatch):
+    """``load(progress=True)`` draws a tqdm bar on stderr whose description is the step."""
+    ran: list[str] = []
+    fake = [(f"step {i}", lambda i=i: ran.append(f"step {i}")) for i in range(3)]
+    monkeypatch.setattr(warmup, "steps", lambda bag, bytecode: fake)
+    assert warmup.load(progress=True) == ["step 0", "step 1", "step 2"]
+    assert ran == ["step 0", "step 1", "step 2"]
+    err = capsys.readouterr().err
+    assert "3/3" in err and "step 2" in err

@@ -17,7 +17,7 @@ ros2 bag (record, info, plot, play), or do all of it at once (demo)."""
 TOOL_EPILOG = """\
 examples:
   fuzzy-hdc simulate --model hdc --input square:0.5,1 --t-end 2 -o hdc.csv
-  fuzzy-hdc command sine:0.8,0.5 --rate 100 --duration 10 -w 1
+  fuzzy-hdc command sine:0.8,0.5 --rate 100 --duration 10 -w 1 --final 0
   fuzzy-hdc record -o run --all
 
 more: fuzzy-hdc COMMAND --help, fuzzy-hdc help profiles (input profile syntax),
@@ -79,7 +79,7 @@ COMMANDS: dict[str, Help] = {
         "Profiles: const:X, step:T,AFTER[,BEFORE], sine:AMP,FREQ[,OFFSET], "
         "square:AMP,FREQ[,OFFSET], chirp:AMP,F0,F1,T[,OFFSET] (Hz, s); " + PROFILES_NOTE + ".",
         (
-            "fuzzy-hdc command const:0.5 --times 50 -w 1",
+            "fuzzy-hdc command const:0.5 --times 50 -w 1 --final 0",
             "fuzzy-hdc command square:0.5,1 --rate 100 --duration 10 --final 0",
             "fuzzy-hdc command chirp:0.5,0.1,5,10 --topic /cyl/valve_voltage -w 1",
         ),

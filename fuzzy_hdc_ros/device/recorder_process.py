@@ -90,11 +90,11 @@ class _Session:
 
     def _open(self, path: str, compression: str, data: dict, overwrite: bool) -> None:
         from fuzzy_hdc_ros.bag.errors import BagExistsError
-        from fuzzy_hdc_ros.bag.writer import BagWriter
+        from fuzzy_hdc_ros.bag.writer import open_bag
 
         self.path = path
-        try:
-            self.writer = BagWriter(
+        try:  # NAME.mcap: one file; another NAME: rosbag2's bag directory (as record -o)
+            self.writer = open_bag(
                 path,
                 compression=compression,
                 on_error="drop",

@@ -324,12 +324,19 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             1e9,
             "N",
         ),
-        ParamSpec("record_path", "", "str", "MCAP file to write (empty: no recording)", RESTART),
+        ParamSpec(
+            "record_path",
+            "",
+            "str",
+            "bag to write: NAME.mcap one MCAP file, another NAME rosbag2's bag directory "
+            "(NAME/NAME_0.mcap, NAME/metadata.yaml; empty: no recording)",
+            RESTART,
+        ),
         ParamSpec(
             "record_overwrite",
             False,
             "bool",
-            "replace an existing record_path file (false: the node refuses it and runs "
+            "replace an existing record_path bag (false: the node refuses it and runs "
             "without recording, as ros2 bag record refuses an existing bag)",
             RESTART,
         ),

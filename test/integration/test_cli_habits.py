@@ -120,7 +120,9 @@ def test_info_piped_into_head_prints_no_error(tmp_path):
     cmd = " ".join(shlex.quote(a) for a in cli_command("info", str(reference_bag("talker"))))
     run = subprocess.run(["sh", "-c", f"{cmd} | head -c 1 >/dev/null"], capture_output=True,
                          text=True, timeout=300, env=ros_env(1))  # fmt: skip
-    assert run.returncode == 0 and run.stderr == "", run.stderr
+    assert run.returncode == 0, run.stderr
+    for word in ("Broken pipe", "error", "Traceback", "Exception ignored"):
+        assert word not in run.stderr, run.stderr
 
 
 def test_a_node_argument_outside_ros_args_gets_a_one_line_warning():

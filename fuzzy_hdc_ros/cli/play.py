@@ -8,8 +8,10 @@ exclude, and ``--clock`` leaves out the bag's own ``/clock``.
 
 The player node ``fuzzy_hdc_player`` (rename it with ``--ros-args -r __node:=NAME``) plays
 on a bag clock that starts at the bag's first log time (plus ``--start-offset``) and runs at
-``--rate``. ``--clock [HZ]`` publishes that time on ``/clock`` (rosgraph_msgs/Clock, default
-40 Hz, best effort as rclcpp's ClockQoS), also while paused. Without a keyboard, playback is
+``--rate``, from the moment the read-ahead queue (:mod:`.play_queue`, 1000 messages) is
+filled: the first message goes out then, and every later one at its recorded distance.
+``--clock [HZ]`` publishes that time on ``/clock`` (rosgraph_msgs/Clock, default 40 Hz,
+best effort as rclcpp's ClockQoS), also while paused. Without a keyboard, playback is
 controlled by the services rosbag2's player offers, as std_srvs types: ``~/pause``,
 ``~/resume``, ``~/toggle_paused`` (std_srvs/Empty), ``~/is_paused`` (std_srvs/Trigger:
 success = paused) and ``~/play_next`` (std_srvs/Trigger: publishes the next message while
@@ -25,6 +27,8 @@ from typing import Any
 #: rosbag2's default --clock frequency (Hz) and the highest we accept
 DEFAULT_CLOCK_HZ, MAX_CLOCK_HZ = 40.0, 10_000.0
 PLAYER_NODE = "fuzzy_hdc_player"
+#: sys.setswitchinterval while playing (s)
+SWITCH_INTERVAL = 5e-4
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -278,6 +282,7 @@ def _play(
     from fuzzy_hdc_ros.bag import msgdefs
     from fuzzy_hdc_ros.bag.qos import playback_profile
     from fuzzy_hdc_ros.cli.play_clock import PlaybackClock
+    from fuzzy_hdc_ros.cli.play_queue import END_OF_PASS, ReadAhead
     from fuzzy_hdc_ros.cli.ros_graph import offered_qos, ros_context, stop_on_signals
 
     playable = _playable(reader, names)
@@ -311,9 +316,18 @@ def _play(
 
         spinner = threading.Thread(target=spin, name="fuzzy_hdc_player_spin", daemon=True)
         spinner.start()
+        # without --start-offset every chunk is read, so the data-section CRC is checked
+        skip_to = start_ns if args.start_offset else None
+        ahead = ReadAhead(
+            lambda: reader.messages(playable, raw=True, start_ns=skip_to), loop=args.loop
+        )
+        switch = sys.getswitchinterval()
+        # the reading thread gives the GIL back to a publication that is due within 0.5 ms
+        sys.setswitchinterval(min(switch, SWITCH_INTERVAL))
         try:
             if args.delay:
                 stop.wait(args.delay)
+            ahead.wait_filled(stop)  # the clock starts when the first messages are ready
             if args.start_paused:
                 print(
                     f"Paused; resume: ros2 service call {node.get_fully_qualified_name()}/resume "
@@ -323,20 +337,27 @@ def _play(
             else:
                 clock.resume()
             last_ns = start_ns
+            in_pass = 0
             while not stop.is_set():
-                # without --start-offset every chunk is read, so the data-section CRC is checked
-                skip_to = start_ns if args.start_offset else None
-                for m in reader.messages(playable, raw=True, start_ns=skip_to):
-                    if not clock.wait_until(m.log_time_ns, stop):
-                        break
-                    pubs[m.topic].publish(m.data)
-                    last["topic"] = pubs[m.topic].topic_name
-                    last_ns = max(last_ns, m.log_time_ns)
-                    published += 1
-                    clock.published()
-                if not args.loop or stop.is_set():
+                m = ahead.get(stop)
+                if m is None:
                     break
-                clock.jump(start_ns)
+                if m is END_OF_PASS:
+                    if not args.loop or in_pass == 0:
+                        break
+                    in_pass = 0
+                    ahead.wait_filled(stop)
+                    clock.jump(start_ns)
+                    continue
+                if not clock.wait_until(m.log_time_ns, stop):
+                    break
+                pubs[m.topic].publish(m.data)
+                last["topic"] = pubs[m.topic].topic_name
+                last_ns = max(last_ns, m.log_time_ns)
+                published += 1
+                in_pass += 1
+                clock.published()
+            ahead.close()
             clock.finish()
             clock.pause()  # /clock stays at the last message's time while the tail is acked
             clock.jump(last_ns)
@@ -346,6 +367,8 @@ def _play(
                     break
                 pub.wait_for_all_acked(Duration(seconds=2.0))
         finally:
+            ahead.close()
+            sys.setswitchinterval(switch)
             clock.finish()
             done.set()
             spinner.join(timeout=2.0)

@@ -62,7 +62,8 @@ def _command_examples() -> list[tuple[str, list[str]]]:
     from fuzzy_hdc_ros.cli import help_texts
 
     texts = {p: (REPO / p).read_text() for p in ("README.md", "docs/NODE.md", "docs/CONTROL.md")}
-    texts["help_texts"] = help_texts.TOOL_EPILOG + "\n".join(help_texts.COMMANDS["command"].examples)
+    examples = help_texts.COMMANDS["command"].examples
+    texts["help_texts"] = help_texts.TOOL_EPILOG + "\n".join(examples)
     return [
         (where, argv)
         for where, text in texts.items()

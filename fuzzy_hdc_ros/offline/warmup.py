@@ -204,8 +204,11 @@ def compile_notice(
 
     fd = None
     if log is None:
-        fd = os.dup(sys.stderr.fileno())
-        log = _fd_writer(fd)
+        try:
+            fd = os.dup(sys.stderr.fileno())
+            log = _fd_writer(fd)
+        except (AttributeError, OSError, ValueError):  # a stderr without a file (captured)
+            log = _stderr
     guard = _SignalExit(interrupt_code, prog, log)
     collecting = _Collecting()
 

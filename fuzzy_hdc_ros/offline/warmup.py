@@ -70,7 +70,8 @@ def _run_model(name: str, solution: str) -> None:
     from fuzzy_hdc_ros.solver import signals
     from fuzzy_hdc_ros.solver.factory import make_stepper
 
-    extension = {"samples": 2, "threads": 1} if solution == "extension" else {}
+    # two sample ranges, as on any multi-core machine: their envelopes merge (compiled too)
+    extension = {"samples": 2, "threads": 2} if solution == "extension" else {}
     stepper = make_stepper(name, 3, solution=solution, **extension)
     n_in = len(stepper.model.inputs)
     stepper.advance_held(2, np.zeros(n_in))  # the node's tick (compiled entry point)

@@ -6,6 +6,12 @@ The attainable set costs ``samples x substeps`` crisp sample-steps per tick, so
 stepper of the configuration for about :data:`CALIBRATION_S` and compares. The device keeps
 the result (its diagnostics carry it) and the node logs :meth:`Capacity.advice` once at
 start when the need exceeds :data:`HEADROOM` of what was measured.
+
+With ``extension_threads: 0`` (automatic) the calibration runs on one thread first and the
+device keeps one thread when that keeps real time: the other cores stay free for the node's
+own tick, the recorder's writer process and the live refinement's catch-up, which share the
+machine with the samples (on two cores, two sample threads beside them make more late ticks
+than one). Only when one thread falls short does it measure, and use, every core.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from typing import Any
 
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.solver import sampling
+from fuzzy_hdc_ros.solver.ensemble import default_threads
 
 #: the need may use at most this share of the measured rate (the rest: the node's own work
 #: per tick, publishing, recording, the other processes)
@@ -85,10 +92,21 @@ def _alternatives(cfg: Any, stepper: Any) -> tuple[tuple[str, int], ...]:
 
 
 def measure(cfg: Any) -> Capacity | None:
-    """The capacity for ``cfg`` (a :class:`~.config.Config`); None for the gH solution."""
+    """The capacity for ``cfg`` (a :class:`~.config.Config`); None for the gH solution.
+    Its ``threads`` are those the device should run: ``extension_threads``, or with 0 one
+    thread when that keeps real time, else every core."""
     if not cfg.extension:
         return None
-    st = cfg.make_stepper(refine=False)
+    chosen = int(cfg.values.get("extension_threads", 0))
+    if chosen > 0 or default_threads() == 1:
+        return _calibrate(cfg, chosen or 1)
+    one = _calibrate(cfg, 1)
+    return one if one.real_time else _calibrate(cfg, default_threads())
+
+
+def _calibrate(cfg: Any, threads: int) -> Capacity:
+    """A short run of ``cfg``'s design on ``threads`` threads."""
+    st = cfg.make_stepper(refine=False, threads=threads)
     grows = int(cfg.values.get("extension_refine_samples", 0))  # the live refinement's most
     try:
         held = [0.0] * len(cfg.model.inputs)

@@ -75,13 +75,14 @@ class Config:
         return self.substeps * self.dt
 
     def make_stepper(
-        self, x: np.ndarray | None = None, refine: bool = True
+        self, x: np.ndarray | None = None, refine: bool = True, threads: int | None = None
     ) -> Stepper | ExtensionStepper:
         """A stepper at t = 0 from the initial state (or from ``x``; gH only): a
         :class:`Stepper`, or an :class:`ExtensionStepper` with ``solution: extension``
-        (``refine``: with its live refinement)."""
+        (``refine``: with its live refinement; ``threads``: instead of
+        ``extension_threads``, as the device's capacity chose them)."""
         v = self.values
-        threads = int(v.get("extension_threads", 0))
+        threads = int(v.get("extension_threads", 0)) if threads is None else int(threads)
         st = factory.make_stepper(
             self.model,
             self.k,
@@ -108,8 +109,8 @@ class Config:
         """A stepper with this configuration that goes on from ``old``: same state, model
         time and branch counts (a live parameter change). InvalidInputError when the kind of
         solution changed, or (extension) which parameters are fuzzy."""
-        if not isinstance(old, Stepper):  # the attainable set's
-            st = self.make_stepper()
+        if not isinstance(old, Stepper):  # the attainable set's, on the threads it had
+            st = self.make_stepper(threads=old.n_threads)
             if isinstance(st, Stepper):
                 raise InvalidInputError("solution changes at the next ~/reset")
             st.continue_from(old)

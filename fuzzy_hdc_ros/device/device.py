@@ -137,7 +137,8 @@ class Device:
         the attainable set, the capacity of this machine for it (:mod:`.capacity`)."""
         cfg = self.cfg
         self.capacity = capacity.measure(cfg)
-        self.stepper = cfg.make_stepper()
+        threads = None if self.capacity is None else self.capacity.threads
+        self.stepper = cfg.make_stepper(threads=threads)
         self._last_good = self.stepper.x.copy()
         self._inputs = np.zeros(self._n_in)
         self._substeps = cfg.substeps

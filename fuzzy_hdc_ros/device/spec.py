@@ -238,8 +238,9 @@ def node_specs(model: ModelSpec) -> list[ParamSpec]:
             "extension_threads",
             0,
             "int",
-            "extension: threads that advance the samples (0: one per core the process may "
-            "use; calls too small to pay for a hand-off run on one)",
+            "extension: threads that advance the samples (0: one when the calibration at "
+            "start finds that it keeps real time, else one per core the process may use; "
+            "calls too small to pay for a hand-off run on one)",
             RESET,
             0,
             64,

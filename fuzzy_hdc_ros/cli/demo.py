@@ -108,7 +108,7 @@ def _run(args: argparse.Namespace) -> int:
     from fuzzy_hdc_ros.bag.reader import BagReader
     from fuzzy_hdc_ros.cli.demo_node import DemoError, DemoNode, free_domain
     from fuzzy_hdc_ros.offline.resimulate import resimulate
-    from fuzzy_hdc_ros.offline.warmup import prepare
+    from fuzzy_hdc_ros.offline.warmup import prepare, run_model
     from fuzzy_hdc_ros.resources import share_file
 
     out = Path(args.output)
@@ -116,7 +116,8 @@ def _run(args: argparse.Namespace) -> int:
     bag, png, attainable = out / "demo.mcap", out / "demo.png", out / "demo_attainable.png"
     params_file = str(share_file(PARAMS_FILE))
     bag.unlink(missing_ok=True)
-    prepare(args._prog, bag=False, interrupt_code=130)  # the compile notice, once per install
+    with prepare(args._prog, interrupt_code=130):  # the compile notice, once per install
+        run_model("hdc", "extension")  # what the demo's node runs, compiled before it starts
     user = os.environ.get("ROS_DOMAIN_ID", "0")
     domain = free_domain(avoid=[int(user)] if user.isdigit() else [])
     over = {**DEMO_PARAMS, "record_path": str(bag.resolve())}

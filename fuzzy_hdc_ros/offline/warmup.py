@@ -52,7 +52,7 @@ def steps(bag: bool = True, bytecode: bool = False) -> list[tuple[str, Callable[
     from fuzzy_hdc_ros.solver.factory import SOLUTIONS
 
     out: list[tuple[str, Callable[[], Any]]] = [
-        (f"model {name}, {solution}", lambda n=name, s=solution: _run_model(n, s))
+        (f"model {name}, {solution}", lambda n=name, s=solution: run_model(n, s))
         for name in registry.names()
         for solution in SOLUTIONS
     ]
@@ -64,7 +64,9 @@ def steps(bag: bool = True, bytecode: bool = False) -> list[tuple[str, Callable[
     return out
 
 
-def _run_model(name: str, solution: str) -> None:
+def run_model(name: str, solution: str) -> None:
+    """Compile (or load from the cache) what a device of model ``name`` with ``solution``
+    runs: a node's tick and the CLI's signals."""
     import numpy as np
 
     from fuzzy_hdc_ros.solver import signals

@@ -109,7 +109,9 @@ def test_a_first_demo_says_it_compiles_and_its_node_does_not_again(demo):
     notice = next(i for i, x in enumerate(lines) if x.startswith("fuzzy-hdc demo: compiling"))
     start = next(i for i, x in enumerate(lines) if x.startswith("demo: starting hdc_node"))
     assert notice < start  # the compile is announced before anything waits on it
-    assert any(x.startswith("fuzzy-hdc demo: numba kernels ready") for x in lines[notice:start])
+    assert any(
+        x.startswith("fuzzy-hdc demo: numba kernels compiled in") for x in lines[notice:start]
+    )
     assert not any(x.startswith("hdc_node: compiling") for x in lines)  # it loads the cache
 
 

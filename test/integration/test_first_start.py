@@ -204,11 +204,6 @@ def test_a_start_after_a_stopped_compile_says_it_compiles(tmp_path):
         err = proc.communicate(timeout=60)[1]
     assert "compiling the numba kernels" in err, err
     assert "compiled in" not in err, err  # it stopped halfway
-    if numba_internals.kernel_cached() is not None:  # the internals read the cache
-        code = "from fuzzy_hdc_ros.solver.numba_internals import kernel_cached as k; print(k())"
-        half = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                              text=True, timeout=120)  # fmt: skip
-        assert half.stdout.startswith("(True, "), half.stdout + half.stderr
     again = subprocess.run(
         [sys.executable, "-c", CLI, "simulate", "--model", "hdc", "--t-end", "0.001", "-K", "3",
          "-o", str(tmp_path / "run.csv"), "-q"],

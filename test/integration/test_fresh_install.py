@@ -67,7 +67,7 @@ def test_installed_cli(venv, tmp_path):
     assert help_.returncode == 0 and "commands:" in help_.stdout, help_.stderr
     out = tmp_path / "run.csv"
     sim = subprocess.run(
-        [str(bin_ / "fuzzy-hdc"), "simulate", "-K", "3", "--dt", "1e-4", "--t-end", "0.05",
+        [str(bin_ / "fuzzy-hdc"), "simulate", "-K", "3", "--t-end", "0.05",
          "-o", str(out), "-q"],
         env=env, capture_output=True, text=True, timeout=600, cwd=tmp_path,
     )  # fmt: skip

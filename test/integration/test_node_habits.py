@@ -189,7 +189,7 @@ def test_an_unknown_parameter_is_rejected_with_the_closest_known_name(graph):
 @pytest.mark.parametrize(
     ("name", "value", "word"),
     [
-        ("a", 1e6, "reaches"),  # explicit Euler of v' = -a v: 99-fold growth per step
+        ("a", 1e6, "viscous damping"),  # the step guard: dt a < 1 (dt = 1e-4 s)
         ("initial_velocity", 1e308, "no physical sense"),
         ("initial_position", [-1e300, 0.0, 0.0, 1.0], "no physical sense"),
         ("max_valve_voltage", 1e6, "velocity reaches"),  # u = 1e6 for dry friction
@@ -252,12 +252,11 @@ def test_lifecycle_configure_activate_deactivate_cleanup(graph):
     assert graph.node.count_publishers("/t/position") == 0
     assert graph.node.count_subscribers("/t/valve_voltage") == 0
 
-    # a configuration that cannot run fails the configure transition; the node stays
-    assert _set(graph, "choice", "hukuhara").successful
-    assert _set(graph, "a", 1e6).successful  # builds; only the trial tick shows it diverges
-    assert not change(Transition.TRANSITION_CONFIGURE)
-    assert state() == State.PRIMARY_STATE_UNCONFIGURED and graph.node.device is None
-    assert _set(graph, "a", 1.0).successful
+    # the step guard checks a configuration while unconfigured too: refused, the last good
+    # one is what configure builds
+    r = _set(graph, "a", 1e6)
+    assert not r.successful and "viscous damping" in r.reason, r.reason
     assert change(Transition.TRANSITION_CONFIGURE) and change(Transition.TRANSITION_ACTIVATE)
+    assert graph.node.device.cfg.params.a != 1e6
     n = len(pos)
     assert graph.spin_until(lambda: len(pos) >= n + 5)

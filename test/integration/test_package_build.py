@@ -59,13 +59,16 @@ def test_colcon_build_installs_scripts_and_share_files(tmp_path):
     assert not (site / "tools").exists() and not (site / "fuzzy_hdc_ros" / "bench").exists()
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env.update(PYTHONPATH=str(site), NUMBA_DEBUG_CACHE="1")
-    code = "import fuzzy_hdc_ros.solver.kernel as k; print(k.__file__)"
+    # a tick of the cylinder's gH stepper: its kernel copy (kernel.integrate_<model>_<hash>)
+    code = ("from fuzzy_hdc_ros.solver.factory import make_stepper; "
+            "make_stepper('hdc', 3).advance_held(1, [0.0, 0.0]); "
+            "import fuzzy_hdc_ros.solver.kernel as k; print(k.__file__)")  # fmt: skip
     res = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True,
                          text=True, timeout=600)  # fmt: skip
     lines = res.stdout.splitlines()
     assert res.returncode == 0 and lines[-1].startswith(str(site)), res.stderr[-2000:]
     cache_log = lines[:-1]
-    assert any("data loaded" in ln and "kernel.integrate" in ln for ln in cache_log), cache_log
+    assert any("data loaded" in ln and "kernel.integrate_" in ln for ln in cache_log), cache_log
     assert not [ln for ln in cache_log if "data saved" in ln], cache_log
 
 

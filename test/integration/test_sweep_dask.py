@@ -24,7 +24,7 @@ from fuzzy_hdc_ros.offline.sweep.table import same_table
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 SWEEP = {
-    "base": {"K": 5, "dt": 1e-3, "t_end": 3.0, "sample_period": 0.05},
+    "base": {"model": "dry_friction", "K": 5, "dt": 1e-3, "t_end": 3.0, "sample_period": 0.05},
     "axes": {
         "choice": ["hukuhara", "core_growth", "certain", "floor", "friction"],
         "params.mu": [0.0, 0.4, -1.0],  # -1: a bad parameter, recorded as an error
@@ -166,7 +166,7 @@ def test_cli_runs_on_an_existing_cluster_by_its_address(client, sequential, tmp_
 
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(
-        "base: {K: 5, dt: 1.0e-3, t_end: 3.0, sample_period: 0.05}\n"
+        "base: {model: dry_friction, K: 5, dt: 1.0e-3, t_end: 3.0, sample_period: 0.05}\n"
         "axes:\n  choice: [hukuhara, friction]\n  params.mu: [0.0, 0.4]\n"
     )
     address = client.scheduler.address
@@ -182,7 +182,12 @@ def test_cli_runs_on_an_existing_cluster_by_its_address(client, sequential, tmp_
 def test_a_task_error_is_retried_then_reported_lost_and_the_rest_complete(client, tmp_path):
     attempts = tmp_path / "attempts"
     attempts.mkdir()
-    sw = spec.parse({"base": {"K": 3, "dt": 1e-3, "t_end": 0.2}, "axes": {"params.mu": [0.1, 0.2]}})
+    sw = spec.parse(
+        {
+            "base": {"model": "dry_friction", "K": 3, "dt": 1e-3, "t_end": 0.2},
+            "axes": {"params.mu": [0.1, 0.2]},
+        }
+    )
     sw.scenarios[0]["label"] = f"{FLAKY}{attempts}"
     res = run_sweep(sw, tmp_path / "r", client=client, progress=False, task=kill_once, retries=2)
     assert len(list(attempts.iterdir())) == 3  # the first try and two retries
@@ -204,7 +209,7 @@ def test_a_task_error_inside_a_batch_runs_that_scenario_alone_and_spares_the_oth
     attempts.mkdir()
     sw = spec.parse(
         {
-            "base": {"K": 3, "dt": 1e-3, "t_end": 0.2},
+            "base": {"model": "dry_friction", "K": 3, "dt": 1e-3, "t_end": 0.2},
             "axes": {"params.mu": [0.1 * i for i in range(1, 11)]},
         }
     )
@@ -230,7 +235,7 @@ def test_a_scenario_that_kills_every_worker_it_runs_on_is_lost_alone(tmp_path):
     one task at a time: worker-saturation 1.)"""
     sw = spec.parse(
         {
-            "base": {"K": 3, "dt": 1e-3, "t_end": 0.2},
+            "base": {"model": "dry_friction", "K": 3, "dt": 1e-3, "t_end": 0.2},
             "axes": {"params.mu": [0.1 * i for i in range(1, 9)]},
         }
     )
@@ -271,7 +276,7 @@ def test_the_local_cluster_leaves_the_dashboard_port_alone(client):
 
 
 def test_a_stalled_sweep_gives_up_after_the_stall_timeout(client, tmp_path):
-    sw = spec.parse({"base": {"K": 3, "dt": 1e-3, "t_end": 0.2}})
+    sw = spec.parse({"base": {"model": "dry_friction", "K": 3, "dt": 1e-3, "t_end": 0.2}})
     sw.scenarios[0]["label"] = f"{SLEEP}4"
     t = time.monotonic()
     res = run_sweep(sw, tmp_path, client=client, progress=False, task=kill_once, stall_timeout=1.0)
@@ -289,7 +294,7 @@ def test_a_worker_with_another_package_version_is_refused(client, tmp_path, monk
         client.register_plugin(sweep_run._worker_setup_plugin("0.0.0", [], None))
     client.register_plugin(sweep_run._worker_setup_plugin(fuzzy_hdc_ros.__version__, [], None))
     monkeypatch.setattr(fuzzy_hdc_ros, "__version__", "0.0.0")  # as a client of another version
-    sw = spec.parse({"base": {"K": 2, "dt": 1e-3, "t_end": 0.01}})
+    sw = spec.parse({"base": {"model": "dry_friction", "K": 2, "dt": 1e-3, "t_end": 0.01}})
     res = run_sweep(sw, tmp_path, client=client, progress=False, retries=0)
     (row,) = res.table.to_pylist()
     assert row["status"] == "lost" and "install the same version" in row["error"]

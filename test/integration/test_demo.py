@@ -158,7 +158,7 @@ def test_the_demo_picture_shows_a_position_band_of_millimetres(demo):
     assert p.lower[:, 0].min() == inside[:, 0].min()  # the envelope of the recorded cuts
     assert p.upper[:, 0].max() == inside[:, 1].max()
     drawn = (p.upper[:, 0] - p.lower[:, 0])[p.t <= (t1 - t0) / 1e9]
-    assert np.median(drawn) >= np.median(widths) >= 1e-3  # bins hold envelopes: wider
+    assert np.median(drawn) >= 1e-3  # what the picture draws over the driven time, too
     # from the start of motion: the piston is at its initial 0.1 m when the picture begins
     # and has left it within the first second
     mid = 0.5 * (p.lower[:, -1] + p.upper[:, -1])

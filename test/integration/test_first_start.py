@@ -187,17 +187,17 @@ def test_node_stopped_while_compiling_exits_cleanly(sig, tmp_path):
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_a_start_after_a_stopped_compile_says_it_compiles(tmp_path):
-    """A node killed (SIGKILL) once the kernel's cache entry was written, before the rest of
-    its compile: the cache holds a valid kernel and not the model. The next start compiles
-    the rest and says so (before: it was silent, the kernel being cached), then runs."""
+    """A node killed (SIGKILL) once the first cache entry of its compile was written: the
+    cache holds some of its functions and not the rest. The next start compiles the rest and
+    says so (it used to be silent when what was cached looked complete), then runs."""
     env = _env(tmp_path)
     cmd = [sys.executable, "-m", "fuzzy_hdc_ros.node.main"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     try:
         end = time.monotonic() + 600
-        while not list(tmp_path.rglob("kernel.integrate*.nbi")) and proc.poll() is None:
-            assert time.monotonic() < end, "the kernel was never cached"
+        while not list(tmp_path.rglob("*.nbi")) and proc.poll() is None:
+            assert time.monotonic() < end, "nothing was ever cached"
             time.sleep(0.05)
     finally:
         proc.kill()

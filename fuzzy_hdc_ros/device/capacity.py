@@ -9,9 +9,9 @@ start when the need exceeds :data:`HEADROOM` of what was measured.
 
 With ``extension_threads: 0`` (automatic) the calibration runs on one thread first and the
 device keeps one thread when that keeps real time: the other cores stay free for the node's
-own tick, the recorder's writer process and the live refinement's catch-up, which share the
-machine with the samples (on two cores, two sample threads beside them make more late ticks
-than one). Only when one thread falls short does it measure, and use, every core.
+own tick, the recorder's writer process and the live refinement's catch-up, which would
+otherwise compete with the sample threads for the same cores. Only when one thread falls
+short does it measure, and use, every core.
 """
 
 from __future__ import annotations

@@ -217,11 +217,10 @@ class Device:
             "extension_sample_steps_measured": cap.measured,
             "extension_real_time": cap.real_time,
         }
-        share = st.error_share()
-        for i, s in enumerate(self.model.state_names):
-            out[f"extension_error_{s}"] = float(st.error[i])
-            out[f"extension_error_max_{s}"] = float(st.error_max[i])
-            out[f"extension_error_share_{s}"] = float(share[i])
+        for s, e in st.error_estimate().items():
+            out[f"extension_error_{s}"] = e["error"]
+            out[f"extension_error_max_{s}"] = e["error_max"]
+            out[f"extension_error_share_{s}"] = e["error_share"]
         return out
 
     # ------------------------------------------------------------------ inputs

@@ -124,17 +124,12 @@ def final_data(stepper: Any) -> dict[str, str]:
     (``solution: extension``), ``fuzzy_hdc.error_estimate``, JSON with the model time and per
     state the error estimate now, its largest so far and that relative to the largest
     support width (docs/UNCERTAINTY.md, The error estimate); empty for the gH solution."""
-    share = getattr(stepper, "error_share", None)
-    if share is None:
+    estimate = getattr(stepper, "error_estimate", None)
+    if estimate is None:
         return {}
-    rel = share()
     states = {
-        s: {
-            "error": float(stepper.error[i]),
-            "error_max": float(stepper.error_max[i]),
-            "error_share": None if np.isnan(rel[i]) else float(rel[i]),
-        }
-        for i, s in enumerate(stepper.model.state_names)
+        s: {**e, "error_share": None if np.isnan(e["error_share"]) else e["error_share"]}
+        for s, e in estimate().items()
     }
     doc = {"t": float(stepper.t), "samples": int(stepper.design.size), "states": states}
     return {"fuzzy_hdc.error_estimate": json.dumps(doc)}

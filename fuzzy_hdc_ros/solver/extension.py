@@ -183,6 +183,19 @@ class ExtensionStepper:
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(self.width_max > 0, self.error_max / self.width_max, 0.0)
 
+    def error_estimate(self) -> dict[str, dict[str, float]]:
+        """Per state: ``error`` (the estimate now), ``error_max`` (the largest so far) and
+        ``error_share`` (:meth:`error_share`: nan without a half design)."""
+        share = self.error_share()
+        return {
+            s: {
+                "error": float(self.error[i]),
+                "error_max": float(self.error_max[i]),
+                "error_share": float(share[i]),
+            }
+            for i, s in enumerate(self.model.state_names)
+        }
+
     # ------------------------------------------------------------------ stepping
     def _step(self, inputs: np.ndarray, every: int) -> tuple[Result | None, DivergenceError | None]:
         if len(inputs) == 0:

@@ -49,7 +49,9 @@ class CrispModel:
     constrain: Any
     #: ``pack(params, values, r, picks, dt) -> (p, c)``: per-sample rows from the sampled
     #: values (name -> (S,) array; parameters not sampled take their nominal value), the
-    #: samples' alpha levels r (S,) and signum picks (S, m); the shared constants
+    #: samples' alpha levels r (S,) and signum picks (S, m) (each row per sample: the rows
+    #: of a sample do not depend on the others); the shared constants, from the parameters
+    #: alone (designs of the same parameters share them, so samples move between ensembles)
     pack: Callable[[Any, Mapping[str, np.ndarray], np.ndarray, np.ndarray, float], tuple]
     n_work: int = 1
     #: states whose diagonal Jacobian is 0 (the position): updated as ``x + h f``

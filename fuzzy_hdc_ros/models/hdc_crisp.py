@@ -54,7 +54,8 @@ def pack(
     rows["level"] = np.asarray(r, dtype=float)
     p = np.ascontiguousarray(np.stack([rows[n] for n in ROWS]), dtype=float)
     dp = params.sqrt_regularization
-    leaky = bool(np.any(p[CV] != 0.0) or np.any(p[CI] != 0.0))
+    # from the parameters, not the samples: every design of them shares the constants
+    leaky = any(v != 0.0 for n in ROWS[CV : CI + 1] for v in params.trapezoid(n))
     c = np.array([
         params.stroke, dp, 1.0 / math.sqrt(dp) if dp > 0 else 0.0, params.cavitation_pressure,
         params.eps, _inverse(params.eps), params.valve_eps, _inverse(params.valve_eps),

@@ -12,6 +12,7 @@ envelope of all samples, that of the half design, and which sample holds each bo
 from __future__ import annotations
 
 import functools
+import itertools
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -49,7 +50,7 @@ _INPUTS_SIG = types.void(
     INPUT_DYNAMICS_T,
     types.int64[::1],
     MATRIX,
-    VECTOR,
+    MATRIX,
     types.float64,
     types.float64,
     VECTOR,
@@ -59,13 +60,18 @@ _INPUTS_SIG = types.void(
 
 
 def _crisp_inputs_py(dyn, kinds, spar, held, t0, dt, aux, packed, out):
-    """out[step] = the inputs of each step (signals at the step's start, or ``held`` where
-    ``kinds`` is empty) after the model's input dynamics, which advance ``aux``."""
+    """out[step] = the inputs of each step (signals at the step's start, or where ``kinds``
+    is empty the held values: ``held[step]``, or ``held[0]`` for every step when it has one
+    row) after the model's input dynamics, which advance ``aux``."""
     n_in = out.shape[1]
+    per_step = held.shape[0] > 1
     tmp = np.empty(n_in)
     for step in range(out.shape[0]):
+        row = step if per_step else 0
         for m in range(n_in):
-            tmp[m] = held[m] if kinds.shape[0] == 0 else value(kinds[m], spar, m, t0 + step * dt)
+            tmp[m] = (
+                held[row, m] if kinds.shape[0] == 0 else value(kinds[m], spar, m, t0 + step * dt)
+            )
         dyn(tmp, aux, packed)
         out[step] = tmp
 
@@ -75,6 +81,12 @@ def _crisp_inputs() -> Any:
     """:func:`_crisp_inputs_py` compiled (or loaded from numba's cache) at its first use, not
     at import: a start that runs no ensemble (the gH solution) does not pay for it."""
     return njit(_INPUTS_SIG, cache=True)(_crisp_inputs_py)
+
+
+def _split(size: int, threads: int) -> list[tuple[int, int]]:
+    """Contiguous ranges of the samples, one per thread (at most one per sample)."""
+    edges = np.linspace(0, size, max(1, min(threads, size)) + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in itertools.pairwise(edges)]
 
 
 @dataclass
@@ -114,16 +126,8 @@ class Ensemble:
         self.aux = np.zeros(len(model.aux_names))
         self._aux_on = model.aux_on(params)
         self._packed = np.ascontiguousarray(params.pack(design.levels, self.dt), dtype=float)
-        n = int(threads) if threads is not None else default_threads()
-        s = design.size
-        self._ranges = [
-            (int(a), int(b))
-            for a, b in zip(
-                np.linspace(0, s, max(1, min(n, s)) + 1).round().astype(int)[:-1],
-                np.linspace(0, s, max(1, min(n, s)) + 1).round().astype(int)[1:],
-                strict=True,
-            )
-        ]
+        self._n_threads = int(threads) if threads is not None else default_threads()
+        self._ranges = _split(design.size, self._n_threads)
         self._pool = ThreadPoolExecutor(len(self._ranges)) if len(self._ranges) > 1 else None
         self._envs: dict[tuple[int, bool], list[kernels.Envelope]] = {}
 
@@ -140,16 +144,19 @@ class Ensemble:
         self, n_steps: int, t0: float, held: Sequence[float] | None = None,
         signals: Sequence[Signal] | None = None,
     ) -> np.ndarray:  # fmt: skip
-        """(n_steps, n_in) crisp inputs of the next steps, from held values or signals,
-        through the model's input dynamics (advancing ``aux``)."""
+        """(n_steps, n_in) crisp inputs of the next steps, from signals or held values
+        (``held``: (n_in,) for every step or (n_steps, n_in), one row per step), through the
+        model's input dynamics (advancing ``aux``)."""
         n_in = len(self.model.inputs)
         out = np.empty((int(n_steps), n_in))
         if signals is not None:
             kinds, spar = pack(list(signals))
-            hv = np.zeros(n_in)
+            hv = np.zeros((1, n_in))
         else:
             kinds, spar = np.zeros(0, np.int64), np.zeros((0, 1))
-            hv = np.asarray(held, dtype=float)
+            hv = np.ascontiguousarray(np.atleast_2d(np.asarray(held, dtype=float)))
+            if hv.shape[1] != n_in or hv.shape[0] not in (1, int(n_steps)):
+                raise ValueError(f"held must be ({n_in},) or ({int(n_steps)}, {n_in})")
         if not self._aux_on and kinds.shape[0] == 0:
             out[:] = hv
             return out
@@ -182,6 +189,36 @@ class Ensemble:
         bad = next((b for b in bads if b >= 0), -1)
         env = envs[0]
         return Result(env.lo_hi, env.half, env.hold if track else None, bad)
+
+    def absorb(self, other: Ensemble, kept: np.ndarray, design: sampling.Design) -> np.ndarray:
+        """Take the samples ``kept`` of ``other`` (an ensemble of the same model, parameters
+        and step, at the same time) into this one, whose design becomes ``design`` (this
+        design extended by them: :meth:`.sampling.Design.extended`). Their parameter rows
+        are moved, not packed again (packing is per sample, so the rows are the same numbers).
+        Returns the order that sorted the combined samples (this ensemble's, then the kept)."""
+        pr, po = self.problem, other.problem
+        if not np.array_equal(pr.c, po.c):
+            raise ValueError("the ensembles' shared constants differ")
+        order = np.argsort(np.concatenate([pr.level, po.level[kept]]), kind="stable")
+
+        def join(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(np.concatenate([a, b], axis=-1)[..., order])
+
+        level = join(pr.level, po.level[kept])
+        if not np.array_equal(level, design.level):
+            raise ValueError("the design does not list the combined samples")
+        half = (design.tier == 0).astype(np.uint8)
+        self.problem = kernels.Problem(join(pr.x, po.x[:, kept]), join(pr.p, po.p[:, kept]),
+                                       pr.c, level, half)  # fmt: skip
+        self.design = design
+        ranges = _split(design.size, self._n_threads)
+        if len(ranges) != len(self._ranges):
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+            self._pool = ThreadPoolExecutor(len(ranges)) if len(ranges) > 1 else None
+            self._envs.clear()  # one envelope per range
+        self._ranges = ranges
+        return order
 
     def _buffers(self, n_out: int, track: bool) -> list[kernels.Envelope]:
         """One envelope per range of samples, allocated once per shape."""

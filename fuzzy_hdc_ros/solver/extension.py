@@ -276,8 +276,8 @@ class ExtensionStepper:
             lo, hi = self.x[:, rnd.design.level, 0], self.x[:, rnd.design.level, 1]
             near = NEAR * (hi - lo)  # a candidate inside the band by less: kept
             kept = np.flatnonzero(np.any((x <= lo + near) | (x >= hi - near), axis=0))
+            self._absorb(rnd.design, rnd.ens, kept, tier)
             rnd.ens.close()
-            self._absorb(rnd.design, x, kept, tier)
             live.added += len(kept)
 
     def advance(
@@ -361,7 +361,7 @@ class ExtensionStepper:
             kept_per_round.append(len(kept))
             if not len(kept):
                 break
-            new = self._absorb(cand, ens.x, kept, tier)
+            new = self._absorb(cand, ens, kept, tier)
             seeds = new[np.argsort(-counts[kept], kind="stable")].tolist()
             step *= 0.5
         g, w = np.empty(out.shape[:2]), np.empty(out.shape[:2])
@@ -379,23 +379,23 @@ class ExtensionStepper:
                                np.full(len(level), sampling.REFINED, np.int8))  # fmt: skip
 
     def _absorb(
-        self, cand: sampling.Design, x: np.ndarray, kept: np.ndarray, tier: int
+        self, cand: sampling.Design, ens: Ensemble, kept: np.ndarray, tier: int
     ) -> np.ndarray:
-        """Add the candidates ``kept`` (their states ``x[:, kept]``) to the running samples
-        in ``tier``; returns their indices in the new order."""
+        """Add the candidates ``kept`` of ``ens`` (the ensemble of ``cand``, at this
+        stepper's time) to the running samples in ``tier``; returns their indices in the new
+        order. The envelopes grow by those of the kept samples (min and max: the same
+        numbers as the envelope of all samples)."""
         if not len(kept):
             return np.zeros(0, np.int64)
         old = self.design
         self.design = old.extended(cand.level[kept], cand.unit[kept], sampling.REFINED, tier)
-        order = np.argsort(np.concatenate([old.level, cand.level[kept]]), kind="stable")
-        states = np.concatenate([self._ens.x, x[:, kept]], axis=1)[:, order]
-        aux = self._ens.aux.copy()
-        self._ens.close()
-        self._ens = self._ensemble(self.design, states)
-        self._ens.aux[:] = aux
+        order = self._ens.absorb(ens, kept, self.design)
         self.holds = np.zeros(self.design.size, dtype=np.int64)
-        self._backup = np.empty_like(states)
-        self.x, self.x_half = self._ens.envelope()
+        self._backup = np.empty_like(self._ens.x)
+        new = sampling.envelope(ens.x[:, kept], cand.level[kept], len(self.levels))
+        self.x = _merge(self.x, new)
+        if tier == 0:
+            self.x_half = _merge(self.x_half, new)
         where = np.argsort(order)  # the position of each combined index in the new order
         return where[old.size + np.arange(len(kept))]
 

@@ -9,7 +9,8 @@ ones went through. The stepper keeps the inputs of every call (:class:`History`)
    them along every uncertain dimension of their box (:func:`.sampling.neighbours`, at most
    ``batch``; the step cycles 1/2, 1/4, 1/8, 1/16 of the box);
 2. runs the candidates from t0 over the recorded inputs on a thread of its own (the compiled
-   step releases the GIL), following the history as it grows;
+   step releases the GIL), following the history as it grows, many calls' inputs in one
+   compiled call (per call, the Python around it would hold the GIL as long as the step);
 3. is adopted at the first call at or after ``start + max(min_delay, start / 5)`` steps: the
    calling thread waits until the candidates have caught up, keeps those that reach beyond
    the running envelope now, and the stepper goes on with them (tier 1 until the next round:
@@ -28,11 +29,16 @@ import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from fuzzy_hdc_ros.solver import sampling
 from fuzzy_hdc_ros.solver.ensemble import Ensemble
 
 #: the longest history a round replays (steps); later the refinement stops
 MAX_HISTORY_STEPS = 10_000_000
+#: steps per compiled call of a round's catch-up: one call of the candidates (about 64)
+#: over this many steps takes about a millisecond; each call costs the GIL once
+REPLAY_STEPS = 1000
 #: the unit-box steps of successive rounds
 STEPS = (0.5, 0.25, 0.125, 0.0625)
 
@@ -90,15 +96,18 @@ class Round:
                 with self._more:
                     self._more.wait(0.05)
                 continue
-            for n, values in todo:
+            for batch in _batches(todo):
                 if self._stop:
                     return
-                self._replay(n, values)
+                self._replay(batch)
 
-    def _replay(self, n: int, values: tuple[float, ...]) -> None:
+    def _replay(self, entries: list[tuple[int, tuple[float, ...]]]) -> None:
+        """Run the candidates over consecutive history entries in one compiled call."""
         assert self.ens is not None
-        self.ens.run(self.ens.inputs(n, 0.0, held=values), n)
-        self.done += 1
+        steps = np.array([n for n, _ in entries], dtype=np.int64)
+        held = np.repeat(np.array([v for _, v in entries], dtype=float), steps, axis=0)
+        self.ens.run(self.ens.inputs(len(held), 0.0, held=held), len(held))
+        self.done += len(entries)
 
     def wake(self) -> None:
         with self._more:
@@ -112,8 +121,8 @@ class Round:
         self._thread.join()
         if self.ens is None:
             return False
-        for n, values in self.history.entries(self.done):
-            self._replay(n, values)
+        for batch in _batches(self.history.entries(self.done)):
+            self._replay(batch)
         return True
 
     def cancel(self) -> None:
@@ -122,6 +131,22 @@ class Round:
         self._thread.join()
         if self.ens is not None:
             self.ens.close()
+
+
+def _batches(
+    entries: list[tuple[int, tuple[float, ...]]],
+) -> list[list[tuple[int, tuple[float, ...]]]]:
+    """Consecutive entries in runs of about :data:`REPLAY_STEPS` steps (a longer call would
+    make an adoption wait longer for the one in progress)."""
+    out: list[list[tuple[int, tuple[float, ...]]]] = [[]]
+    steps = 0
+    for e in entries:
+        if steps >= REPLAY_STEPS:
+            out.append([])
+            steps = 0
+        out[-1].append(e)
+        steps += e[0]
+    return out if out[0] else []
 
 
 def _background() -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.solver import sampling
@@ -57,6 +58,46 @@ def test_refined_samples_are_trajectories_from_the_start():
     for u in d.unit[refined]:
         frac = {round(float(v % 1), 12) for v in u if 0 < v < 1}
         assert frac <= {round(k * s, 12) for s in steps for k in range(1, 16)}
+
+
+@pytest.mark.parametrize("tier", [0, 1])
+def test_absorbed_samples_run_on_as_a_design_built_with_them_from_the_start(tier):
+    """Samples taken into a running stepper: its envelopes are then those of all samples
+    (and of the half design), their parameter rows those of a fresh packing, and every later
+    step gives the bits of a stepper that ran the combined design from t0."""
+    params = MODEL.make_params(FUZZY)
+    init = {"position": 0.1, "velocity": 0.0, "pressure_a": 1318361.1, "pressure_b": 2504886.1}
+    st = ExtensionStepper(MODEL, params, init, 1e-4, 4, edge_points=0, threads=1)
+    d0 = st.design
+    lv, unit = sampling.neighbours(d0, np.arange(0, d0.size, 5), 0.25, 40)
+    cand = st._candidates(lv, unit)
+    ens = st._ensemble(cand, threads=1)
+    for i in range(50):
+        assert st.advance_held(SUBSTEPS, command(i)) is None
+        ens.run(ens.inputs(SUBSTEPS, 0.0, held=command(i)), SUBSTEPS)
+    kept = np.arange(0, cand.size, 3)
+    st._absorb(cand, ens, kept, tier)
+    d, x = st.design, st.sample_states()
+    assert d.size == d0.size + len(kept) and np.all(np.diff(d.level) >= 0)
+    np.testing.assert_array_equal(st.x, sampling.envelope(x, d.level, len(d.levels)))
+    half = d.tier == 0
+    assert half.sum() == d0.size + (len(kept) if tier == 0 else 0)
+    np.testing.assert_array_equal(
+        st.x_half, sampling.envelope(x[:, half], d.level[half], len(d.levels))
+    )
+    fresh = ExtensionStepper(MODEL, params, init, 1e-4, 4, edge_points=0, threads=1)
+    fresh.design = d
+    fresh._ens = fresh._ensemble(d, threads=1)
+    fresh.holds = np.zeros(d.size, np.int64)
+    fresh._backup = np.empty_like(fresh._ens.x)
+    np.testing.assert_array_equal(st._ens.problem.p, fresh._ens.problem.p)
+    for i in range(80):
+        if i >= 50:
+            assert st.advance_held(SUBSTEPS, command(i)) is None
+        assert fresh.advance_held(SUBSTEPS, command(i)) is None
+    np.testing.assert_array_equal(st.sample_states(), fresh.sample_states())
+    np.testing.assert_array_equal(st.x, fresh.x)
+    np.testing.assert_array_equal(st.x_half, fresh.x_half)
 
 
 def test_the_same_calls_give_the_same_samples_and_bits_whatever_the_worker_does():

@@ -10,7 +10,8 @@ wraps a library or does what none does:
 - reading with checks: :mod:`.reader` on :mod:`.summary`, :mod:`.scan`, :mod:`.catalog`,
   :mod:`.chunks` and :mod:`.mcapio` (mcap's record classes and ``StreamReader``),
   :mod:`.integrity` (what was checked);
-- tools: :mod:`.reindex`, :mod:`.info`, :mod:`.bands`, :mod:`.plotting`, :mod:`.synthetic`.
+- tools: :mod:`.reindex`, :mod:`.bands` (the figure and the text of ``info`` are drawn and
+  printed outside this package: ``offline/plotting.py``, ``cli/info.py``).
 """
 
 from __future__ import annotations
@@ -25,17 +26,14 @@ _WHERE = {
     "ChunkView": "chunks",
     "Recovery": "scan",
     "TopicInfo": "catalog",
-    "is_service_event": "catalog",
     "Check": "integrity",
     "Integrity": "integrity",
     "BagWriter": "writer",
     "open_bag": "writer",
     "QosProfile": "qos",
-    "format_info": "info",
     "BandData": "bands",
     "Bands": "bands",
     "load_bands": "bands",
-    "plot_bands": "plotting",
     "reindex_bag": "reindex",
     "ReindexResult": "reindex",
     "BagError": "errors",

@@ -40,16 +40,6 @@ class TopicInfo:
     schema_text: str = ""
 
 
-def is_service_event(topic: str, type_name: str) -> bool:
-    """rosbag2's test for a service-event channel (``.../_service_event``, ``*/srv/*_Event``)."""
-    return (
-        topic.endswith("/_service_event")
-        and len(topic) > len("/_service_event")
-        and "/srv/" in type_name
-        and type_name.endswith("_Event")
-    )
-
-
 class Catalog:
     """The contents of one bag (the base of :class:`~.reader.BagReader`).
 

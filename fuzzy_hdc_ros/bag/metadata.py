@@ -1,11 +1,9 @@
-"""rosbag2's bag metadata (version 9), YAML by PyYAML: builds the mapping that rosbags' writer
-builds only inside its ``close`` (no library offers it alone).
+"""rosbag2's bag metadata (version 9) as PyYAML's ``safe_dump`` writes it; the mapping is
+built here because rosbags' writer builds it only inside its ``close``.
 
 The ``rosbag2`` MCAP metadata record (key ``serialized_metadata``) and a bag directory's
-``metadata.yaml`` hold the same mapping (rosbag2_storage's ``YAML::convert<BagMetadata>``,
-keys in its order); ``metadata.yaml`` nests it under ``rosbag2_bagfile_information``. The text
-follows yaml-cpp's block layout (sequences indented under their key, ``""``, ``~``, no final
-newline), as rosbag2's own files.
+``metadata.yaml`` (nested under ``rosbag2_bagfile_information``) hold the same mapping, keys in
+rosbag2_storage's order, without a final newline.
 """
 
 from __future__ import annotations
@@ -21,26 +19,9 @@ FILE_KEY = "rosbag2_bagfile_information"
 NO_START = 2**63 - 1
 
 
-class _Dumper(yaml.SafeDumper):
-    """yaml-cpp's block style: a sequence is indented under its key; no anchors."""
-
-    def increase_indent(self, flow: bool = False, indentless: bool = False) -> Any:
-        return super().increase_indent(flow, False)
-
-    def ignore_aliases(self, data: Any) -> bool:
-        return True
-
-
-_Dumper.add_representer(type(None), lambda d, _: d.represent_scalar("tag:yaml.org,2002:null", "~"))
-_Dumper.add_representer(
-    str, lambda d, s: d.represent_scalar("tag:yaml.org,2002:str", s, style=None if s else '"')
-)
-
-
 def dump(value: dict[str, Any] | list[Any]) -> str:
-    """The YAML document for a mapping or a sequence, without a final newline."""
-    text = yaml.dump(value, Dumper=_Dumper, sort_keys=False, allow_unicode=True, width=float("inf"))
-    return text.rstrip("\n")
+    """The YAML document for a mapping or a sequence (block style), without a final newline."""
+    return yaml.safe_dump(value, sort_keys=False, allow_unicode=True, width=2**31).rstrip("\n")
 
 
 def load(text: str) -> Any:
@@ -60,24 +41,21 @@ def build(
     """The metadata of one file: ``topics`` are ``{"topic_metadata": ..., "message_count": n}``
     entries of ``topics_with_message_count``."""
     count = sum(t["message_count"] for t in topics)
-    start, duration = (
-        (NO_START, 0) if start_ns is None or end_ns is None else (start_ns, end_ns - start_ns)
-    )
-    span = {
-        "starting_time": {"nanoseconds_since_epoch": start},
-        "duration": {"nanoseconds": duration},
-    }
+    empty = start_ns is None or end_ns is None
+    start, duration = (NO_START, 0) if empty else (start_ns, end_ns - start_ns)  # type: ignore[operator]
+    span = {"nanoseconds_since_epoch": start}, {"nanoseconds": duration}
+    files = {"path": file_name, "starting_time": {**span[0]}, "duration": {**span[1]}}
     return {
         "version": VERSION,
         "storage_identifier": "mcap",
-        "duration": span["duration"],
-        "starting_time": span["starting_time"],
+        "duration": span[1],
+        "starting_time": span[0],
         "message_count": count,
         "topics_with_message_count": topics,
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [file_name],
-        "files": [{"path": file_name, **span, "message_count": count}],
+        "files": [{**files, "message_count": count}],  # copies: safe_dump writes no anchors
         "custom_data": dict(custom_data) if custom_data else None,
         "ros_distro": ros_distro,
     }

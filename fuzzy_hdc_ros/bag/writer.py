@@ -1,27 +1,12 @@
-"""``BagWriter``: wraps mcap's ``Writer`` (public API only) to write MCAP as rosbag2 Jazzy does.
+"""``BagWriter``: wraps mcap's ``Writer`` (public API only), not rosbags' ``rosbag2.Writer``,
+because rosbags' writer has no publish time, ``topic_type_hash``, CRCs or chunks closed by time.
 
-Why mcap's ``Writer``, not rosbags' ``rosbag2.Writer``: rosbags' writer stores the log time as
-the publish time, leaves out the channels' ``topic_type_hash`` and every CRC, writes only bag
-directories (its file named ``NAME.mcap``, not rosbag2's ``NAME_0.mcap``) and closes chunks
-only by size; this package's bags need all of these (publish times for ``play``, CRCs for
-checked reading, chunks closed by time for crash safety). Speed does not decide it: both
-frame each message in Python at about the same rate, far above the node's 1 kHz (this
-writer's throughput: ``make bench WORKLOAD=bags``, docs/BENCHMARKS.md). mcap-ros2-support's
-writer wraps the same ``Writer`` but sets no channel metadata (QoS) and encodes message
-objects itself.
-
-What is added here is the rosbag2 meaning: profile ``ros2``; one ``ros2msg`` schema per type
-(:mod:`.msgdefs`); ``cdr`` channels with metadata ``offered_qos_profiles`` and
-``topic_type_hash``; log time = receive time, publish time = source time (ns); at close the
-``rosbag2`` metadata record (:mod:`.metadata`) and, for a bag directory, ``metadata.yaml``
-(:func:`open_bag`). Chunks are uncompressed by default (the Jazzy plugin's default); chunk,
-data-section and summary CRCs are on.
-
-Crash safety: a chunk closes when it reaches ``chunk_size`` bytes (mcap) or spans
-``chunk_interval`` seconds of log time (``Writer.flush``) and goes to the OS at once (the file
-is unbuffered). After a SIGKILL at most the open chunk is lost, and :mod:`.reindex` finalizes
-the rest. :class:`TrackedFile` follows the record framing of what mcap writes, so ``flushed``
-is exactly the number of messages a reader finds, also after a partial write.
+Added here is the rosbag2 meaning (profile ``ros2``, ``ros2msg`` schemas from :mod:`.msgdefs`,
+``cdr`` channels with ``offered_qos_profiles`` and ``topic_type_hash``, the ``rosbag2``
+metadata record and ``metadata.yaml``), chunks closed by size or by ``chunk_interval`` of log
+time and sent to the OS at once, and :class:`TrackedFile`, which follows the record framing of
+what mcap writes so that ``flushed`` is what a reader finds, also after a partial write
+(docs/BAGS.md says why and what is tested).
 """
 
 from __future__ import annotations

@@ -103,10 +103,10 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     import os
 
-    from fuzzy_hdc_ros.bag.info import format_info
-    from fuzzy_hdc_ros.bag.plotting import plot_bands
     from fuzzy_hdc_ros.bag.reader import BagReader
     from fuzzy_hdc_ros.cli.demo_node import DemoError, DemoNode, free_domain
+    from fuzzy_hdc_ros.cli.info import format_info
+    from fuzzy_hdc_ros.offline.plotting import plot_bands
     from fuzzy_hdc_ros.offline.resimulate import resimulate
     from fuzzy_hdc_ros.offline.warmup import prepare, run_model
     from fuzzy_hdc_ros.resources import share_file

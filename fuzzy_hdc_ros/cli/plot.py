@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if args.start is not None and args.end is not None and args.end <= args.start:
         raise InvalidInputError(f"--end {args.end:g} must be after --start {args.start:g}")
     from fuzzy_hdc_ros.bag.bands import load_aligned
-    from fuzzy_hdc_ros.bag.plotting import plot_bands
     from fuzzy_hdc_ros.cli.bag_output import print_unchecked, warnings_as_lines
+    from fuzzy_hdc_ros.offline.plotting import plot_bands
 
     paths = [args.bag_path, *([args.overlay] if args.overlay else [])]
     with warnings_as_lines():

@@ -75,7 +75,7 @@ def plot_solution(
     """Alpha-bands of every state with their deviation from the core and support widths
     (log scale), and the first input; ``overlay`` (e.g. the extension method's attainable
     set) drawn over them, ``setpoint`` (a closed loop's, at the samples) over the position."""
-    from fuzzy_hdc_ros.bag.plotting import plot_bands
+    from fuzzy_hdc_ros.offline.plotting import plot_bands
 
     data, label = band_data(sol, inputs, setpoint)
     over = band_data(overlay)[0] if overlay is not None else None

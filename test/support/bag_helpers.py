@@ -135,7 +135,7 @@ def rosbags_values(path: Path) -> dict[str, list]:
 
 def small_bag(path: Path, compression: str) -> Path:
     """A synthetic device bag of 0.4 s at 200 Hz, K = 3, in chunks of 3000 bytes."""
-    from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
+    from fuzzy_hdc_ros.testing.synthetic_bags import write_synthetic_bag
 
     write_synthetic_bag(
         path, duration=0.4, rate_hz=200, k=3, chunk_size=3000, compression=compression

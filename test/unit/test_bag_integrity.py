@@ -62,7 +62,7 @@ class Original:
 
 
 def _info_lines(path: Path) -> list[str]:
-    from fuzzy_hdc_ros.bag.info import format_info
+    from fuzzy_hdc_ros.cli.info import format_info
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

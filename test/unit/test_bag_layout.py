@@ -205,15 +205,17 @@ def test_directories_we_cannot_read_are_one_line_errors(tmp_path: Path, capsys, 
     else:
         _write(bag)
         meta = bag / "metadata.yaml"
-        text = meta.read_text()
-        text = {
-            "sqlite3": text.replace("storage_identifier: mcap", "storage_identifier: sqlite3"),
-            "split": text.replace("    - b_0.mcap\n", "    - b_0.mcap\n    - b_1.mcap\n", 1),
-            "missing": text.replace("- b_0.mcap", "- gone_0.mcap", 1),
-            "file_compressed": text.replace('compression_mode: ""', "compression_mode: file"),
-            "garbage": "rosbag2_bagfile_information: [unclosed",
-        }[setup]
-        meta.write_text(text)
+        doc = yaml.safe_load(meta.read_text())
+        info = doc["rosbag2_bagfile_information"]
+        change = {
+            "sqlite3": {"storage_identifier": "sqlite3"},
+            "split": {"relative_file_paths": ["b_0.mcap", "b_1.mcap"]},
+            "missing": {"relative_file_paths": ["gone_0.mcap"]},
+            "file_compressed": {"compression_mode": "file"},
+        }
+        info.update(change.get(setup, {}))
+        text = yaml.safe_dump(doc, sort_keys=False)
+        meta.write_text("rosbag2_bagfile_information: [unclosed" if setup == "garbage" else text)
     with pytest.raises(BagError, match=match):
         BagReader(bag)
     capsys.readouterr()

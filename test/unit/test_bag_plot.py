@@ -8,7 +8,7 @@ import numpy as np
 from bag_helpers import cli
 
 from fuzzy_hdc_ros.bag.bands import load_bands
-from fuzzy_hdc_ros.bag.synthetic import bounds_rows, write_synthetic_bag
+from fuzzy_hdc_ros.testing.synthetic_bags import bounds_rows, write_synthetic_bag
 
 
 def test_plot_writes_png(tmp_path: Path, capsys):

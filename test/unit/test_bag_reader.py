@@ -11,7 +11,7 @@ from bag_helpers import REFERENCE_NAMES, cli, reference_bag
 
 from fuzzy_hdc_ros.bag.errors import BagFormatError
 from fuzzy_hdc_ros.bag.reader import BagReader
-from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
+from fuzzy_hdc_ros.testing.synthetic_bags import write_synthetic_bag
 
 EXPECTED = {  # messages, decodable messages, warned types
     "only_topics": (7, 7, {"rosbag2_interfaces/msg/WriteSplitEvent"}),

@@ -16,9 +16,9 @@ from bag_helpers import rosbags_values as _rosbags_values
 
 from fuzzy_hdc_ros.bag.reader import BagReader
 from fuzzy_hdc_ros.bag.reindex import default_output, reindex_bag
-from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
 from fuzzy_hdc_ros.bag.writer import BagWriter
 from fuzzy_hdc_ros.interface import cdr
+from fuzzy_hdc_ros.testing.synthetic_bags import write_synthetic_bag
 
 REPO = Path(__file__).resolve().parents[2]
 T0 = 1_700_000_000_000_000_000

@@ -11,10 +11,10 @@ import pytest
 from bag_helpers import cli
 
 from fuzzy_hdc_ros.bag.bands import BandData, Bands, load_aligned, load_bands
-from fuzzy_hdc_ros.bag.plotting import decade_limits, plot_bands, zoom_limit
-from fuzzy_hdc_ros.bag.synthetic import bounds_rows, write_synthetic_bag
 from fuzzy_hdc_ros.bag.writer import BagWriter
 from fuzzy_hdc_ros.interface import topics, wire
+from fuzzy_hdc_ros.offline.plotting import decade_limits, plot_bands, zoom_limit
+from fuzzy_hdc_ros.testing.synthetic_bags import bounds_rows, write_synthetic_bag
 
 START = 1_700_000_000_000_000_000
 

@@ -48,11 +48,11 @@ def _writer_rate(path: Path, batch: int, n: int = 100_000) -> float:
 
 def rows(duration: float = 600.0, rate_hz: float = 1000.0, k: int = 11) -> list[Row]:
     from fuzzy_hdc_ros.bag.bands import load_bands
-    from fuzzy_hdc_ros.bag.info import format_info
-    from fuzzy_hdc_ros.bag.plotting import plot_bands
     from fuzzy_hdc_ros.bag.reader import BagReader
-    from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
     from fuzzy_hdc_ros.bag.writer import DEFAULT_COMPRESSION
+    from fuzzy_hdc_ros.cli.info import format_info
+    from fuzzy_hdc_ros.offline.plotting import plot_bands
+    from fuzzy_hdc_ros.testing.synthetic_bags import write_synthetic_bag
 
     out: list[Row] = []
     tag = f"{duration:g} s, {rate_hz:g} Hz, 4 topics, K={k}"
@@ -134,7 +134,7 @@ def _killed(tmp: Path, rate_hz: float, k: int) -> list[Row]:
 
     from fuzzy_hdc_ros.bag.reader import BagReader
     from fuzzy_hdc_ros.bag.reindex import reindex_bag
-    from fuzzy_hdc_ros.bag.synthetic import write_synthetic_bag
+    from fuzzy_hdc_ros.testing.synthetic_bags import write_synthetic_bag
 
     full, cut = tmp / "full60.mcap", tmp / "cut60.mcap"
     write_synthetic_bag(full, duration=60.0, rate_hz=rate_hz, k=k, voltage=False)

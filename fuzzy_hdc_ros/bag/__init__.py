@@ -7,7 +7,7 @@ wraps a library or does what none does:
 - writing: :mod:`.writer` (mcap's ``Writer``), :mod:`.msgdefs` (rosbags' typestore),
   :mod:`.qos` (rosbags' QoS parser), :mod:`.metadata` (rosbag2's metadata, PyYAML),
   :mod:`.layout` (a file or a bag directory), :mod:`.rclpy_serialization` (the only rclpy use);
-- reading with checks: :mod:`.reader` on :mod:`.summary`, :mod:`.scan`, :mod:`.catalog`,
+- reading with checks: :mod:`.reader` on :mod:`.catalog` (the summary or a scan),
   :mod:`.chunks` and :mod:`.mcapio` (mcap's record classes and ``StreamReader``),
   :mod:`.integrity` (what was checked);
 - tools: :mod:`.reindex`, :mod:`.bands` (the figure and the text of ``info`` are drawn and
@@ -24,7 +24,7 @@ _WHERE = {
     "BagReader": "reader",
     "BagMessage": "reader",
     "ChunkView": "chunks",
-    "Recovery": "scan",
+    "Recovery": "catalog",
     "TopicInfo": "catalog",
     "Check": "integrity",
     "Integrity": "integrity",

@@ -75,15 +75,6 @@ class BandData:
         more = [b for b in (self.voltage, self.setpoint) if b is not None]
         return [*self.states.values(), *more]
 
-    def shift_origin(self, origin_ns: int) -> None:
-        """Count time from ``origin_ns`` instead (bags aligned by their time stamps)."""
-        if self.origin_ns is None:
-            raise ValueError("these bands have no time origin")
-        offset = (self.origin_ns - origin_ns) / 1e9
-        for b in self.series():
-            b.t = b.t + offset
-        self.origin_ns = origin_ns
-
 
 def _select(reader: BagReader) -> dict[int, str]:
     """channel id -> role (a state name, VOLTAGE or ALPHA)."""

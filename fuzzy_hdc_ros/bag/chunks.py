@@ -5,10 +5,9 @@ mcap's reader does not do."""
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from functools import cached_property
 
 import numpy as np
-from mcap.records import Channel, ChunkIndex, Schema
+from mcap.records import ChunkIndex
 
 from fuzzy_hdc_ros.bag import mcapio
 
@@ -17,47 +16,16 @@ Row = tuple[int, int, int, bytes]
 
 
 class ChunkView:
-    """One chunk of a bag: ``data`` are its records, decompressed and checked against its CRC.
-
-    :attr:`positions` (per channel, in chunk order) and :attr:`definitions` (the Schema and
-    Channel records) come from one walk over the records, which raises BagFormatError when a
-    record does not fit. ``counted`` (messages per channel) is set by that walk; the reader
-    checks it against the summary.
-    """
+    """One chunk of a bag: ``data`` are its records, decompressed and checked against its CRC;
+    :attr:`positions` (channel id -> where its messages sit in ``data``, in chunk order) come
+    from one walk over them, which raises BagFormatError when a record does not fit."""
 
     def __init__(
-        self,
-        index: ChunkIndex,
-        data: bytes,
-        index_region: bytes,
-        report: Callable[[str], None],
+        self, index: ChunkIndex, data: bytes, index_region: bytes, report: Callable[[str], None]
     ) -> None:
-        self.index = index
-        self.data = data
-        self._region = index_region
-        self._report = report
-        self.counted: dict[int, int] | None = None
-
-    @property
-    def offset(self) -> int:
-        """File offset of the chunk record."""
-        return self.index.chunk_start_offset
-
-    @cached_property
-    def _walked(self) -> tuple[dict[int, mcapio.MessagePositions], list[Schema | Channel]]:
-        walked = mcapio.walk(self.data)
-        self.counted = {c: len(p) for c, p in walked[0].items()}
-        return walked
-
-    @property
-    def positions(self) -> dict[int, mcapio.MessagePositions]:
-        """Channel id -> where its messages sit in :attr:`data` (BagFormatError: damaged)."""
-        return self._walked[0]
-
-    @property
-    def definitions(self) -> list[Schema | Channel]:
-        """The Schema and Channel records in the chunk."""
-        return self._walked[1]
+        self.index, self.data, self._region, self._report = index, data, index_region, report
+        self.offset = index.chunk_start_offset
+        self.positions = mcapio.walk(data)[0]
 
     def messages(self, channels: Iterable[int]) -> list[Row]:
         """The messages of ``channels``, by log time (ties in chunk order)."""
@@ -65,12 +33,12 @@ class ChunkView:
         if not found:
             return []
         cid = np.concatenate([np.full(len(p), c, np.int64) for c, p in found])
-        log = np.concatenate([p.log_times for _, p in found])
-        pub = np.concatenate([p.publish_times for _, p in found])
-        start = np.concatenate([p.data_starts for _, p in found])
-        end = start + np.concatenate([p.data_lengths for _, p in found])
+        log, pub, start, length = (
+            np.concatenate([getattr(p, f) for _, p in found])
+            for f in ("log_times", "publish_times", "data_starts", "data_lengths")
+        )
         order = np.lexsort((start, log))
-        columns = (a[order].tolist() for a in (cid, log, pub, start, end))
+        columns = (a[order].tolist() for a in (cid, log, pub, start, start + length))
         data = self.data
         return [(c, t, p, data[a:b]) for c, t, p, a, b in zip(*columns, strict=True)]
 
@@ -82,18 +50,20 @@ class ChunkView:
             return True
         start = self.index.chunk_start_offset + self.index.chunk_length
         entries = mcapio.message_index_entries(self._region, start, offsets)
-        with_messages = {c for c, p in self.positions.items() if len(p)}
-        ok = entries is not None and set(entries) >= with_messages
+        ok = entries is not None and set(entries) >= {
+            c for c, p in self.positions.items() if len(p)
+        }
         for cid, rows in (entries or {}).items():
             p = self.positions.get(cid)
-            if p is None:
-                ok = ok and not len(rows)
-                continue
-            mine = np.column_stack((p.log_times, p.record_starts))
+            mine = (
+                np.empty((0, 2), np.int64)
+                if p is None
+                else np.column_stack((p.log_times, p.record_starts))
+            )
             ok = ok and np.array_equal(rows[np.argsort(rows[:, 1], kind="stable")], mine)
         if not ok:
             self._report(
-                f"chunk at offset {self.offset}: its message index does not match its records "
-                "(damaged)"
+                f"chunk at offset {self.offset}: its message index does not match its "
+                "records (damaged)"
             )
         return ok

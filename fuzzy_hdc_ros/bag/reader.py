@@ -2,16 +2,11 @@
 of what was checked, which no library does (mcap's reader stops at the first bad chunk and
 checks no summary CRC; rosbags' checks none); the records are parsed by mcap.
 
-With a summary section (its CRC checked, :mod:`.summary`) topics, counts and times come from
-it. Without one, or with a damaged one (a recorder killed by SIGKILL, a truncated copy, a
-flipped byte), the data section is scanned (:mod:`.scan`): every complete chunk is recovered
-and :attr:`BagReader.recovery` says what was lost.
-
-Every chunk is checked against its CRC before its messages are used; a pass over the whole
-data section in file order also checks the data-section CRC and the summary's counts;
-:meth:`BagReader.verify` also checks the message indexes. What was checked, what could not
-be and what was skipped as damaged is in :attr:`BagReader.integrity`; each problem is warned
-about once (:class:`~.errors.BagDamageWarning`).
+What the bag holds comes from its summary or, without a usable one, from a scan
+(:mod:`.catalog`, :attr:`BagReader.recovery`). Every chunk is CRC-checked before its messages
+are used, a pass over the whole data section in file order also checks the data-section CRC
+and the summary's counts, :meth:`BagReader.verify` the message indexes too; the findings are
+in :attr:`BagReader.integrity`, each problem warned about once (``BagDamageWarning``).
 """
 
 from __future__ import annotations
@@ -28,12 +23,10 @@ from mcap.opcode import Opcode
 from mcap.records import Chunk, ChunkIndex, DataEnd, Header, Message
 
 from fuzzy_hdc_ros.bag import layout, mcapio
-from fuzzy_hdc_ros.bag.catalog import Catalog
+from fuzzy_hdc_ros.bag.catalog import Catalog, Recovery
 from fuzzy_hdc_ros.bag.chunks import ChunkView, Row
 from fuzzy_hdc_ros.bag.errors import BagError, BagFormatError, TypeNotFoundError
 from fuzzy_hdc_ros.bag.integrity import Check, Integrity
-from fuzzy_hdc_ros.bag.scan import Recovery, scan
-from fuzzy_hdc_ros.bag.summary import read_summary
 
 
 @dataclass(frozen=True)
@@ -73,9 +66,9 @@ class BagReader(Catalog):
         self._warned_types: set[str] = set()
         try:
             self.profile, self.library = self._header()
-            why = read_summary(self._fh, self.size, self)
+            why = self.read_summary(self._fh, self.size)
             if why:
-                self.recovery = scan(self._fh, self.size, self, why, str(self.path))
+                self.recovery = self.scan(self._fh, self.size, why, str(self.path))
         except BagError:
             self.close()
             raise

@@ -17,10 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fuzzy_hdc_ros.bag import layout
-from fuzzy_hdc_ros.bag.catalog import Progress
+from fuzzy_hdc_ros.bag.catalog import Progress, Recovery
 from fuzzy_hdc_ros.bag.errors import BagError
 from fuzzy_hdc_ros.bag.reader import BagReader
-from fuzzy_hdc_ros.bag.scan import Recovery
 from fuzzy_hdc_ros.bag.writer import open_bag
 
 #: custom_data key of the copy: the spans the source lost, as JSON ``[[start_ns, end_ns,

@@ -104,15 +104,3 @@ def parse_profiles(text: str | list[Any] | None) -> list[QosProfile]:
         )
         for q in parsed
     ]
-
-
-def playback_profile(profiles: list[QosProfile]) -> QosProfile:
-    """The profile to offer on playback (rosbag2 ``adapt_offer_to_recorded_offers``): the
-    recorded one when all offers agree on reliability and durability, else (or with none
-    recorded) rosbag2's default (reliable, volatile, keep-last 10)."""
-    if profiles and all(
-        (p.reliability, p.durability) == (profiles[0].reliability, profiles[0].durability)
-        for p in profiles
-    ):
-        return profiles[0]
-    return QosProfile()

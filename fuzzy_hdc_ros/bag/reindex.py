@@ -44,40 +44,6 @@ class ReindexResult:
     progress: Progress | None = None
     lost: list[tuple[int, int, str]] = field(default_factory=list)
 
-    def lost_in_time(self) -> list[str]:
-        """What was lost, in time, one line each (empty when nothing was)."""
-        if self.first_ns is None or self.last_ns is None:
-            return []
-        t0 = self.first_ns
-        lines = [
-            f"{a * 1e-9 - t0 * 1e-9:.6g} .. {b * 1e-9 - t0 * 1e-9:.6g} s after the first "
-            f"message: {why}"
-            for a, b, why in self.lost
-        ]
-        p = self.progress
-        if p is not None and (p.last_log_time_ns > self.last_ns or p.accepted > self.messages):
-            span = max(p.last_log_time_ns - self.last_ns, 0) * 1e-9
-            upto = (p.last_log_time_ns - t0) * 1e-9
-            lines.append(
-                f"never reached the file: {max(p.accepted - self.messages, 0)} messages in the "
-                f"{span:.3g} s after the last one kept, up to {upto:.6g} s (the writer's last "
-                "progress record; what the recording node still held is not counted)"
-            )
-        elif self.recovery is not None:
-            lines.append(
-                "no progress record in the file says what came after the last message kept"
-            )
-        return lines
-
-    def describe_kept(self) -> str:
-        """``kept messages up to log time ... (... s after the first)``."""
-        if self.first_ns is None or self.last_ns is None:
-            return "no message kept"
-        return (
-            f"the last message kept is at log time {self.last_ns * 1e-9:.9f} s "
-            f"({(self.last_ns - self.first_ns) * 1e-9:.6g} s after the first)"
-        )
-
 
 def lost_spans(reader: BagReader, custom: dict[str, str]) -> list[tuple[int, int, str]]:
     """The spans a bag lost inside it: those an earlier reindex recorded (``custom``'s

@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from fuzzy_hdc_ros.bag.qos import QosProfile
 
 #: rosbag2's default --clock frequency (Hz) and the highest we accept
 DEFAULT_CLOCK_HZ, MAX_CLOCK_HZ = 40.0, 10_000.0
@@ -280,7 +283,6 @@ def _play(
     from rclpy.executors import SingleThreadedExecutor
 
     from fuzzy_hdc_ros.bag import msgdefs
-    from fuzzy_hdc_ros.bag.qos import playback_profile
     from fuzzy_hdc_ros.cli.play_clock import PlaybackClock
     from fuzzy_hdc_ros.cli.play_queue import END_OF_PASS, ReadAhead
     from fuzzy_hdc_ros.cli.ros_graph import offered_qos, ros_context, stop_on_signals
@@ -374,3 +376,17 @@ def _play(
             spinner.join(timeout=2.0)
             executor.shutdown(timeout_sec=0.5)
     return published
+
+
+def playback_profile(profiles: list[QosProfile]) -> QosProfile:
+    """The profile to offer on playback (rosbag2 ``adapt_offer_to_recorded_offers``): the
+    recorded one when all offers agree on reliability and durability, else (or with none
+    recorded) rosbag2's default (reliable, volatile, keep-last 10)."""
+    if profiles and all(
+        (p.reliability, p.durability) == (profiles[0].reliability, profiles[0].durability)
+        for p in profiles
+    ):
+        return profiles[0]
+    from fuzzy_hdc_ros.bag.qos import QosProfile
+
+    return QosProfile()

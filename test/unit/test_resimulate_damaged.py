@@ -133,6 +133,7 @@ def test_a_reindexed_copy_keeps_the_lost_span_and_is_not_re_simulated_across_it(
     recorded, tmp_path, capsys
 ):
     from fuzzy_hdc_ros.bag.reindex import reindex_bag
+    from fuzzy_hdc_ros.cli.reindex import lost_in_time
 
     bag, chunks, _ = recorded
     offset, length = chunks[len(chunks) // 2]
@@ -141,7 +142,7 @@ def test_a_reindexed_copy_keeps_the_lost_span_and_is_not_re_simulated_across_it(
     with pytest.warns(Warning):
         result = reindex_bag(bad, tmp_path / "copy.mcap")
     assert len(result.lost) == 1 and f"chunk at offset {offset}" in result.lost[0][2]
-    assert any("damaged" in line for line in result.lost_in_time())
+    assert any("damaged" in line for line in lost_in_time(result))
     copy = tmp_path / "copy.mcap"
     with BagReader(copy) as r:
         assert r.verify().ok  # the copy itself is intact

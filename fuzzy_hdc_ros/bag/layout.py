@@ -1,11 +1,10 @@
 """Where a bag lives, one ``.mcap`` file or rosbag2's bag directory, which no library handles
 as rosbag2 does (rosbags' writer names its file ``NAME.mcap`` and writes only directories).
 
-``ros2 bag record -o NAME`` writes the directory ``NAME/`` with ``NAME/NAME_0.mcap`` and, when
-the recording is closed, ``NAME/metadata.yaml`` (rosbag2_storage ``MetadataIo``). Here a name
-ending in ``.mcap`` is one file (no ``metadata.yaml``); any other name is such a directory.
-Readers accept both: a directory is read through its ``metadata.yaml`` (``relative_file_paths``),
-or, when that file is missing (a recording that was killed), through its only ``.mcap`` file.
+``ros2 bag record -o NAME`` writes ``NAME/NAME_0.mcap`` and, when the recording is closed,
+``NAME/metadata.yaml``; here a name ending in ``.mcap`` is one file instead. Readers take both:
+a directory through its ``metadata.yaml`` or, without one (a killed recording), its only
+``.mcap`` file.
 """
 
 from __future__ import annotations
@@ -25,21 +24,19 @@ SUFFIX = ".mcap"
 
 @dataclass(frozen=True)
 class BagTarget:
-    """Where a writer puts a bag: ``mcap`` is the file, ``directory`` the bag directory (None
-    for a single file)."""
+    """Where a writer puts a bag: the file ``mcap`` and the bag ``directory`` (None: one file)."""
 
     mcap: Path
     directory: Path | None = None
 
     @property
     def metadata_path(self) -> Path | None:
-        """The directory's ``metadata.yaml`` (None for a single file)."""
         return None if self.directory is None else self.directory / METADATA_FILE
 
     @property
     def shown(self) -> Path:
         """The name a user gave: the directory, or the file."""
-        return self.mcap if self.directory is None else self.directory
+        return self.directory or self.mcap
 
 
 def target(name: str | Path) -> BagTarget:
@@ -54,42 +51,37 @@ def target(name: str | Path) -> BagTarget:
 
 def _own_entry(directory: Path, entry: str) -> bool:
     """A file a bag directory of this name holds: metadata.yaml or NAME_<n>.mcap."""
-    stem = f"{directory.name}_"
-    if entry == METADATA_FILE:
-        return True
-    number = entry[len(stem) : -len(SUFFIX)] if entry.endswith(SUFFIX) else ""
-    return entry.startswith(stem) and number.isdigit()
+    stem, number = f"{directory.name}_", entry[len(directory.name) + 1 : -len(SUFFIX)]
+    own = entry.startswith(stem) and entry.endswith(SUFFIX) and number.isdigit()
+    return entry == METADATA_FILE or own
 
 
 def prepare(tgt: BagTarget, overwrite: bool) -> None:
-    """Make the bag directory (nothing to do for a single file).
-
-    An existing directory is refused (:class:`BagExistsError`), as ``ros2 bag record`` does;
-    with ``overwrite`` it is reused when it holds only a bag's files (``metadata.yaml``,
-    ``NAME_<n>.mcap``), which are removed, and refused when it holds anything else.
-    """
+    """Make the bag directory (nothing to do for a single file). An existing one is refused
+    (:class:`BagExistsError`), as by ``ros2 bag record``; with ``overwrite`` it is emptied
+    when it holds only a bag's files (``metadata.yaml``, ``NAME_<n>.mcap``), else refused."""
     d = tgt.directory
     if d is None:
         return
-    if d.exists() or d.is_symlink():
-        if not overwrite:
-            raise BagExistsError(f"bag directory {d} exists already; not overwriting it")
-        if not d.is_dir():
-            raise BagError(f"{d} exists and is not a directory; not overwriting it")
-        entries = sorted(os.listdir(d))
-        foreign = [e for e in entries if not _own_entry(d, e) or not (d / e).is_file()]
-        if foreign:
-            raise BagError(
-                f"{d} holds files that are not this bag's ({', '.join(foreign[:3])}); "
-                "not overwriting it"
-            )
-        for e in entries:
-            (d / e).unlink()
+    if not (d.exists() or d.is_symlink()):
+        try:
+            d.mkdir(parents=True)
+        except OSError as exc:
+            raise BagError(f"cannot create bag directory {d}: {exc.strerror or exc}") from exc
         return
-    try:
-        d.mkdir(parents=True)
-    except OSError as exc:
-        raise BagError(f"cannot create bag directory {d}: {exc.strerror or exc}") from exc
+    if not overwrite:
+        raise BagExistsError(f"bag directory {d} exists already; not overwriting it")
+    if not d.is_dir():
+        raise BagError(f"{d} exists and is not a directory; not overwriting it")
+    entries = sorted(os.listdir(d))
+    foreign = [e for e in entries if not _own_entry(d, e) or not (d / e).is_file()]
+    if foreign:
+        raise BagError(
+            f"{d} holds files that are not this bag's ({', '.join(foreign[:3])}); "
+            "not overwriting it"
+        )
+    for e in entries:
+        (d / e).unlink()
 
 
 def write_metadata_file(path: Path, node: dict[str, Any]) -> None:
@@ -102,7 +94,7 @@ def write_metadata_file(path: Path, node: dict[str, Any]) -> None:
 @dataclass(frozen=True)
 class BagSource:
     """What a reader opens: the ``.mcap`` file, and for a bag directory the directory and its
-    parsed ``metadata.yaml`` (None when it is missing or unreadable)."""
+    parsed ``metadata.yaml`` (None when it is missing)."""
 
     mcap: Path
     directory: Path | None = None
@@ -112,10 +104,8 @@ class BagSource:
 def looks_like_bag(name: str | Path) -> bool:
     """True for a ``.mcap`` name, or a directory holding ``metadata.yaml`` or a ``.mcap``."""
     path = Path(name)
-    if path.name.endswith(SUFFIX):
-        return True
-    if not path.is_dir():
-        return False
+    if path.name.endswith(SUFFIX) or not path.is_dir():
+        return path.name.endswith(SUFFIX)
     return (path / METADATA_FILE).is_file() or any(path.glob(f"*{SUFFIX}"))
 
 
@@ -123,9 +113,9 @@ def source(path: str | Path) -> BagSource:
     """The bag at ``path`` (a ``.mcap`` file or a bag directory); BagError when a directory
     is not a readable MCAP bag (other storage, file compression, split files, no file)."""
     path = Path(path)
+    meta_path = path / METADATA_FILE
     if not path.is_dir():
         return BagSource(path)
-    meta_path = path / METADATA_FILE
     if not meta_path.is_file():
         found = sorted(path.glob(f"*{SUFFIX}"))
         if len(found) != 1:
@@ -144,26 +134,23 @@ def source(path: str | Path) -> BagSource:
     except (OSError, ValueError, yaml.YAMLError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise BagFormatError(f"{meta_path}: not a rosbag2 metadata file ({reason})") from None
-    storage = meta.get("storage_identifier")
-    if storage != "mcap":
+    files, mode = meta.get("relative_file_paths"), meta.get("compression_mode")
+    if meta.get("storage_identifier") != "mcap":
+        storage = meta.get("storage_identifier")
         raise BagFormatError(f"{path}: storage {storage!r}, not mcap; only MCAP bags are read")
-    mode = str(meta.get("compression_mode") or "").lower()
-    if mode not in ("", "none"):
+    if str(mode or "").lower() not in ("", "none"):
         raise BagFormatError(
-            f"{path}: compression_mode {meta.get('compression_mode')!r} (files compressed as "
-            "a whole) is not supported"
+            f"{path}: compression_mode {mode!r} (files compressed as a whole) is not supported"
         )
-    files = meta.get("relative_file_paths")
     if not isinstance(files, list) or not files:
         raise BagFormatError(f"{meta_path}: relative_file_paths lists no file")
     if len(files) > 1:
         raise BagFormatError(
             f"{path}: a split bag ({len(files)} files) is not supported; give one .mcap file"
         )
-    mcap = path / str(files[0])
-    if not mcap.is_file():
+    if not (path / str(files[0])).is_file():
         raise BagError(f"{path}: {files[0]} (named in {METADATA_FILE}) is missing")
-    return BagSource(mcap, path, meta)
+    return BagSource(path / str(files[0]), path, meta)
 
 
 def directory_size(path: Path) -> int:

@@ -88,10 +88,11 @@ class Catalog:
 
     ``topics``: name -> its first channel; ``channels``: id -> topic; ``message_count``,
     ``start_ns``, ``end_ns`` (log times, None for an empty bag); ``metadata``: the parsed
-    rosbag2 ``serialized_metadata`` (None when absent). ``stat_counts``: the summary's
-    messages per channel (None without summary); ``data_end`` and ``data_crc``: where the data
-    section ends and the CRC its DataEnd record holds (None / 0 when unknown); ``loose``:
-    messages sit outside chunks.
+    rosbag2 ``serialized_metadata`` (None when absent); ``chunk_indexes``: mcap's
+    ``ChunkIndex`` records in file order (a scan's have no message index offsets).
+    ``stat_counts``: the summary's messages per channel (None without summary); ``data_end``
+    and ``data_crc``: where the data section ends and the CRC its DataEnd record holds (None /
+    0 when unknown); ``has_loose_messages``: messages sit outside chunks (unchunked files).
     """
 
     def __init__(self, integrity: Integrity) -> None:
@@ -99,7 +100,7 @@ class Catalog:
         self.topics: dict[str, TopicInfo] = {}
         self.channels: dict[int, TopicInfo] = {}
         self._schemas: dict[int, tuple[str, str, str]] = {}
-        self.chunk_list: list[ChunkIndex] = []
+        self.chunk_indexes: list[ChunkIndex] = []
         self.message_count = 0
         self.start_ns: int | None = None
         self.end_ns: int | None = None
@@ -107,7 +108,7 @@ class Catalog:
         self.stat_counts: dict[int, int] | None = None
         self.data_end: int | None = None
         self.data_crc = 0
-        self.loose = False
+        self.has_loose_messages = False
         #: the latest writer progress record found (a scan books every one)
         self.progress: Progress | None = None
 
@@ -209,8 +210,8 @@ class Catalog:
             return "summary without statistics"
         for record in (*summary.schemas.values(), *summary.channels.values()):
             self.add(record)
-        self.chunk_list = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-        integrity.chunks_total = len(self.chunk_list)
+        self.chunk_indexes = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        integrity.chunks_total = len(self.chunk_indexes)
         self.message_count = stats.message_count
         if stats.message_count:
             self.start_ns, self.end_ns = stats.message_start_time, stats.message_end_time
@@ -218,7 +219,7 @@ class Catalog:
         for cid, count in self.stat_counts.items():
             if cid in self.channels:
                 self.channels[cid].message_count = count
-        self.loose = stats.message_count > 0 and not self.chunk_list
+        self.has_loose_messages = stats.message_count > 0 and not self.chunk_indexes
         self._data_end(fh, footer.summary_start)
         for index in summary.metadata_indexes:
             if index.name == "rosbag2":
@@ -268,7 +269,7 @@ class Catalog:
                     ended = True
                     break
                 else:
-                    self.loose = self.loose or isinstance(record, Message)
+                    self.has_loose_messages = self.has_loose_messages or isinstance(record, Message)
                     self.add(record)
                 last_good = end
         except EndOfFile:
@@ -279,7 +280,7 @@ class Catalog:
             self._data_crc(fh)
         rec.lost_bytes = 0 if ended else size - last_good
         rec.messages = self.message_count
-        self.integrity.chunks_total = len(self.chunk_list) + rec.damaged_chunks
+        self.integrity.chunks_total = len(self.chunk_indexes) + rec.damaged_chunks
         if rec.lost_anything or reason not in LEGAL_WITHOUT_SUMMARY:
             self.integrity.report(rec.describe())
         else:
@@ -313,7 +314,7 @@ class Catalog:
             self.add(r)
         for cid, p in found.items():
             self.count(cid, len(p), int(p.log_times.min()), int(p.log_times.max()))
-        self.chunk_list.append(
+        self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=chunk.message_start_time,
                 message_end_time=chunk.message_end_time,

@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Chunk, ChunkIndex, DataEnd, Header, Message
+from mcap.records import Chunk, DataEnd, Header, Message
 
 from fuzzy_hdc_ros.bag import layout, mcapio
 from fuzzy_hdc_ros.bag.catalog import Catalog, Recovery
@@ -102,17 +102,6 @@ class BagReader(Catalog):
         return self.recovery is None
 
     @property
-    def chunk_indexes(self) -> tuple[ChunkIndex, ...]:
-        """The chunks (mcap ``ChunkIndex`` records) in file order; from the summary, or built
-        by the scan (then without message index offsets)."""
-        return tuple(self.chunk_list)
-
-    @property
-    def has_loose_messages(self) -> bool:
-        """True when messages sit outside chunks (unchunked files)."""
-        return self.loose
-
-    @property
     def bag_size(self) -> int:
         """Bytes of the bag: the file, or every file of the bag directory (as rosbag2)."""
         return self.size if self.directory is None else layout.directory_size(self.directory)
@@ -142,7 +131,7 @@ class BagReader(Catalog):
         data-section CRC and, for the channels asked for, the summary's message counts.
         """
         wanted = None if channels is None else set(channels)
-        infos = list(self.chunk_list)
+        infos = list(self.chunk_indexes)
         if order == "time":
             infos.sort(key=lambda c: (c.message_start_time, c.chunk_start_offset))
         checkable = self.data_end is not None and self.data_crc != 0 and start_ns is None
@@ -181,7 +170,7 @@ class BagReader(Catalog):
             yield view
         if order == "file" or crc.in_order:
             self._check_data_crc(crc)
-        if complete and self.stat_counts is not None and not self.loose:
+        if complete and self.stat_counts is not None and not self.has_loose_messages:
             self._check_counts(counted, wanted)
 
     def _check_data_crc(self, crc: mcapio.DataSectionCrc) -> None:
@@ -215,7 +204,7 @@ class BagReader(Catalog):
     def verify(self) -> Integrity:
         """Read every chunk and check its CRC, its message indexes, the data-section CRC and
         the summary's counts; returns :attr:`integrity`."""
-        if self.loose:
+        if self.has_loose_messages:
             for _ in self._loose_messages(None):
                 pass
         for chunk in self.chunks():
@@ -249,7 +238,7 @@ class BagReader(Catalog):
                     decoders[cid] = deserializer(self.channels[cid].type)
                 except TypeNotFoundError:
                     self._warn_type(self.channels[cid].type)
-        if self.loose:
+        if self.has_loose_messages:
             rows: Iterable[Row] = self._loose_messages(cids)
         else:
             rows = (

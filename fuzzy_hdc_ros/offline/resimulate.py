@@ -256,11 +256,11 @@ def _chunked(reader: Any, wanted: set[str], gaps: list[Gap]):
     from fuzzy_hdc_ros.bag.rclpy_serialization import deserializer
     from fuzzy_hdc_ros.bag.reader import BagMessage
 
-    if reader.loose:  # an unchunked file: read as far as it is intact
+    if reader.has_loose_messages:  # an unchunked file: read as far as it is intact
         for m in reader.messages(sorted(wanted)):
             yield "message", m
         return
-    order = sorted(reader.chunk_list, key=lambda c: (c.message_start_time, c.chunk_start_offset))
+    order = sorted(reader.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset))
     place = {c.chunk_start_offset: i for i, c in enumerate(order)}
     damaged = {g.offset: g for g in gaps}
     cids = {c: info for c, info in reader.channels.items() if info.name in wanted}

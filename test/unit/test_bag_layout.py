@@ -66,8 +66,8 @@ def test_directory_layout_and_metadata_yaml_as_rosbag2_writes_them(tmp_path: Pat
     _write(bag)
     assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "run_0.mcap"]
     text = (bag / "metadata.yaml").read_text()
-    # yaml-cpp's layout, as in rosbag2's own metadata.yaml files: the top key, two-space
-    # nesting, no final newline
+    # as rosbag2's own metadata.yaml files: the top key, two-space nesting of mappings, no
+    # final newline (PyYAML's block layout, which yaml-cpp and rosbags read)
     assert text.startswith(
         "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
     )

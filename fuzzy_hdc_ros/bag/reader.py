@@ -2,16 +2,11 @@
 of what was checked, which no library does (mcap's reader stops at the first bad chunk and
 checks no summary CRC; rosbags' checks none); the records are parsed by mcap.
 
-With a summary section (its CRC checked, :mod:`.summary`) topics, counts and times come from
-it. Without one, or with a damaged one (a recorder killed by SIGKILL, a truncated copy, a
-flipped byte), the data section is scanned (:mod:`.scan`): every complete chunk is recovered
-and :attr:`BagReader.recovery` says what was lost.
-
-Every chunk is checked against its CRC before its messages are used; a pass over the whole
-data section in file order also checks the data-section CRC and the summary's counts;
-:meth:`BagReader.verify` also checks the message indexes. What was checked, what could not
-be and what was skipped as damaged is in :attr:`BagReader.integrity`; each problem is warned
-about once (:class:`~.errors.BagDamageWarning`).
+What the bag holds comes from its summary or, without a usable one, from a scan
+(:mod:`.catalog`, :attr:`BagReader.recovery`). Every chunk is CRC-checked before its messages
+are used, a pass over the whole data section in file order also checks the data-section CRC
+and the summary's counts, :meth:`BagReader.verify` the message indexes too; the findings are
+in :attr:`BagReader.integrity`, each problem warned about once (``BagDamageWarning``).
 """
 
 from __future__ import annotations
@@ -25,15 +20,13 @@ from typing import Any, Literal
 
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Chunk, ChunkIndex, DataEnd, Header, Message
+from mcap.records import Chunk, DataEnd, Header, Message
 
 from fuzzy_hdc_ros.bag import layout, mcapio
-from fuzzy_hdc_ros.bag.catalog import Catalog
+from fuzzy_hdc_ros.bag.catalog import Catalog, Recovery
 from fuzzy_hdc_ros.bag.chunks import ChunkView, Row
 from fuzzy_hdc_ros.bag.errors import BagError, BagFormatError, TypeNotFoundError
 from fuzzy_hdc_ros.bag.integrity import Check, Integrity
-from fuzzy_hdc_ros.bag.scan import Recovery, scan
-from fuzzy_hdc_ros.bag.summary import read_summary
 
 
 @dataclass(frozen=True)
@@ -73,9 +66,9 @@ class BagReader(Catalog):
         self._warned_types: set[str] = set()
         try:
             self.profile, self.library = self._header()
-            why = read_summary(self._fh, self.size, self)
+            why = self.read_summary(self._fh, self.size)
             if why:
-                self.recovery = scan(self._fh, self.size, self, why, str(self.path))
+                self.recovery = self.scan(self._fh, self.size, why, str(self.path))
         except BagError:
             self.close()
             raise
@@ -109,17 +102,6 @@ class BagReader(Catalog):
         return self.recovery is None
 
     @property
-    def chunk_indexes(self) -> tuple[ChunkIndex, ...]:
-        """The chunks (mcap ``ChunkIndex`` records) in file order; from the summary, or built
-        by the scan (then without message index offsets)."""
-        return tuple(self.chunk_list)
-
-    @property
-    def has_loose_messages(self) -> bool:
-        """True when messages sit outside chunks (unchunked files)."""
-        return self.loose
-
-    @property
     def bag_size(self) -> int:
         """Bytes of the bag: the file, or every file of the bag directory (as rosbag2)."""
         return self.size if self.directory is None else layout.directory_size(self.directory)
@@ -149,7 +131,7 @@ class BagReader(Catalog):
         data-section CRC and, for the channels asked for, the summary's message counts.
         """
         wanted = None if channels is None else set(channels)
-        infos = list(self.chunk_list)
+        infos = list(self.chunk_indexes)
         if order == "time":
             infos.sort(key=lambda c: (c.message_start_time, c.chunk_start_offset))
         checkable = self.data_end is not None and self.data_crc != 0 and start_ns is None
@@ -188,7 +170,7 @@ class BagReader(Catalog):
             yield view
         if order == "file" or crc.in_order:
             self._check_data_crc(crc)
-        if complete and self.stat_counts is not None and not self.loose:
+        if complete and self.stat_counts is not None and not self.has_loose_messages:
             self._check_counts(counted, wanted)
 
     def _check_data_crc(self, crc: mcapio.DataSectionCrc) -> None:
@@ -222,7 +204,7 @@ class BagReader(Catalog):
     def verify(self) -> Integrity:
         """Read every chunk and check its CRC, its message indexes, the data-section CRC and
         the summary's counts; returns :attr:`integrity`."""
-        if self.loose:
+        if self.has_loose_messages:
             for _ in self._loose_messages(None):
                 pass
         for chunk in self.chunks():
@@ -256,7 +238,7 @@ class BagReader(Catalog):
                     decoders[cid] = deserializer(self.channels[cid].type)
                 except TypeNotFoundError:
                     self._warn_type(self.channels[cid].type)
-        if self.loose:
+        if self.has_loose_messages:
             rows: Iterable[Row] = self._loose_messages(cids)
         else:
             rows = (

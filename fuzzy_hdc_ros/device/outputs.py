@@ -84,15 +84,27 @@ class TickMessages:
 
     def configure(self, cfg: Config) -> None:
         """Take the layout (K) and the effort's parameters of ``cfg``: the bounds buffers
-        (prefix, then the 2K doubles, written through a (K, 2) float view of each)."""
-        prefix = wire.bounds_prefix(cfg.k)
-        self._bounds = [bytearray(prefix) + bytes(16 * cfg.k) for _ in range(self._n_states)]
-        self._views = [
-            np.frombuffer(b, dtype=np.float64, offset=len(prefix)).reshape(cfg.k, 2)
-            for b in self._bounds
-        ]
+        (prefix, then the 2K doubles, written through a byte view of each)."""
+        k = self._k = cfg.k
+        prefix = wire.bounds_prefix(k)
+        self._bounds = [bytearray(prefix) + bytes(16 * k) for _ in range(self._n_states)]
+        self._targets = [memoryview(b)[len(prefix) :] for b in self._bounds]
         self._state_msgs: list = [*self._bounds, self._joint.buffer]
         self._effort = effort_function(self._model, cfg.params)
+        self._x: np.ndarray | None = None  # the state the byte views below are of
+        self._sources: list[memoryview] = []
+        self._doubles: memoryview | None = None
+
+    def _source(self, x: np.ndarray) -> None:
+        """Byte views of each state of ``x`` and a flat view of its doubles, made once per
+        state array (a stepper keeps its array from tick to tick)."""
+        self._x = x
+        if x.dtype != np.float64 or x.shape != (self._n_states, self._k, 2):
+            raise ValueError(f"state of shape {x.shape} and type {x.dtype}, not the layout's")
+        raw = memoryview(np.ascontiguousarray(x) if not x.flags.c_contiguous else x).cast("B")
+        n = 16 * self._k
+        self._sources = [raw[i * n : (i + 1) * n] for i in range(self._n_states)]
+        self._doubles = raw.cast("d")
 
     def _out(self, msgs: list) -> list:
         return msgs if self.reuse else [bytes(m) for m in msgs]
@@ -109,16 +121,20 @@ class TickMessages:
 
     def state(self, t_ns: int, x: np.ndarray, inputs: np.ndarray) -> list:
         """The messages of :attr:`state_topics`: the state ``x`` after the tick stamped
-        ``t_ns``, which applied ``inputs``."""
+        ``t_ns``, which applied ``inputs`` (the bounds are byte copies of ``x``'s states;
+        joint position and velocity the core midpoints of the first two states)."""
+        if x is not self._x or not x.flags.c_contiguous:
+            self._source(x)
+        for target, source in zip(self._targets, self._sources, strict=True):
+            target[:] = source
+        d, core = self._doubles, 2 * self._k - 2  # the core cut of state 0: d[core : core + 2]
+        vel = core + 2 * self._k
         sec, nsec = divmod(t_ns, _NS)
-        views = self._views
-        for i in range(self._n_states):
-            np.copyto(views[i], x[i])
         self._joint.patch(
             sec,
             nsec,
-            0.5 * (x[0, -1, 0] + x[0, -1, 1]),
-            0.5 * (x[1, -1, 0] + x[1, -1, 1]),
+            0.5 * (d[core] + d[core + 1]),
+            0.5 * (d[vel] + d[vel + 1]),
             self._effort(x, inputs),
         )
         return self._out(self._state_msgs)

@@ -45,6 +45,8 @@ class _Input:
         self.topic = topic
         self.subscriptions = subscriptions
         self.resolved = subscriptions[0].topic_name
+        #: (handle, its take_message) of each subscription, looked up once
+        self._takes = [(s.handle, s.handle.take_message) for s in subscriptions]
         self.last: tuple[int, int] | None = None
         self.copies = 0
         self.stale = 0
@@ -52,9 +54,9 @@ class _Input:
     def take(self) -> bytes | None:
         """The newest message of the subscriptions that is neither a copy nor stale."""
         best: tuple[bytes, tuple[int, int]] | None = None
-        for sub in self.subscriptions:
-            with sub.handle:
-                got = sub.handle.take_message(Float64, True)
+        for handle, take in self._takes:
+            with handle:  # the handle stays valid while it is taken from
+                got = take(Float64, True)
             if got is None:
                 continue
             data, info = got

@@ -11,6 +11,9 @@
   first start can say it is compiling): under the same conditions, else None.
 - :func:`load_target` imports numba's array implementations with ``scipy.linalg`` hidden,
   so that a start does not import scipy.linalg for nothing.
+- numba itself is imported here first (:func:`_import_numba`) with ``scipy`` and, when no
+  coverage measurement runs in the process, ``coverage`` hidden: numba's import loads them
+  only for a version check and for its coverage plugin.
 """
 
 from __future__ import annotations
@@ -22,8 +25,52 @@ import types as pytypes
 from pathlib import Path
 from typing import Any
 
-import numba
-from numba import config, njit
+
+class _Hidden(importlib.abc.MetaPathFinder):
+    """While on ``sys.meta_path``: the named packages and their submodules do not import."""
+
+    def __init__(self, *names: str) -> None:
+        self.names = names
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> None:
+        if any(fullname == n or fullname.startswith(n + ".") for n in self.names):
+            raise ModuleNotFoundError(f"{fullname} hidden while numba loads", name=fullname)
+
+
+#: set in the processes that coverage measures (pytest-cov's subprocesses, coverage's own
+#: ``COVERAGE_PROCESS_START``): numba's coverage plugin is wanted there
+COVERAGE_ENV = ("COVERAGE_PROCESS_START", "COV_CORE_SOURCE")
+
+
+def quiet_imports(modules: Any = sys.modules, environ: Any = os.environ) -> tuple[str, ...]:
+    """What :func:`_import_numba` hides: ``scipy`` (numba's import checks its version only;
+    what uses it imports it when called) unless it is imported already, and ``coverage``
+    (numba's import registers its coverage plugin when it is importable) unless it is
+    imported already or a coverage measurement of this process is set up in ``environ``."""
+    names = [] if "scipy" in modules else ["scipy"]
+    if "coverage" not in modules and not any(environ.get(k) for k in COVERAGE_ENV):
+        names.append("coverage")
+    return tuple(names)
+
+
+def _import_numba() -> None:
+    """``import numba`` with :func:`quiet_imports` hidden (both import normally afterwards;
+    numba without them is numba when they are not installed). Part of a warm start's time
+    (docs/NODE.md, First start)."""
+    if "numba" in sys.modules:
+        return
+    hidden = _Hidden(*quiet_imports())
+    sys.meta_path.insert(0, hidden)
+    try:
+        import numba  # noqa: F401
+    finally:
+        sys.meta_path.remove(hidden)
+
+
+_import_numba()
+
+import numba  # noqa: E402
+from numba import config, njit  # noqa: E402
 
 #: numba (major, minor) versions whose internals these helpers were checked against
 CHECKED = ((0, 68),)
@@ -123,20 +170,10 @@ def kernel_cached() -> tuple[bool, str] | None:
         return None
 
 
-class _Hidden(importlib.abc.MetaPathFinder):
-    """While on ``sys.meta_path``: the named packages and their submodules do not import."""
-
-    def __init__(self, *names: str) -> None:
-        self.names = names
-
-    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> None:
-        if any(fullname == n or fullname.startswith(n + ".") for n in self.names):
-            raise ModuleNotFoundError(f"{fullname} hidden while numba loads", name=fullname)
-
-
 def load_target() -> bool:
     """Import ``numba.np.arraymath`` (what numba's first compile or cache load imports) with
-    ``scipy.linalg`` hidden; returns whether it did (only when the internals are
+    ``scipy.linalg`` hidden (all of ``scipy`` while it is not imported: see
+    :func:`_import_numba`); returns whether it did (only when the internals are
     :data:`ENABLED` and neither module is imported yet).
 
     numba 0.68's arraymath imports ``scipy.linalg.cython_blas`` at import only to set
@@ -150,7 +187,7 @@ def load_target() -> bool:
     """
     if not ENABLED or "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
         return False
-    hidden = _Hidden("scipy.linalg")
+    hidden = _Hidden("scipy.linalg" if "scipy" in sys.modules else "scipy")
     sys.meta_path.insert(0, hidden)
     try:
         import numba.np.arraymath  # noqa: F401

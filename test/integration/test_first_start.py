@@ -167,6 +167,27 @@ def test_load_target_hides_scipy_linalg_only_while_numba_imports():
     assert run.stdout.split() == ["True", "False", "3.0", "False"], run.stdout + run.stderr
 
 
+def test_numba_imports_without_scipy_and_coverage_which_import_afterwards():
+    """The package's first import of numba leaves out scipy and coverage (numba's import
+    loads them for a version check and its coverage plugin); both import normally after it,
+    and numba compiles and runs a function."""
+    code = (
+        "import sys\n"
+        "from fuzzy_hdc_ros.solver import numba_internals as ni\n"
+        "ni.load_target()\n"
+        "left_out = [m for m in ('scipy', 'coverage') if m not in sys.modules]\n"
+        "import numpy as np, numba, scipy.linalg, coverage\n"
+        "total = numba.njit(lambda a: np.sum(a * a))\n"
+        "print(*left_out, total(np.arange(4.0)), scipy.linalg.norm([3.0, 4.0]))\n"
+    )
+    hidden = {"NUMBA_DISABLE_JIT", *numba_internals.COVERAGE_ENV}
+    env = {k: v for k, v in os.environ.items() if k not in hidden}
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=300)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["scipy", "coverage", "14.0", "5.0"], run.stdout + run.stderr
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_node_stopped_while_compiling_exits_cleanly(sig, tmp_path):
     """SIGINT or SIGTERM during the first-start compile: exit code 0, no traceback."""

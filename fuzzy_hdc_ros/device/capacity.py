@@ -22,7 +22,6 @@ from typing import Any
 
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.solver import sampling
-from fuzzy_hdc_ros.solver.ensemble import default_threads
 
 #: the need may use at most this share of the measured rate (the rest: the node's own work
 #: per tick, publishing, recording, the other processes)
@@ -97,6 +96,8 @@ def measure(cfg: Any) -> Capacity | None:
     thread when that keeps real time, else every core."""
     if not cfg.extension:
         return None
+    from fuzzy_hdc_ros.solver.ensemble import default_threads  # the gH start loads none of it
+
     chosen = int(cfg.values.get("extension_threads", 0))
     if chosen > 0 or default_threads() == 1:
         return _calibrate(cfg, chosen or 1)

@@ -118,7 +118,7 @@ NODE_STARTS = [
 def test_node_start_after_warmup_compiles_nothing(warm_cache, params):
     """``hdc_node`` run to its first state and stopped: no function compiled (everything
     came from the cache ``fuzzy-hdc warmup`` filled), and, for the gH method, neither
-    scipy.linalg nor a plotting or sweep package imported."""
+    scipy.linalg nor a plotting or sweep package nor the attainable set's engine imported."""
     from std_msgs.msg import Float64MultiArray
 
     cache, _ = warm_cache

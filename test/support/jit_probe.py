@@ -17,8 +17,10 @@ import sys
 from numba.core import event
 
 PREFIX = "JIT_PROBE "
-#: packages a start of hdc_node has no use for (reported when imported)
-WATCHED = ("matplotlib", "dask", "distributed", "pyarrow", "pandas", "scipy.linalg", "mcap")
+#: packages a start of hdc_node has no use for (reported when imported); the attainable
+#: set's engine (``solver.ensemble``) is for ``solution: extension`` only
+WATCHED = ("matplotlib", "dask", "distributed", "pyarrow", "pandas", "scipy.linalg", "mcap",
+           "fuzzy_hdc_ros.solver.ensemble")  # fmt: skip
 
 
 class Compiles(event.Listener):

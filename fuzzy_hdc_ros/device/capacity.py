@@ -90,14 +90,20 @@ def _alternatives(cfg: Any, stepper: Any) -> tuple[tuple[str, int], ...]:
     return tuple(out)
 
 
+def default_threads() -> int:
+    """The attainable set's thread count on every core (its engine imports here: a gH start
+    loads none of it)."""
+    from fuzzy_hdc_ros.solver.ensemble import default_threads as every_core
+
+    return every_core()
+
+
 def measure(cfg: Any) -> Capacity | None:
     """The capacity for ``cfg`` (a :class:`~.config.Config`); None for the gH solution.
     Its ``threads`` are those the device should run: ``extension_threads``, or with 0 one
     thread when that keeps real time, else every core."""
     if not cfg.extension:
         return None
-    from fuzzy_hdc_ros.solver.ensemble import default_threads  # the gH start loads none of it
-
     chosen = int(cfg.values.get("extension_threads", 0))
     if chosen > 0 or default_threads() == 1:
         return _calibrate(cfg, chosen or 1)

@@ -22,7 +22,6 @@ from typing import Any
 
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.solver import sampling
-from fuzzy_hdc_ros.solver.ensemble import default_threads
 
 #: the need may use at most this share of the measured rate (the rest: the node's own work
 #: per tick, publishing, recording, the other processes)
@@ -89,6 +88,14 @@ def _alternatives(cfg: Any, stepper: Any) -> tuple[tuple[str, int], ...]:
             size = sampling.design(stepper.trapezoids, m, alpha_levels(k), 0, 0, edge).size
             out.append((f"alpha_levels:={k}", size))
     return tuple(out)
+
+
+def default_threads() -> int:
+    """The attainable set's thread count on every core (its engine imports here: a gH start
+    loads none of it)."""
+    from fuzzy_hdc_ros.solver.ensemble import default_threads as every_core
+
+    return every_core()
 
 
 def measure(cfg: Any) -> Capacity | None:

@@ -3,7 +3,9 @@ what a short calibration run gives, and the remedies when it falls short.
 
 The attainable set costs ``samples x substeps`` crisp sample-steps per tick, so
 ``samples x substeps x rate_hz`` per second of real time. :func:`measure` runs a throwaway
-stepper of the configuration for about :data:`CALIBRATION_S` and compares. The device keeps
+stepper of the configuration for about :data:`CALIBRATION_S` and compares, at the median
+call: a call the OS interrupted (another process at start, a page fault) says nothing about
+what the machine does per tick. The device keeps
 the result (its diagnostics carry it) and the node logs :meth:`Capacity.advice` once at
 start when the need exceeds :data:`HEADROOM` of what was measured.
 
@@ -16,6 +18,7 @@ short does it measure, and use, every core.
 
 from __future__ import annotations
 
+import statistics
 import time
 from dataclasses import dataclass, replace
 from typing import Any
@@ -36,7 +39,7 @@ MAX_CALIBRATION_TICKS = 200
 class Capacity:
     """``needed``: sample-steps per second of real time for ``samples`` (the design and the
     most the live refinement adds); ``measured``: what the calibration run of the design
-    achieved per second of wall time on ``threads`` threads."""
+    achieved per second of wall time on ``threads`` threads (at its median call)."""
 
     samples: int
     substeps: int
@@ -118,13 +121,15 @@ def _calibrate(cfg: Any, threads: int) -> Capacity:
     try:
         held = [0.0] * len(cfg.model.inputs)
         st.advance_held(cfg.substeps, held)  # the first call: threads and caches warm up
-        ticks, t0 = 0, time.perf_counter()
-        while ticks < MAX_CALIBRATION_TICKS and time.perf_counter() - t0 < CALIBRATION_S:
+        calls: list[float] = []
+        t0 = time.perf_counter()
+        while len(calls) < MAX_CALIBRATION_TICKS and time.perf_counter() - t0 < CALIBRATION_S:
+            t = time.perf_counter()
             st.advance_held(cfg.substeps, held)
-            ticks += 1
-        wall = max(time.perf_counter() - t0, 1e-9)
+            calls.append(time.perf_counter() - t)
+        per_call = max(statistics.median(calls), 1e-9)
         cap = Capacity(st.design.size + grows, cfg.substeps, 1.0 / cfg.period, st.n_threads,
-                       st.design.size * cfg.substeps * ticks / wall)  # fmt: skip
+                       st.design.size * cfg.substeps / per_call)  # fmt: skip
         return replace(cap, alternatives=_alternatives(cfg, st))
     finally:
         st.close()

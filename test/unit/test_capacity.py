@@ -4,6 +4,8 @@ and the remedies it names when real time is out of reach."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from fuzzy_hdc_ros.device import capacity
@@ -67,3 +69,27 @@ def test_the_advice_names_the_real_time_factor_that_fits_and_smaller_designs():
 def test_the_device_runs_the_threads_its_capacity_chose():
     dev = Device(DRY, SMALL)
     assert dev.capacity is not None and dev.stepper.n_threads == dev.capacity.threads == 1
+
+
+def test_an_interrupted_calibration_call_does_not_count(monkeypatch):
+    """Calls of about 2 ms with every fourth one interrupted for 40 ms: the rate is that of
+    the 2 ms calls (their mean would make it 5 times slower)."""
+    real = configs.Config.make_stepper
+
+    class Interrupted:
+        def __init__(self, st):
+            self.st, self.calls = st, 0
+
+        def __getattr__(self, name):
+            return getattr(self.st, name)
+
+        def advance_held(self, n, held):
+            self.calls += 1
+            time.sleep(0.04 if self.calls % 4 == 0 else 0.002)
+            return self.st.advance_held(n, held)
+
+    monkeypatch.setattr(configs.Config, "make_stepper",
+                        lambda self, **kw: Interrupted(real(self, **kw)))  # fmt: skip
+    cap = capacity._calibrate(_cfg(), 1)
+    work = cap.samples * cap.substeps
+    assert work / 0.004 < cap.measured < work / 0.002

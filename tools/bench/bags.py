@@ -6,8 +6,8 @@ rosbag2's Jazzy plugin; the same bag with zstd beside it for its throughput and 
 times ``info`` (summary only), the plot (load + render) and ``info --verify`` (every CRC and
 message index); then a 1-minute bag cut short like a killed recording: opening it (the
 recovery scan) and ``reindex``. Beside them, the writer alone on the same prebuilt messages:
-``write`` one at a time (mcap's ``add_message``) against ``write_batch`` (the compiled
-framing), as a ratio in this process.
+``write`` one at a time against ``write_batch`` (the same ``add_message`` calls under one
+lock for a whole batch), as a ratio in this process.
 """
 
 from __future__ import annotations

@@ -196,25 +196,27 @@ def neighbours(
     edges and faces from a vertex or an edge point. Points the design has already are left
     out; at most ``limit`` candidates, the holders taken in turn from every level (so that
     a small budget refines all levels alike). Returns (level, unit)."""
-    have = {(int(k), u.tobytes()) for k, u in zip(des.level, _key(des.unit), strict=True)}
-    lv: list[int] = []
-    pts: list[np.ndarray] = []
-    for s in _by_level_in_turn(des, np.asarray(holders, dtype=np.int64)):
-        k = int(des.level[s])
-        for j in des.uncertain(k):
-            for sign in (-1.0, 1.0):
-                u = des.unit[s].copy()
-                u[j] = min(max(u[j] + sign * step, 0.0), 1.0)
-                key = (k, _key(u[None])[0].tobytes())
-                if key in have:
-                    continue
-                have.add(key)
-                lv.append(k)
-                pts.append(u)
-                if len(lv) >= limit:
-                    return np.array(lv, np.int64), np.array(pts)
+    order = np.array(_by_level_in_turn(des, np.asarray(holders, dtype=np.int64)), np.int64)
     dims = des.unit.shape[1]
-    return np.array(lv, np.int64), np.array(pts).reshape(-1, dims)
+    if not len(order) or not dims:
+        return np.zeros(0, np.int64), np.zeros((0, dims))
+    # every holder x dimension x sign, in that order; the moved coordinate clipped to the box
+    pts = np.repeat(des.unit[order][:, None, None, :], 2, axis=2).repeat(dims, axis=1)
+    j = np.arange(dims)
+    moved = des.unit[order][:, :, None] + np.array([-step, step])
+    pts[:, j, :, j] = np.clip(moved, 0.0, 1.0).transpose(1, 0, 2)
+    lv = np.repeat(des.level[order], 2 * dims)
+    valid = np.repeat((des.hi > des.lo)[des.level[order]], 2, axis=1).ravel()
+    pts, lv = pts.reshape(-1, dims)[valid], lv[valid]
+    # the first of equal points (rounded), after the design's own: kept
+    keys = np.column_stack([np.concatenate([des.level, lv]).astype(float),
+                            _key(np.vstack([des.unit, pts]))])  # fmt: skip
+    rows = np.ascontiguousarray(keys).view(np.dtype((np.void, keys.itemsize * keys.shape[1])))
+    _, first = np.unique(rows.ravel(), return_index=True)
+    new = np.zeros(len(keys), bool)
+    new[first] = True
+    keep = np.flatnonzero(new[des.size :])[: int(limit)]
+    return lv[keep].astype(np.int64), pts[keep]
 
 
 def _by_level_in_turn(des: Design, holders: np.ndarray) -> list[int]:

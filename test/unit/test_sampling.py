@@ -113,6 +113,46 @@ def test_neighbours_move_along_one_dimension_of_the_holders_box():
     assert len(neighbours(d, np.array([holder]), 0.25, 2)[0]) == 2  # the limit holds
 
 
+def _neighbours_one_by_one(d, holders, step, limit):
+    """The candidates as the definition lists them, point by point: holders in turn from
+    every level, each uncertain dimension, minus then plus; a point already seen (the
+    design's or an earlier candidate's, rounded to 1e-12) is left out."""
+    have = {(int(k), tuple(np.round(u, 12) + 0.0)) for k, u in zip(d.level, d.unit, strict=True)}
+    by_level = [[int(s) for s in holders if d.level[s] == k] for k in sorted(set(d.level[holders]))]
+    turns = [s for i in range(max(map(len, by_level), default=0))
+             for group in by_level if i < len(group) for s in [group[i]]]  # fmt: skip
+    lv, pts = [], []
+    for s in turns:
+        k = int(d.level[s])
+        for j in range(d.unit.shape[1]):
+            if not d.hi[k, j] > d.lo[k, j]:
+                continue
+            for sign in (-1.0, 1.0):
+                u = d.unit[s].copy()
+                u[j] = min(max(u[j] + sign * step, 0.0), 1.0)
+                key = (k, tuple(np.round(u, 12) + 0.0))
+                if key in have:
+                    continue
+                have.add(key)
+                lv.append(k)
+                pts.append(u)
+                if len(lv) >= limit:
+                    return np.array(lv), np.array(pts)
+    return np.array(lv, dtype=np.int64), np.array(pts).reshape(-1, d.unit.shape[1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_neighbours_are_those_of_the_definition_point_by_point(seed):
+    rng = np.random.default_rng(seed)
+    d = design(TRAPS, 1, alpha_levels(5), int(rng.integers(0, 6)), edge_points=int(seed % 2))
+    holders = rng.choice(d.size, size=int(rng.integers(1, 40)), replace=False)
+    for step, limit in ((0.5, 1000), (0.25, 37), (0.125, 5)):
+        lv, pts = neighbours(d, holders, step, limit)
+        want_lv, want_pts = _neighbours_one_by_one(d, holders, step, limit)
+        np.testing.assert_array_equal(lv, want_lv)
+        np.testing.assert_array_equal(pts, want_pts)
+
+
 def test_an_extended_design_keeps_its_order_and_tiers():
     d = design(TRAPS, 1, alpha_levels(3), 4, edge_points=1)
     lv, pts = neighbours(d, np.arange(d.size), 0.125, 10)

@@ -89,6 +89,17 @@ def probe_graph(domain: int, name: str = "probe") -> Iterator[tuple[Any, Any]]:
         yield graph.probe, graph.executor
 
 
+def writer_sink(w: Any) -> Any:
+    """A device's message sink (``Device.start``) that writes every message to the bag
+    writer ``w`` on ``/<topic>`` at the tick's stamp (the topics added to ``w`` first)."""
+
+    def sink(t_ns: int, names: Any, msgs: Any) -> None:
+        for name, data in zip(names, msgs, strict=True):
+            w.write(f"/{name}", data, t_ns)
+
+    return sink
+
+
 def raw_set(path: Path) -> set[tuple[str, int, int, bytes]]:
     """``(topic, log time, publish time, bytes)`` of every message our reader finds (a
     damaged or truncated file's warnings silenced)."""

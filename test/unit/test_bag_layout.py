@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_helpers import cli, reference_dir
+from bag_helpers import cli, reference_dir, writer_sink
 
 from fuzzy_hdc_ros.bag.errors import BagError, BagExistsError
 from fuzzy_hdc_ros.bag.reader import BagReader
@@ -284,13 +284,9 @@ def test_simulate_input_takes_a_directory(tmp_path: Path, capsys):
         for name, type_name in types.items():
             w.add_topic(f"/{name}", type_name)
 
-        def sink(t_ns, names, msgs):
-            for name, data in zip(names, msgs, strict=True):
-                w.write(f"/{name}", data, t_ns)
-
         params = {"model": "dry_friction", "rate_hz": 100.0, "dt": 1e-4, "alpha_levels": 3}
         dev = Device(model, params, clock=lambda: now[0], steady=lambda: now[0] - T0)
-        dev.start(sink)
+        dev.start(writer_sink(w))
         for i in range(40):
             if i == 10:
                 dev.command(topics.VALVE_VOLTAGE, 0.7, now[0])

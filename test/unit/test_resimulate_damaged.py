@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 
 import pytest
+from bag_helpers import writer_sink
 
 from fuzzy_hdc_ros.bag.reader import BagReader
 from fuzzy_hdc_ros.bag.writer import BagWriter
@@ -31,11 +32,7 @@ def record(path, ticks=240, values=None, chunk_size=6000):
         for c in dev.outputs:
             w.add_topic(f"/{c.topic}", c.type)
 
-        def sink(t_ns, names, msgs):
-            for name, data in zip(names, msgs, strict=True):
-                w.write(f"/{name}", data, t_ns)
-
-        dev.start(sink)
+        dev.start(writer_sink(w))
         dev.tick(now[0])
         for i in range(ticks):
             if i % 40 == 0:

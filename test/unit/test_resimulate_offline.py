@@ -2,6 +2,7 @@
 device bag whose tick diverged re-simulated into the same fault."""
 
 import numpy as np
+from bag_helpers import writer_sink
 
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.offline.output import read_csv
@@ -47,11 +48,7 @@ def test_a_tick_that_diverged_is_re_simulated_into_the_same_fault(tmp_path, monk
         for c in dev.outputs:
             w.add_topic(f"/{c.topic}", c.type)
 
-        def sink(t_ns, names, msgs):
-            for name, data in zip(names, msgs, strict=True):
-                w.write(f"/{name}", data, t_ns)
-
-        dev.start(sink)
+        dev.start(writer_sink(w))
         dev.command(topics.VALVE_VOLTAGE, 0.7, now[0])
         dev.tick(now[0])
         for i in range(16):

@@ -123,6 +123,8 @@ def test_the_load_sampler_reports_before_during_and_after(monkeypatch):
         return (calls[-1], 0.0, 0.0)
 
     monkeypatch.setattr(page.os, "getloadavg", fake)
+    readings = iter([(1000, 10), (3000, 60)])  # 2000 ticks, 50 of them stolen: 2.5 %
+    monkeypatch.setattr(page, "cpu_ticks", lambda: next(readings))
     sampler = page.LoadSampler(period=0.005)
     with sampler:
         deadline = time.monotonic() + 30
@@ -132,8 +134,22 @@ def test_the_load_sampler_reports_before_during_and_after(monkeypatch):
     assert (sampler.before, sampler.samples, sampler.after) == (calls[0], calls[1:-1], calls[-1])
     mean = sum(calls[1:-1]) / len(calls[1:-1])
     assert sampler.describe() == (
-        f"before 1.00, during {mean:.2f} (largest {calls[-2]:.2f}), after {calls[-1]:.2f}"
+        f"before 1.00, during {mean:.2f} (largest {calls[-2]:.2f}), after {calls[-1]:.2f}; "
+        "CPU time taken by the host (steal) 2.5 %"
     )
+
+
+def test_cpu_ticks_read_the_steal_column_of_proc_stat(tmp_path):
+    stat = tmp_path / "stat"
+    # user nice system idle iowait irq softirq steal guest guest_nice (proc(5))
+    stat.write_text("cpu  100 5 50 800 20 1 4 20 0 0\ncpu0 50 2 25 400 10 0 2 10 0 0\n")
+    assert page.cpu_ticks(stat) == (1000, 20)
+    stat.write_text("intr 1 2 3\n")
+    assert page.cpu_ticks(stat) is None
+    assert page.cpu_ticks(tmp_path / "missing") is None
+    assert page.steal_pct((1000, 20), (1500, 70)) == 10.0
+    assert math.isnan(page.steal_pct(None, (1500, 70)))
+    assert math.isnan(page.steal_pct((1500, 70), (1500, 70)))
 
 
 def test_every_workload_is_registered_under_its_name():

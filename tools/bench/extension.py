@@ -10,7 +10,9 @@ core; trajectory-seconds per CPU second = sample-steps per CPU second x dt.
 Live: ``hdc_node --params-file config/hdc_uncertain.yaml -p rate_hz:=1000.0`` with recording,
 driven by U = 0.4 sin(pi t) at 50 Hz and seen from another process (the node workload's
 harness): ticks per second received, late ticks by the node's own count and by arrival, the
-samples and the error estimate it reports at the end.
+samples and the error estimate it reports at the end. The live run is repeated; the late
+ticks are the median run's, with the worst run and the host's steal of CPU time beside them
+(late ticks on a virtual machine follow the steal).
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ from tools.bench.registry import Row, Workload, at_least, at_most
 K, EDGE, TICK_STEPS = 11, 1, 10
 CONFIG = "config/hdc_uncertain.yaml"
 LIVE_SECONDS = 20.0
+#: live runs (the rows are the median run's, and the worst run's late ticks)
+LIVE_RUNS = 3
 
 
 def _rate(threads: int, calls: int = 20, repeats: int = 12) -> tuple[float, float, int, float]:
@@ -80,14 +84,20 @@ def rows() -> list[Row]:
             at_least(1.7 * 3000, 24) if cores == 2 else None),
         Row("extension.speedup", f"{cores} threads over 1 thread", many / one, "x"),
     ]  # fmt: skip
-    live = _live()
+    runs = sorted((_live() for _ in range(LIVE_RUNS)), key=lambda r: r["node_late_pct"])
+    live = runs[len(runs) // 2]
     cmd = (f"hdc_node --ros-args --params-file {CONFIG} -p rate_hz:=1000.0 -p record_path:=... "
-           f"(U = 0.4 sin(pi t), {LIVE_SECONDS:g} s: tools/bench/extension.py)")  # fmt: skip
+           f"(U = 0.4 sin(pi t), {LIVE_SECONDS:g} s, median of {LIVE_RUNS} runs: "
+           "tools/bench/extension.py)")  # fmt: skip
     out += [
         Row("extension.node.rate", "the node with the uncertain config at 1 kHz, recording: "
             "ticks per second received", live["rate"], "Hz", at_least(990, 24), cmd),
-        Row("extension.node.late", "late ticks counted by the node", live["node_late_pct"],
-            "%", at_most(1.0, 24), cmd),
+        Row("extension.node.late", "late ticks counted by the node, the median run",
+            live["node_late_pct"], "%", at_most(1.0, 24), cmd),
+        Row("extension.node.late_worst", "the same, the worst run", runs[-1]["node_late_pct"],
+            "%", None, cmd),
+        Row("extension.node.steal", "CPU time the host took from this machine during the "
+            "median run (steal)", live["steal_pct"], "%", None, cmd),
         Row("extension.node.late_arrival", "late ticks seen by a subscriber, by arrival",
             live["late_pct"], "%", None, cmd),
         Row("extension.node.samples", "samples at the end (the vertices and what the live "

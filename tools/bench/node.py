@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tools.bench.page import cpu_ticks, steal_pct
 from tools.bench.registry import Row, Workload, at_most
 
 MODEL = "hdc"
@@ -190,7 +191,7 @@ def _run_once(
         rec_tid = _thread_id(proc.pid, RECORDER_THREAD) if record else None
         writer = writer_process(proc.pid) if record else None
         wcpu0 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
-        cpu0, w0 = _cpu_s(proc.pid), time.monotonic()
+        cpu0, w0, ticks0 = _cpu_s(proc.pid), time.monotonic(), cpu_ticks()
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         t_end = w0 + seconds
         next_cmd = w0
@@ -199,7 +200,7 @@ def _run_once(
                 pub.publish(Float64(data=float(profile(time.monotonic() - w0))))
                 next_cmd += 0.02
             ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
-        cpu1, w1 = _cpu_s(proc.pid), time.monotonic()
+        cpu1, w1, steal = _cpu_s(proc.pid), time.monotonic(), steal_pct(ticks0, cpu_ticks())
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         wcpu1 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         n, n_stamps = len(arrivals), len(stamps)
@@ -248,6 +249,7 @@ def _run_once(
             recorder_per_tick_us=(rec1 - rec0) / max(n, 1) * 1e6,
             writer_per_tick_us=(wcpu1 - wcpu0) / max(n, 1) * 1e6,
             cpu_pct=100.0 * (cpu1 - cpu0 + wcpu1 - wcpu0) / (w1 - w0),
+            steal_pct=steal,
             lat_median_ms=float(np.median(lat)) * 1e3 if lat.size else float("nan"),
             lat_p99_ms=float(np.percentile(lat, 99)) * 1e3 if lat.size else float("nan"),
         )

@@ -110,19 +110,43 @@ def commit() -> str:
     return head + (" + uncommitted changes" if dirty else "")
 
 
+def cpu_ticks(stat: Path = Path("/proc/stat")) -> tuple[int, int] | None:
+    """(all, steal) CPU ticks of this machine since boot (Linux; None elsewhere). Steal is
+    the time a virtual machine's CPUs were ready but the host ran something else."""
+    try:
+        fields = stat.read_text().split("\n", 1)[0].split()
+    except OSError:
+        return None
+    if len(fields) < 9 or fields[0] != "cpu":
+        return None
+    ticks = [int(v) for v in fields[1:9]]
+    return sum(ticks), ticks[7]
+
+
+def steal_pct(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float:
+    """Steal between two :func:`cpu_ticks` readings, in % of all CPU time (nan: unknown)."""
+    if before is None or after is None or after[0] <= before[0]:
+        return float("nan")
+    return 100.0 * (after[1] - before[1]) / (after[0] - before[0])
+
+
 @dataclass
 class LoadSampler:
-    """The 1-minute load average before, during (sampled every ``period`` s) and after."""
+    """The 1-minute load average before, during (sampled every ``period`` s) and after, and
+    the host's steal of this machine's CPU time over the whole run."""
 
     period: float = 2.0
     before: float = 0.0
     samples: list[float] = field(default_factory=list)
     after: float = 0.0
+    steal: float = float("nan")
     _stop: threading.Event = field(default_factory=threading.Event)
     _thread: threading.Thread | None = None
+    _ticks: tuple[int, int] | None = None
 
     def __enter__(self) -> LoadSampler:
         self.before = os.getloadavg()[0]
+        self._ticks = cpu_ticks()
         self._thread = threading.Thread(target=self._run, name="bench-load", daemon=True)
         self._thread.start()
         return self
@@ -136,14 +160,18 @@ class LoadSampler:
         if self._thread is not None:
             self._thread.join(timeout=10)
         self.after = os.getloadavg()[0]
+        self.steal = steal_pct(self._ticks, cpu_ticks())
 
     def describe(self) -> str:
         during = self.samples or [self.after]
         mean = sum(during) / len(during)
-        return (
+        text = (
             f"before {self.before:.2f}, during {mean:.2f} (largest {max(during):.2f}), "
             f"after {self.after:.2f}"
         )
+        if self.steal == self.steal:  # known: a Linux machine
+            text += f"; CPU time taken by the host (steal) {self.steal:.1f} %"
+        return text
 
 
 def render_rows(workload: Workload, rows: list[Row]) -> str:

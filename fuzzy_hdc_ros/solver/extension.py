@@ -263,13 +263,16 @@ class ExtensionStepper:
                 return cand, self._ensemble(cand, threads=1)
 
             delay = max(live.min_delay, int(live.delay_share * self.step_index))
-            live.active = Round(build, self._history, self.step_index + delay)
+            assert live.worker is not None  # a running refinement has its worker
+            live.active = Round(build, self._history, self.step_index + delay, live.worker)
         elif live.active is not None and self.step_index >= live.active.adopt_at:
             rnd, live.active = live.active, None
             tier = live.rounds % 2  # odd rounds: tier 1, whose reach is the error estimate
             live.rounds += 1
             live.next_start = self.step_index
             if not rnd.finish():
+                if rnd.error is not None:
+                    live.stop(f"a round failed: {rnd.error!r}")
                 return
             assert rnd.ens is not None and rnd.design is not None
             x = rnd.ens.x
@@ -279,6 +282,8 @@ class ExtensionStepper:
             self._absorb(rnd.design, rnd.ens, kept, tier)
             rnd.ens.close()
             live.added += len(kept)
+            if not live.running:
+                live.stop("the budget is reached")  # ends the worker
 
     def advance(
         self,

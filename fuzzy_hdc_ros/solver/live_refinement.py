@@ -8,9 +8,11 @@ ones went through. The stepper keeps the inputs of every call (:class:`History`)
    a bound most often since the last round, the candidates the points ``step`` away from
    them along every uncertain dimension of their box (:func:`.sampling.neighbours`, at most
    ``batch``; the step cycles 1/2, 1/4, 1/8, 1/16 of the box);
-2. runs the candidates from t0 over the recorded inputs on a thread of its own (the compiled
-   step releases the GIL), following the history as it grows, many calls' inputs in one
-   compiled call (per call, the Python around it would hold the GIL as long as the step);
+2. runs the candidates from t0 over the recorded inputs on the refinement's own thread (one
+   per stepper, started with it: starting a thread on the calling thread takes up to a
+   millisecond and more; the compiled step releases the GIL), following the history as it
+   grows, many calls' inputs in one compiled call (per call, the Python around it would
+   hold the GIL as long as the step);
 3. is adopted at the first call at or after ``start + max(min_delay, start / 5)`` steps: the
    calling thread waits until the candidates have caught up, keeps those that reach beyond
    the running envelope now, and the stepper goes on with them (tier 1 until the next round:
@@ -26,6 +28,8 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
+import weakref
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -41,6 +45,8 @@ MAX_HISTORY_STEPS = 10_000_000
 REPLAY_STEPS = 1000
 #: the unit-box steps of successive rounds
 STEPS = (0.5, 0.25, 0.125, 0.0625)
+#: seconds between the idle worker's checks that it is still wanted (a bound on each wait)
+IDLE_WAIT = 1.0
 
 
 @dataclass
@@ -65,27 +71,77 @@ class History:
             return list(zip(self.steps[start:], self.values[start:], strict=True))
 
 
+class Worker:
+    """The thread that runs the rounds of one stepper, one after the other, until closed."""
+
+    def __init__(self) -> None:
+        self._jobs: deque[Round] = deque()
+        self._current: Round | None = None
+        self._cv = threading.Condition()
+        self._closed = False
+        self._thread = threading.Thread(target=self._loop, name="hdc_refine", daemon=True)
+        self._thread.start()
+
+    def submit(self, rnd: Round) -> None:
+        with self._cv:
+            self._jobs.append(rnd)
+            self._cv.notify()
+
+    def _loop(self) -> None:
+        _background()
+        while True:
+            with self._cv:
+                while not self._jobs and not self._closed:
+                    self._cv.wait(IDLE_WAIT)
+                if not self._jobs:
+                    return
+                rnd = self._current = self._jobs.popleft()
+            try:
+                rnd.run()
+            except Exception as exc:  # the round ends; its finish() reports it
+                rnd.error = exc
+            finally:
+                with self._cv:
+                    self._current = None
+                rnd.idle.set()
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Stop the rounds it has (their ensembles stay with them) and end the thread,
+        waiting for it at most ``timeout`` seconds (the compiled call in progress)."""
+        with self._cv:
+            self._closed = True
+            rounds = [*self._jobs, *([self._current] if self._current else [])]
+            self._cv.notify()
+        for rnd in rounds:
+            rnd.stop()
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+
+
 class Round:
-    """One round, on a thread of its own: ``build()`` gives the candidates (a design and its
-    ensemble, from a snapshot the caller took), then they are caught up with the history."""
+    """One round, run by the stepper's :class:`Worker`: ``build()`` gives the candidates (a
+    design and its ensemble, from a snapshot the caller took), then they are caught up with
+    the history."""
 
     def __init__(
         self,
         build: Callable[[], tuple[sampling.Design, Ensemble] | None],
         history: History,
         adopt_at: int,
+        worker: Worker,
     ) -> None:
         self.build, self.history, self.adopt_at = build, history, adopt_at
         self.design: sampling.Design | None = None
         self.ens: Ensemble | None = None
         self.done = 0  # history entries replayed
+        self.error: Exception | None = None  # what ended the round on the worker, if any
+        self.idle = threading.Event()  # set when the worker is done with this round
         self._stop = False
         self._more = threading.Condition()
-        self._thread = threading.Thread(target=self._run, name="hdc_refine", daemon=True)
-        self._thread.start()
+        worker.submit(self)
 
-    def _run(self) -> None:
-        _background()
+    def run(self) -> None:
+        """The worker's part: build, then follow the history until told to stop."""
         built = self.build()
         if built is None:
             return
@@ -113,22 +169,28 @@ class Round:
         with self._more:
             self._more.notify()
 
-    def finish(self) -> bool:
-        """Catch up with every call recorded so far (in this thread if need be), end the
-        background thread; False when the round had no candidates."""
+    def stop(self) -> None:
+        """Tell the worker to end its part of this round (it returns at the next batch)."""
         self._stop = True
         self.wake()
-        self._thread.join()
-        if self.ens is None:
+
+    def _halt(self) -> None:
+        """Stop the worker's part and wait until the worker is done with it."""
+        self.stop()
+        self.idle.wait()
+
+    def finish(self) -> bool:
+        """Catch up with every call recorded so far (in this thread if need be); False when
+        the round had no candidates or failed on the worker (``error``)."""
+        self._halt()
+        if self.ens is None or self.error is not None:
             return False
         for batch in _batches(self.history.entries(self.done)):
             self._replay(batch)
         return True
 
     def cancel(self) -> None:
-        self._stop = True
-        self.wake()
-        self._thread.join()
+        self._halt()
         if self.ens is not None:
             self.ens.close()
 
@@ -172,9 +234,13 @@ class LiveRefinement:
     next_start: int = 0
     active: Round | None = None
     stopped: str = ""
+    worker: Worker | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.next_start = self.first
+        self.worker = Worker()
+        # a stepper dropped without close(): its idle worker ends with it
+        weakref.finalize(self, self.worker.close)
 
     @property
     def running(self) -> bool:
@@ -184,4 +250,7 @@ class LiveRefinement:
         if self.active is not None:
             self.active.cancel()
             self.active = None
+        if self.worker is not None:
+            self.worker.close()
+            self.worker = None
         self.stopped = self.stopped or why

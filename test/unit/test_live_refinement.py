@@ -119,3 +119,40 @@ def test_refinement_stops_at_its_budget_and_at_a_live_parameter_change():
     np.testing.assert_array_equal(new.sample_states(), st.sample_states())
     st.close()
     new.close()
+
+
+def _refine_threads() -> list:
+    import threading
+
+    return [t for t in threading.enumerate() if t.name == "hdc_refine"]
+
+
+def test_every_round_runs_on_the_one_worker_the_stepper_started_with():
+    """Starting a thread on the tick thread takes up to milliseconds: rounds do not."""
+    before = set(_refine_threads())
+    st = run(0)
+    mine = [t for t in _refine_threads() if t not in before]
+    assert len(mine) == 1 and mine[0].is_alive()
+    seen = set()
+    for i in range(1500):
+        assert st.advance_held(SUBSTEPS, command(i)) is None
+        seen.update(t for t in _refine_threads() if t not in before)
+    assert st.live.rounds >= 3 and seen == set(mine)
+    st.close()
+    mine[0].join(timeout=10)
+    assert not mine[0].is_alive() and st.live.worker is None
+
+
+def test_a_round_that_fails_on_the_worker_ends_the_refinement_not_the_run(monkeypatch):
+    st = run(0)
+
+    def broken(*args, **kwargs):
+        raise MemoryError("no room for the candidates")
+
+    monkeypatch.setattr(st, "_candidates", broken)
+    for i in range(1500):
+        assert st.advance_held(SUBSTEPS, command(i)) is None
+    assert st.live.added == 0 and st.live.rounds == 1
+    assert st.live.stopped == "a round failed: MemoryError('no room for the candidates')"
+    assert st.live.worker is None and np.all(np.isfinite(st.x))
+    st.close()

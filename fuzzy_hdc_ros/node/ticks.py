@@ -83,7 +83,13 @@ class TickThread:
     before), then sleeps until the earliest next tick is due (or, with sim time, until the
     next ``/clock`` update). It asks for SCHED_FIFO at ``priority`` first (0: normal
     scheduling; :mod:`.realtime`): :attr:`scheduling` is what it got, and a refusal is
-    logged once as a warning on ``log``."""
+    logged once as a warning on ``log``.
+
+    The constructor returns once the scheduling is known and logs it there, in the caller's
+    thread, while the ticks start: a process's first rclpy log call costs tens of
+    milliseconds (rclpy finds the caller's file with ``inspect``, which resolves the file of
+    every module loaded), which the tick thread would otherwise spend before its first tick.
+    When the scheduling is not known within :data:`JOIN_S`, the tick thread logs it itself."""
 
     def __init__(self, devices: Sequence[Ticked], priority: int = 0, log: Any = None) -> None:
         self._devices = list(devices)
@@ -92,21 +98,35 @@ class TickThread:
         self._stop = threading.Event()
         self._started = threading.Event()
         self.scheduling: realtime.Scheduling | None = None
+        #: who logs the scheduling: the constructor, unless it stopped waiting for it
+        self._report_lock = threading.Lock()
+        self._waiting = True
         self._thread = threading.Thread(target=self._run, name="hdc_ticks", daemon=True)
         self._thread.start()
         self._started.wait(JOIN_S)  # the scheduling is known once the constructor returns
+        with self._report_lock:
+            self._waiting = False
+            sched = self.scheduling
+        if sched is not None:
+            self._report(sched)
+
+    def _report(self, sched: realtime.Scheduling) -> None:
+        if sched.warning:
+            self._log.warn(sched.warning)
+        elif sched.realtime:
+            self._log.info(f"tick thread: {sched.policy} with priority {sched.priority}")
 
     def _run(self) -> None:
         try:
             sched = realtime.configure_sched_fifo(self._priority)
         except Exception as exc:  # never keep the ticks from running
             sched = realtime.of_thread(warning=f"tick thread scheduling failed: {exc!r}")
-        self.scheduling = sched
+        with self._report_lock:
+            self.scheduling = sched
+            late = not self._waiting  # the constructor gave up waiting: report it here
         self._started.set()
-        if sched.warning:
-            self._log.warn(sched.warning)
-        elif sched.realtime:
-            self._log.info(f"tick thread: {sched.policy} with priority {sched.priority}")
+        if late:
+            self._report(sched)
         devices, rt = self._devices, sched.realtime
         clock = devices[0].clock
         while not self._stop.is_set():

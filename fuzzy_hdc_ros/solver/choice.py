@@ -10,6 +10,10 @@ numba function with the :data:`~fuzzy_hdc_ros.solver.signatures.CHOOSE` signatur
 
     register(ChoiceRule("late_certain", my_rule, "branch (ii) after t = 5 s"))
 
+The built-in rules take the same arguments; the kernel inlines them (:func:`builtin_choose`),
+so they carry no signature of their own: nothing of theirs compiles or loads from numba's
+cache when this module imports (a start loads only its kernel).
+
 "Uncertainty" is the width of the 0-level cut (the support), in the state's unit.
 ``cparams`` is ``[floor_0, ..., floor_{n-1}, v_small, W_0.., s_0.., r_0..]``: the per-state
 uncertainty floors (state units: m, m/s, Pa, ...), the small-velocity threshold (m/s) of
@@ -27,20 +31,19 @@ import numpy as np
 from numba import njit
 
 from fuzzy_hdc_ros.errors import InvalidInputError
-from fuzzy_hdc_ros.solver.signatures import CHOOSE
 
 POSITION, VELOCITY = 0, 1
 #: rule codes: built-in rules are called directly by the kernel (no indirect call overhead)
 USER, HUKUHARA, CORE_GROWTH, CERTAIN, FLOOR, FRICTION, LINEAR_WIDTH = 0, 1, 2, 3, 4, 5, 6
 
 
-@njit(CHOOSE, cache=True, inline="always")
+@njit(cache=True, inline="always")
 def hukuhara(i, x, g, ii_exists, t, cparams):
     """Rule 1: always branch (i), the classical Hukuhara solution."""
     return 0
 
 
-@njit(CHOOSE, cache=True, inline="always")
+@njit(cache=True, inline="always")
 def core_growth(i, x, g, ii_exists, t, cparams):
     """Rule 2: branch (i) while |core midpoint| grows, otherwise (ii)."""
     kc = x.shape[1] - 1
@@ -49,7 +52,7 @@ def core_growth(i, x, g, ii_exists, t, cparams):
     return 0 if abs(m + dm) > abs(m) else 1
 
 
-@njit(CHOOSE, cache=True, inline="always")
+@njit(cache=True, inline="always")
 def certain(i, x, g, ii_exists, t, cparams):
     """Rule 3: branch (ii) whenever it exists ("as certain as possible")."""
     return 1
@@ -61,13 +64,13 @@ def _keeps_floor(i, x, g, floor):
     return (x[i, 0, 1] + g[i, 0, 0]) - (x[i, 0, 0] + g[i, 0, 1]) >= floor
 
 
-@njit(CHOOSE, cache=True, inline="always")
+@njit(cache=True, inline="always")
 def floor(i, x, g, ii_exists, t, cparams):
     """Rule 4: as rule 3, but branch (ii) only while the support width stays >= floor_i."""
     return 1 if _keeps_floor(i, x, g, cparams[i]) else 0
 
 
-@njit(CHOOSE, cache=True, inline="always")
+@njit(cache=True, inline="always")
 def friction(i, x, g, ii_exists, t, cparams):
     """Rule 5: the velocity's uncertainty grows while |core v| < v_small; otherwise as rule 4
     (position and any other state never below its floor)."""
@@ -79,7 +82,7 @@ def friction(i, x, g, ii_exists, t, cparams):
     return 1 if _keeps_floor(i, x, g, cparams[i]) else 0
 
 
-@njit(CHOOSE, cache=True, inline="always")
+@njit(cache=True, inline="always")
 def linear_width(i, x, g, ii_exists, t, cparams):
     """Ours: the branch whose support width follows the linearized width dynamics.
 

@@ -5,8 +5,11 @@ configuration (a bad argument, params file, remap, parameter value, or a model t
 not run) prints one line ``hdc_node: error: <reason>`` and exits 2; an argument outside
 ``--ros-args`` (which rcl ignores) gets a one-line warning. The numba kernels are loaded
 (those the node's model and solution use compiled, with a notice, when the JIT cache does
-not hold them) once the arguments are accepted, so a bad argument fails at once. The start
-runs without garbage collections (see :func:`_started`).
+not hold them) once the arguments are accepted, so a bad argument fails at once, and once
+the rclpy node exists, so that its DDS participant is discovered meanwhile (a participant
+that appears after a subscriber's first announcements may otherwise wait for its next
+one, seconds later, to match it). The start runs without garbage collections (see
+:func:`_started`).
 """
 
 from __future__ import annotations
@@ -72,16 +75,21 @@ def _init(args: list[str], ctx: Any) -> str | None:
     return err
 
 
+#: a line writer (the compile notice's) -> the context the device is built in
+Prepare = Callable[[Callable[[str], None]], AbstractContextManager[Any]]
+
+
 def run(
     args: Sequence[str] | None = None,
     stop: threading.Event | None = None,
-    prepare: Callable[[], AbstractContextManager[Any]] | None = None,
+    prepare: Prepare | None = None,
     started: Callable[[], None] | None = None,
 ) -> int:
     """Run the node until SIGINT/SIGTERM (or ``stop``); returns the exit code. ``prepare``
-    gives the context the node is built in, entered once the arguments are accepted
-    (``main``: the kernels are loaded, and compiled with a notice where needed); ``started``
-    runs once it is built, before it spins."""
+    gives the context the device is built in, entered once the arguments are accepted and
+    the rclpy node exists (``main``: the kernels are loaded, and compiled with a notice,
+    written with the line writer it gets, where needed); ``started`` runs once it is built,
+    before it spins."""
     from fuzzy_hdc_ros.node.executors import signals_set
 
     stop = stop or threading.Event()
@@ -95,7 +103,7 @@ def run(
 def _run(
     args: Sequence[str] | None,
     stop: threading.Event,
-    prepare: Callable[[], AbstractContextManager[Any]] | None,
+    prepare: Prepare | None,
     started: Callable[[], None] | None,
 ) -> int:
     import rclpy
@@ -110,16 +118,17 @@ def _run(
             return 2
         _warn_outside_ros_args(argv)
         from fuzzy_hdc_ros.node.executors import make_executor, spin_until_stopped
+        from fuzzy_hdc_ros.node.node import HdcNode
+        from fuzzy_hdc_ros.offline.warmup import stderr_writer
 
         # after the arguments are checked: a bad argument fails before numba loads
-        with prepare() if prepare is not None else contextlib.nullcontext():
-            from fuzzy_hdc_ros.node.node import HdcNode
-
-            with _stderr_held() as held:  # rclpy logs its own line before some errors
-                try:
-                    node, err = HdcNode(context=ctx), None
-                except Exception as exc:  # a parameter, QoS override or model that cannot start
-                    err = one_line(exc)
+        with stderr_writer() as notice, _stderr_held() as held:  # rclpy logs its own
+            # line before some errors; the compile notice is not held
+            build = (lambda: prepare(notice)) if prepare is not None else None
+            try:
+                node, err = HdcNode(context=ctx, prepare=build), None
+            except Exception as exc:  # a parameter, QoS override or model that cannot start
+                err = one_line(exc)
         if err is not None:
             print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
@@ -213,7 +222,7 @@ def main(args: Sequence[str] | None = None) -> int:
     from fuzzy_hdc_ros.resources import default_ament_prefix
 
     default_ament_prefix()
-    return run(args, prepare=lambda: prepare(PROG, interrupt_code=0), started=_started)
+    return run(args, prepare=lambda log: prepare(PROG, log, interrupt_code=0), started=_started)
 
 
 if __name__ == "__main__":

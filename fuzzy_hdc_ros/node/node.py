@@ -6,13 +6,19 @@ thread (:class:`~.runtime.Runtime`): at once, or with ``lifecycle:=true`` as a m
 (``rclpy.lifecycle``) node, where ``configure`` builds the model and its entities,
 ``activate`` starts the ticks, ``deactivate`` pauses them and ``cleanup`` releases
 everything.
+
+This module imports rclpy only: the device, the models and the solver (numba) import once
+the rclpy node exists (inside ``prepare``, see :class:`HdcNode`), so that its DDS
+participant is discovered while they load.
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
-from collections.abc import Iterator
-from typing import Any
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager
+from typing import TYPE_CHECKING, Any
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNodeMixin, LifecycleState, TransitionCallbackReturn
@@ -20,18 +26,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.subscription import Subscription
 
-from fuzzy_hdc_ros.device import config as configs
-from fuzzy_hdc_ros.device.outputs import input_channels, output_channels
-from fuzzy_hdc_ros.device.spec import ROS_OWNED, all_specs
 from fuzzy_hdc_ros.errors import InvalidInputError, closest_hint
-from fuzzy_hdc_ros.models import registry
-from fuzzy_hdc_ros.node import qos
-from fuzzy_hdc_ros.node.params import declare_all, declare_model_choice, value_of
-from fuzzy_hdc_ros.node.runtime import Runtime
+
+if TYPE_CHECKING:
+    from fuzzy_hdc_ros.node.runtime import Runtime
 
 NODE_NAME = "fuzzy_hdc"
-#: parameters rclpy declares by itself
-RCLPY_OWNED = ROS_OWNED | {"start_type_description_service"}
+#: parameters rclpy declares by itself besides the device's ROS-owned ones (``use_sim_time``)
+RCLPY_EXTRA = frozenset({"start_type_description_service"})
 QOS = "qos_overrides."
 
 
@@ -47,9 +49,17 @@ class HdcNode(LifecycleNodeMixin, Node):
     #: a lifecycle node in the active state
     _active = False
 
-    def __init__(self, node_name: str = NODE_NAME, tick_thread: bool = True, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        node_name: str = NODE_NAME,
+        tick_thread: bool = True,
+        prepare: Callable[[], AbstractContextManager[Any]] | None = None,
+        **kwargs: Any,
+    ) -> None:
         """``tick_thread=False``: the caller runs the ticks (``hdc_multi``'s shared thread:
-        ``intake.poll`` then ``device.tick`` under ``lock``)."""
+        ``intake.poll`` then ``device.tick`` under ``lock``). ``prepare``: the context that
+        the device is built in, entered once the rclpy node exists (``hdc_node``'s: the
+        numba kernels load, or compile with a notice)."""
         self._tick_thread = tick_thread
         # every override is declared first so that its name can be checked; the names this
         # node knows are then declared again with their descriptors (the override applies)
@@ -61,7 +71,18 @@ class HdcNode(LifecycleNodeMixin, Node):
         sim = self.get_parameter("use_sim_time")
         if sim.type_ != Parameter.Type.BOOL:  # rclpy only logs it
             raise InvalidInputError(f"use_sim_time must be true or false, got {sim.value!r}")
-        given = set(self.list_parameters([], 0).names) - RCLPY_OWNED
+        with prepare() if prepare is not None else contextlib.nullcontext():
+            self._build()
+
+    def _build(self) -> None:
+        """The parameters checked and declared, and the device started (or, with
+        ``lifecycle``, the managed node's state machine)."""
+        from fuzzy_hdc_ros.device.spec import ROS_OWNED, all_specs
+        from fuzzy_hdc_ros.models import registry
+        from fuzzy_hdc_ros.node.params import declare_all, declare_model_choice
+
+        owned = ROS_OWNED | RCLPY_EXTRA
+        given = set(self.list_parameters([], 0).names) - owned
         for name in given:
             self.undeclare_parameter(name)
         self.model = registry.get(
@@ -70,7 +91,7 @@ class HdcNode(LifecycleNodeMixin, Node):
         self.specs = all_specs(self.model)
         self._device_names = {s.name for s in self.specs}
         declare_all(self, self.specs)
-        self._known = {s.name for s in self.specs} | RCLPY_OWNED | self._qos_names()
+        self._known = {s.name for s in self.specs} | owned | self._qos_names()
         for name in sorted(given - self._known):
             self.get_logger().warn(
                 f"unknown parameter {name!r} ignored{closest_hint(name, self._known)}"
@@ -104,9 +125,13 @@ class HdcNode(LifecycleNodeMixin, Node):
         return self.runtime.intake if self.runtime is not None else None
 
     def _values(self) -> dict[str, Any]:
+        from fuzzy_hdc_ros.node.params import value_of
+
         return {n: value_of(self.get_parameter(n)) for n in self._device_names}
 
     def _make_runtime(self, paused: bool) -> Runtime:
+        from fuzzy_hdc_ros.node.runtime import Runtime
+
         fqn = self.get_fully_qualified_name()
         hardware_id = str(self.get_parameter("hardware_id").value)
         name = self.model.name
@@ -134,6 +159,9 @@ class HdcNode(LifecycleNodeMixin, Node):
 
     def _qos_names(self) -> set[str]:
         """The ``qos_overrides`` parameters of every entity the device creates."""
+        from fuzzy_hdc_ros.device.outputs import input_channels, output_channels
+        from fuzzy_hdc_ros.node import qos
+
         names: set[str] = set()
         for c in output_channels(self.model, publish_clock=True):
             names |= qos.override_names(self.resolve_topic_name(c.topic), "publisher")
@@ -152,6 +180,8 @@ class HdcNode(LifecycleNodeMixin, Node):
         if unknown:
             hints = ", ".join(f"{n!r}{closest_hint(n, self._known)}" for n in unknown)
             return SetParametersResult(successful=False, reason=f"unknown parameter(s) {hints}")
+        from fuzzy_hdc_ros.node.params import value_of
+
         # not for the device: rclpy's own (use_sim_time: its TimeSource switches the clock,
         # which PacingClock sees) and the qos overrides
         changes = {p.name: value_of(p) for p in params if p.name in self._device_names}
@@ -168,6 +198,8 @@ class HdcNode(LifecycleNodeMixin, Node):
 
     def _check_unconfigured(self, changes: dict[str, Any]) -> str:
         """The reason the whole set does not build ('' when it does)."""
+        from fuzzy_hdc_ros.device import config as configs
+
         try:
             configs.build(self.model, self.specs, {**self._values(), **changes})
         except InvalidInputError as exc:

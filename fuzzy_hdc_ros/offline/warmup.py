@@ -140,15 +140,25 @@ NOTICE = "compiling the numba kernels (not in the JIT cache yet; once per instal
 NOTICE += "`fuzzy-hdc warmup` does it ahead) ..."
 
 
-def _fd_writer(fd: int) -> Callable[[str], None]:
-    """A line writer to ``fd`` (a copy of stderr taken before the block: a block that holds
-    fd 2, as ``hdc_node`` does while the node is built, does not hold the notice)."""
+@contextlib.contextmanager
+def stderr_writer() -> Iterator[Callable[[str], None]]:
+    """A line writer to stderr as it is when the block starts: a copy of its file
+    descriptor, so that a block that holds fd 2 (as ``hdc_node`` does while the node is
+    built) does not hold these lines; ``print`` to stderr where it has no file (captured)."""
+    try:
+        fd = os.dup(sys.stderr.fileno())
+    except (AttributeError, OSError, ValueError):  # a stderr without a file (captured)
+        yield _stderr
+        return
 
     def write(text: str) -> None:
         sys.stderr.flush()
         os.write(fd, (text + "\n").encode(errors="replace"))
 
-    return write
+    try:
+        yield write
+    finally:
+        os.close(fd)
 
 
 class _Compiles:
@@ -203,15 +213,17 @@ def compile_notice(
     code at once (main thread only; numba swallows a KeyboardInterrupt in parts of a compile,
     and the start would go on; nothing is open yet that needs closing, and numba writes its
     cache files atomically: a temporary file, then a rename)."""
+    writer = stderr_writer() if log is None else contextlib.nullcontext(log)
+    with writer as write, _compile_notice(prog, write, interrupt_code):
+        yield
+
+
+@contextlib.contextmanager
+def _compile_notice(
+    prog: str, log: Callable[[str], None], interrupt_code: int | None
+) -> Iterator[None]:
     from numba.core import event
 
-    fd = None
-    if log is None:
-        try:
-            fd = os.dup(sys.stderr.fileno())
-            log = _fd_writer(fd)
-        except (AttributeError, OSError, ValueError):  # a stderr without a file (captured)
-            log = _stderr
     guard = _SignalExit(interrupt_code, prog, log)
     collecting = _Collecting()
 
@@ -232,8 +244,6 @@ def compile_notice(
     finally:
         event.unregister("numba:compile", compiles.listener)
         compiling(False)
-        if fd is not None:
-            os.close(fd)
 
 
 class _SignalExit:

@@ -11,6 +11,9 @@
   first start can say it is compiling): under the same conditions, else None.
 - :func:`load_target` imports numba's array implementations with ``scipy.linalg`` hidden,
   so that a start does not import scipy.linalg for nothing.
+- :func:`lean_cache_loads` lets numba load a cached function without first refreshing its
+  compiler's registries (what a compile needs, and refreshes itself), under the same
+  conditions as :func:`borrowed`; installed when this module imports.
 - numba itself is imported here first (:func:`_import_numba`) with ``scipy`` and, when no
   coverage measurement runs in the process, ``coverage`` hidden: numba's import loads them
   only for a version check and for its coverage plugin.
@@ -116,6 +119,43 @@ def _make_borrowed() -> Any:
 
 
 borrowed = _make_borrowed() if ENABLED else _identity
+
+
+def lean_cache_loads() -> bool:
+    """Make numba's cache loads skip the refresh of its typing and target registries;
+    returns whether they do (only when the internals are :data:`ENABLED`).
+
+    numba 0.68's ``Cache.load_overload`` calls ``target_context.refresh()`` before it reads
+    an entry: the first one in a process imports some forty modules of implementations
+    (``CPUContext.load_additional_registries``: linear algebra, random generators,
+    polynomials, typed containers, ...), installs them into both contexts and runs the
+    ``numba_extensions`` entry points, a large part of a warm start. Loading a cached
+    library needs none of it but numba's runtime (NRT), which the cached code links
+    against: the load initializes that and reads the entry as numba does. Every compile
+    refreshes both contexts itself (``numba.core.compiler.CompilerBase``), and so does a
+    lowering that misses an implementation (``BaseContext.get_function``): a later compile,
+    a cache miss included, finds the registries as without this.
+    """
+    if not ENABLED:
+        return False
+    from numba.core import caching
+    from numba.core.runtime import rtsys
+
+    cache = caching.Cache
+    if getattr(cache.load_overload, "lean", False):
+        return True
+
+    def load_overload(self: Any, sig: Any, target_context: Any) -> Any:
+        rtsys.initialize(target_context)  # idempotent; what the cached code calls
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+    load_overload.lean = True  # type: ignore[attr-defined]
+    cache.load_overload = load_overload
+    return True
+
+
+lean_cache_loads()
 
 
 def _stand_in(path: Path, name: str) -> pytypes.FunctionType | None:

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 from fuzzy_hdc_ros.errors import InvalidInputError
-from fuzzy_hdc_ros.models.base import ModelSpec
+
+if TYPE_CHECKING:  # the names import without numba (numba_internals.kernel_cached)
+    from fuzzy_hdc_ros.models.base import ModelSpec
 
 #: name -> module defining ``MODEL`` (imported on first use)
 MODULES = {

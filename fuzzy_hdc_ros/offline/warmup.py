@@ -293,17 +293,21 @@ def prepare(
 ) -> Iterator[None]:
     """Wrap an entry point's start: ``AMENT_PREFIX_PATH`` (see
     :func:`fuzzy_hdc_ros.resources.default_ament_prefix`), numba's array implementations
-    (:func:`~fuzzy_hdc_ros.solver.numba_internals.load_target`), then, under
+    (:func:`~fuzzy_hdc_ros.solver.numba_internals.load_target`) unless the cache holds the
+    kernels (a start that loads from the cache does not import them:
+    :func:`~fuzzy_hdc_ros.solver.numba_internals.lean_cache_loads`), then, under
     :func:`compile_notice` (with ``interrupt_code``: the node's 0, the CLI's 130), the solver
     imported (:func:`import_solver`) and the block, which compiles what it uses (garbage
     collections on while numba compiles, see :class:`_Collecting`)."""
     from fuzzy_hdc_ros.resources import default_ament_prefix
 
     default_ament_prefix()
-    from fuzzy_hdc_ros.solver.numba_internals import load_target
+    from fuzzy_hdc_ros.solver.numba_internals import kernel_cached, load_target
 
-    load_target()  # numba without scipy.linalg (see there)
     with compile_notice(prog, log, interrupt_code):
+        cached = kernel_cached()  # imports no model: compiles nothing
+        if cached is None or not cached[0]:  # a compile ahead: numba without scipy.linalg
+            load_target()
         import_solver()
         yield
 

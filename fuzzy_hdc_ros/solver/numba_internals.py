@@ -211,7 +211,7 @@ def kernel_cached() -> tuple[bool, str] | None:
 
 
 def load_target() -> bool:
-    """Import ``numba.np.arraymath`` (what numba's first compile or cache load imports) with
+    """Import ``numba.np.arraymath`` (what numba's first compile imports) with
     ``scipy.linalg`` hidden (all of ``scipy`` while it is not imported: see
     :func:`_import_numba`); returns whether it did (only when the internals are
     :data:`ENABLED` and neither module is imported yet).
@@ -221,9 +221,10 @@ def load_target() -> bool:
     BLAS dot or a loop). Importing ``scipy.linalg`` (and through it ``numpy.f2py``,
     ``numpy.testing``, ``pydoc``...) is a large part of a warm start's imports (README.md,
     start section), for functions no kernel here uses. Everything else in numba calls
-    ``ensure_blas`` lazily and imports scipy.linalg then, as without this. Call it first
-    thing in a process, before other threads import (the hiding is process-wide while it
-    lasts).
+    ``ensure_blas`` lazily and imports scipy.linalg then, as without this. Call it before
+    anything compiles and before other Python threads import (the hiding is process-wide
+    while it lasts); a start whose functions all load from the cache does not need it
+    (:func:`lean_cache_loads`).
     """
     if not ENABLED or "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
         return False

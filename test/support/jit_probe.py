@@ -18,9 +18,14 @@ from numba.core import event
 
 PREFIX = "JIT_PROBE "
 #: packages a start of hdc_node has no use for (reported when imported); the attainable
-#: set's engine (``solver.ensemble``) is for ``solution: extension`` only
+#: set's engine (``solver.ensemble``) is for ``solution: extension`` only; numba's
+#: implementations (its array functions, typed containers, random generators, polynomials,
+#: ufunc loops) are for compiling: a start that loads everything from the cache imports
+#: none of them (``numba_internals.lean_cache_loads``)
 WATCHED = ("matplotlib", "dask", "distributed", "pyarrow", "pandas", "scipy.linalg", "mcap",
-           "fuzzy_hdc_ros.solver.ensemble")  # fmt: skip
+           "fuzzy_hdc_ros.solver.ensemble", "numba.np.arraymath", "numba.typed.typeddict",
+           "numba.np.random.generator_core", "numba.np.polynomial.polynomial_core",
+           "numba.np.npyimpl")  # fmt: skip
 
 
 class Compiles(event.Listener):

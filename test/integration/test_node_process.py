@@ -17,6 +17,10 @@ rclpy = pytest.importorskip("rclpy")
 REPO = Path(__file__).resolve().parents[2]
 
 
+#: commands the tool sends in test_node_process_driven_by_the_command_tool
+COMMANDS = 6
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_node_process_driven_by_the_command_tool(sig, tmp_path):
@@ -53,6 +57,9 @@ def test_node_process_driven_by_the_command_tool(sig, tmp_path):
         probe.create_subscription(Float64, "/proc/applied_valve_voltage", applied.append, 500)
         try:
             assert spin_until(executor, lambda: len(pos) >= 3), proc.stderr
+            # 2 Hz: the commands are keep last 1 (the newest wins), and DDS here may hold a
+            # process's traffic for ~0.3 s when a new participant (the tool) appears; the
+            # commands held together would reach the device as one
             cmd = subprocess.run(
                 cli_command(
                     "command",
@@ -60,9 +67,9 @@ def test_node_process_driven_by_the_command_tool(sig, tmp_path):
                     "--topic",
                     "/proc/valve_voltage",
                     "--rate",
-                    "20",
+                    "2",
                     "--times",
-                    "10",
+                    f"{COMMANDS}",
                     "-w",
                     "1",
                     "-q",
@@ -84,7 +91,7 @@ def test_node_process_driven_by_the_command_tool(sig, tmp_path):
     assert proc.returncode == 0, err
     with BagReader(bag) as r:
         assert r.has_summary  # finalized on the signal
-        assert r.topics["/proc/valve_voltage"].message_count == 10
+        assert r.topics["/proc/valve_voltage"].message_count == COMMANDS
         assert r.metadata["custom_data"]["fuzzy_hdc.model"] == "dry_friction"
 
 

@@ -83,7 +83,11 @@ class Worker:
         self._thread.start()
 
     def submit(self, rnd: Round) -> None:
+        """Queue a round; RuntimeError once closed (its thread no longer runs rounds, so a
+        round queued then would never be done)."""
         with self._cv:
+            if self._closed:
+                raise RuntimeError("the refinement worker is closed")
             self._jobs.append(rnd)
             self._cv.notify()
 

@@ -3,6 +3,7 @@ start, and the same inputs in the same calls give the same samples and bits."""
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -122,8 +123,6 @@ def test_refinement_stops_at_its_budget_and_at_a_live_parameter_change():
 
 
 def _refine_threads() -> list:
-    import threading
-
     return [t for t in threading.enumerate() if t.name == "hdc_refine"]
 
 
@@ -141,6 +140,16 @@ def test_every_round_runs_on_the_one_worker_the_stepper_started_with():
     st.close()
     mine[0].join(timeout=10)
     assert not mine[0].is_alive() and st.live.worker is None
+
+
+def test_a_closed_worker_takes_no_round():
+    """A round queued on a closed worker would never run, and its finish() would wait."""
+    from fuzzy_hdc_ros.solver.live_refinement import History, Round, Worker
+
+    worker = Worker()
+    worker.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        Round(lambda: None, History(2), 0, worker)
 
 
 def test_a_round_that_fails_on_the_worker_ends_the_refinement_not_the_run(monkeypatch):

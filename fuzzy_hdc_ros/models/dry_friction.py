@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from fuzzy_hdc_ros.fuzzy import interval as iv
-from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_cut
+from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_coeffs
 from fuzzy_hdc_ros.models import dry_friction_crisp
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import FuzzyParams, Value, cut_blocks, param
@@ -78,8 +78,12 @@ def rhs(t, x, inputs, params, comp, out):
         eps, delta = params[_EPS], params[_DELTA]
         u = inputs[0]
         vbar = 0.5 * (x[1, k - 1, 0] + x[1, k - 1, 1])
+        # Sgn(v) at level r: (s_a + w, s_c - w), w = delta r s_b (fuzzy/signum.py)
+        s_a, s_b, s_c = sgn_coeffs(vbar, eps)
         for j in range(k):
-            s_lo, s_hi = sgn_cut(vbar, eps, delta, params[np.uint64(_LEVELS + j)])
+            w = delta * params[np.uint64(_LEVELS + j)] * s_b
+            s_lo = s_a + w
+            s_hi = s_c - w
             a_lo, a_hi = _cut(params, _A, j, k)
             mu_lo, mu_hi = _cut(params, _MU, j, k)
             d_lo, d_hi = _cut(params, _D, j, k)

@@ -66,6 +66,15 @@ def mul(alo: float, ahi: float, blo: float, bhi: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
+def mul_crisp(c: float, lo: float, hi: float) -> tuple[float, float]:
+    """``[c, c] * [lo, hi]``: :func:`mul` of a degenerate cut (its four products are two
+    repeated), bit for bit, in two products."""
+    p = c * lo
+    q = c * hi
+    return min(p, q), max(p, q)
+
+
+@njit(cache=True, inline="always")
 def scale(c: float, lo: float, hi: float) -> tuple[float, float]:
     """``c * [x]`` for a crisp c; the endpoints swap for c < 0."""
     if c >= 0.0:

@@ -7,8 +7,10 @@ be fuzzy; every operation is level-wise interval arithmetic. Defaults are the pa
 Section 4 values.
 
 Packed parameters (:meth:`DryFrictionParams.pack`): ``[eps, delta]``, the K levels, the cut
-blocks of ``a``, ``mu``, ``d`` (K pairs each). The crisp right-hand side of the same equation,
-for the attainable set's samples, is :mod:`.dry_friction_crisp`.
+blocks of ``a``, ``mu``, ``d`` (K pairs each), and a flag: 1 when ``a`` and ``mu`` are crisp
+and ``d`` is 0 at every level (the paper's model: the rhs then takes its shorter level loop,
+bit for bit the same). The crisp right-hand side of the same equation, for the attainable
+set's samples, is :mod:`.dry_friction_crisp`.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_coeffs
 from fuzzy_hdc_ros.models import dry_friction_crisp
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import FuzzyParams, Value, cut_blocks, param
-from fuzzy_hdc_ros.models.signatures import RHS, no_post
+from fuzzy_hdc_ros.models.signatures import RHS, no_post, pairs
 from fuzzy_hdc_ros.models.step_limits import EXTENSION, StepLimit, damping_dt, oscillator_dt
 
 _EPS, _DELTA, _LEVELS = 0, 1, 2
@@ -51,7 +53,10 @@ class DryFrictionParams(FuzzyParams):
         """The kernel's vector (layout: module docstring; nothing depends on dt)."""
         levels = np.asarray(levels, dtype=float)
         head = [self.eps, self.delta]
-        return np.concatenate([head, levels, cut_blocks(self, CUT_NAMES, levels)]).astype(float)
+        cuts = cut_blocks(self, CUT_NAMES, levels)
+        a, mu, d = cuts.reshape(len(CUT_NAMES), len(levels), 2)
+        crisp = bool(np.all(a[:, 0] == a[:, 1]) and np.all(mu[:, 0] == mu[:, 1]) and np.all(d == 0))
+        return np.concatenate([head, levels, cuts, [float(crisp)]]).astype(float)
 
 
 @njit(cache=True, inline="always")
@@ -62,13 +67,17 @@ def _cut(params, block, j, k):
     return params[i], params[i + np.uint64(1)]
 
 
-@njit(RHS, cache=True)
+@njit(RHS, cache=True, inline="always")
 def rhs(t, x, inputs, params, comp, out):
     """y' = v; v' = u + d - a v - mu Sgn(v) - y, level-wise with x - y = x + (-1) y.
 
     Written with scalar indexing only (no array views): views cost reference-count
-    atomics per step in a kernel that runs millions of steps per second.
+    atomics per step in a kernel that runs millions of steps per second. The guard on the
+    last axis never returns (:data:`~.signatures.STATE`); it tells the compiler that the
+    cut pairs are 16 bytes apart, which lets it vectorize the level loops.
     """
+    if not pairs(x, out):
+        return
     k = x.shape[1]
     if comp != 1:
         for j in range(k):
@@ -80,6 +89,16 @@ def rhs(t, x, inputs, params, comp, out):
         vbar = 0.5 * (x[1, k - 1, 0] + x[1, k - 1, 1])
         # Sgn(v) at level r: (s_a + w, s_c - w), w = delta r s_b (fuzzy/signum.py)
         s_a, s_b, s_c = sgn_coeffs(vbar, eps)
+        if params[np.uint64(_LEVELS + 7 * k)] != 0.0:  # crisp a and mu, d = 0
+            for j in range(k):
+                w = delta * params[np.uint64(_LEVELS + j)] * s_b
+                a, _ = _cut(params, _A, j, k)
+                mu, _ = _cut(params, _MU, j, k)
+                ms_lo, ms_hi = iv.mul_crisp(mu, s_a + w, s_c - w)
+                av_lo, av_hi = iv.mul_crisp(a, x[1, j, 0], x[1, j, 1])
+                out[1, j, 0] = u - ms_hi - av_hi - x[0, j, 1]
+                out[1, j, 1] = u - ms_lo - av_lo - x[0, j, 0]
+            return
         for j in range(k):
             w = delta * params[np.uint64(_LEVELS + j)] * s_b
             s_lo = s_a + w

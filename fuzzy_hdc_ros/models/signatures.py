@@ -35,9 +35,17 @@ POST_T = types.FunctionType(POST)
 INPUT_DYNAMICS_T = types.FunctionType(INPUT_DYNAMICS)
 
 
-@njit(POST, cache=True)
+@njit(cache=True, inline="always")
+def pairs(x, out):
+    """Whether both state arrays have the layout's last axis of 2 (always, by the contract):
+    a level loop behind ``if pairs(x, out)`` is compiled for a known stride of the levels
+    (16 bytes), so that it can be vectorized; otherwise that stride is a runtime value."""
+    return x.shape[2] == 2 and out.shape[2] == 2
+
+
+@njit(POST, cache=True, inline="always")
 def no_post(x, params, comp):
-    """A ``post`` hook that changes nothing."""
+    """A ``post`` hook that changes nothing (inlined: a kernel calling it pays no call)."""
     return 0
 
 

@@ -114,7 +114,9 @@ def linear_width(i, x, g, ii_exists, t, cparams):
 
 @njit(cache=True, inline="always")
 def builtin_choose(rule, i, x, g, ii_exists, t, cparams):
-    """Dispatch a built-in rule code to its function."""
+    """Dispatch a built-in rule code to its function. The built-in rules read the increment
+    of component i only and never ``ii_exists`` (the kernel relies on both: it makes each
+    increment right before its choice and checks (ii) only when it is picked)."""
     if rule == HUKUHARA:
         return hukuhara(i, x, g, ii_exists, t, cparams)
     if rule == CORE_GROWTH:

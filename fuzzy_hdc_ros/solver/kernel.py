@@ -13,6 +13,15 @@ on the already updated and constrained ones (``post`` with comp = i right after 
 component i with ``post_mask[i]``): symplectic Euler for velocity-then-position/pressure
 orderings.
 
+The kernel's own level loops (the increments ``g = h f``, the existence of branch (ii),
+the branches) run on flat views of the ``(n, K, 2)`` arrays with unsigned indices (no
+negative-index wrap-around), so that the compiler knows where each cut's pair is and
+vectorizes them. A user rule may read every increment and gets whether (ii) exists: both are
+made before its first choice. A built-in rule reads its own component's increment only and
+ignores that argument: each component's increment is made right before its choice (the
+model's scalar stores of the other components have reached the cache by the time they are
+read as vectors), and whether (ii) exists is checked only for a pick of (ii).
+
 Before the rhs of each step, the model's ``input_dynamics`` hook turns the step's raw
 inputs into the ones the rhs sees and advances the crisp auxiliary state ``aux`` (not
 called when ``aux`` is empty: models without auxiliary dynamics, or with them off).
@@ -32,6 +41,7 @@ import math
 import types as pytypes
 from typing import Any
 
+import numpy as np
 from numba import config, njit, types
 
 from fuzzy_hdc_ros.solver import choice
@@ -48,6 +58,8 @@ EXPLICIT, SEMI_IMPLICIT = 0, 1
 FALLBACK_I, FALLBACK_G = 0, 1
 BRANCH_I, BRANCH_II, BRANCH_G = 0, 1, 2
 OK, DIVERGED = 0, 1
+#: unsigned index constants: uint64 indices skip numba's negative-index wrap-around
+_U0, _U1, _U2 = np.uint64(0), np.uint64(1), np.uint64(2)
 
 #: counts columns: branch (i) taken, branch (ii) taken, (ii) chosen but not existing
 COUNT_I, COUNT_II, COUNT_FALLBACK = 0, 1, 2
@@ -57,41 +69,40 @@ SIGNATURE = types.UniTuple(types.int64, 3)(PROBLEM, DRIVE, types.float64, types.
 
 
 @njit(cache=True, inline="always")
-def _apply_g(x, g, i):
+def _apply_g(xf, gf, base, kk):
     """Write the g-difference x_i ⊖_g (-1) g_i, from the core outwards; False if non-finite."""
-    kk = x.shape[1]
     lo_in = math.inf
     hi_in = -math.inf
-    for k in range(kk - 1, -1, -1):
-        a = x[i, k, 0] + g[i, k, 1]
-        b = x[i, k, 1] + g[i, k, 0]
+    for m in range(kk):
+        j = base + _U2 * (kk - _U1 - m)
+        a = xf[j] + gf[j + _U1]
+        b = xf[j + _U1] + gf[j]
         lo_in = min(lo_in, min(a, b))
         hi_in = max(hi_in, max(a, b))
-        x[i, k, 0] = lo_in
-        x[i, k, 1] = hi_in
+        xf[j] = lo_in
+        xf[j + _U1] = hi_in
     return math.isfinite(lo_in) and math.isfinite(hi_in)
 
 
 @njit(cache=True, inline="always")
-def _apply(x, g, i, branch):
-    """Write branch 0 or 1 of component i into x; returns False on a non-finite result
-    (checked without a branch per value)."""
+def _apply(xf, gf, base, kk, branch):
+    """Write branch 0 or 1 of the component at ``base`` into x; returns False on a
+    non-finite result (checked without a branch per value)."""
     if branch == BRANCH_G:
-        return _apply_g(x, g, i)
+        return _apply_g(xf, gf, base, kk)
     ok = True
     if branch == BRANCH_I:
-        for k in range(x.shape[1]):
-            lo = x[i, k, 0] + g[i, k, 0]
-            hi = x[i, k, 1] + g[i, k, 1]
-            x[i, k, 0] = lo
-            x[i, k, 1] = hi
-            ok &= math.isfinite(lo) & math.isfinite(hi)
+        for j in range(base, base + _U2 * kk):
+            v = xf[j] + gf[j]
+            xf[j] = v
+            ok &= math.isfinite(v)
     else:
-        for k in range(x.shape[1]):
-            lo = x[i, k, 0] + g[i, k, 1]
-            hi = x[i, k, 1] + g[i, k, 0]
-            x[i, k, 0] = lo
-            x[i, k, 1] = hi
+        for m in range(kk):
+            j = base + _U2 * m
+            lo = xf[j] + gf[j + _U1]
+            hi = xf[j + _U1] + gf[j]
+            xf[j] = lo
+            xf[j + _U1] = hi
             ok &= math.isfinite(lo) & math.isfinite(hi)
     return ok
 
@@ -103,32 +114,23 @@ def _copy_flat(src, dst):
 
 
 @njit(cache=True, inline="always")
-def _copy(src, dst):
-    for i in range(src.shape[0]):
-        for k in range(src.shape[1]):
-            dst[i, k, 0] = src[i, k, 0]
-            dst[i, k, 1] = src[i, k, 1]
+def _scale(ff, lo, hi, h):
+    """The increments ``g = h f``, in place of f, over the flat range [lo, hi)."""
+    for j in range(lo, hi):
+        ff[j] = ff[j] * h
 
 
 @njit(cache=True, inline="always")
-def _scale(f, x, i, h):
-    """The increment ``g_i = h f_i``, in place of f_i; returns whether branch (ii) of
-    component i is a fuzzy number: ordered and nested cuts (every level is checked, no
-    early exit, so that the loop has no branch)."""
-    kk = x.shape[1]
-    plo = -math.inf
-    phi = math.inf
-    bad = False
-    for k in range(kk):
-        g_lo = f[i, k, 0] * h
-        g_hi = f[i, k, 1] * h
-        f[i, k, 0] = g_lo
-        f[i, k, 1] = g_hi
-        lo = x[i, k, 0] + g_hi
-        hi = x[i, k, 1] + g_lo
-        bad |= (lo > hi) | (lo < plo) | (hi > phi)
-        plo = lo
-        phi = hi
+def _ii_exists(xf, gf, base, kk):
+    """Whether branch (ii) of the component at ``base`` is a fuzzy number: ordered and
+    nested cuts. One pass over the levels without a branch or an early exit; each cut is
+    compared with its recomputed neighbour (no value carried from level to level)."""
+    bad = xf[base] + gf[base + _U1] > xf[base + _U1] + gf[base]
+    for m in range(_U1, kk):
+        j = base + _U2 * m
+        lo = xf[j] + gf[j + _U1]
+        hi = xf[j + _U1] + gf[j]
+        bad |= (lo > hi) | (lo < xf[j - _U2] + gf[j - _U1]) | (hi > xf[j - _U1] + gf[j - _U2])
     return not bad
 
 
@@ -164,23 +166,30 @@ def _probe(t, x, inputs, params, i, f2, row, h, cparams):
     cparams[3 * n + 1 + i] = h * 0.5 * (w_hi + w_lo)
 
 
-def _step_component(rule, fallback, x, g, i, ii, t, cparams, counts):
-    """Choose and apply the branch of component i (``ii``: whether branch (ii) exists);
-    returns (branch, finite).
+def _step_component(rule, fallback, x, g, xf, gf, i, t, cparams, counts):
+    """Choose and apply the branch of component i; returns (branch, finite).
 
-    A chosen (ii) that does not exist becomes BRANCH_I or BRANCH_G (by ``fallback``),
-    counted in COUNT_FALLBACK; BRANCH_G also counts as (ii) in COUNT_II.
+    Whether branch (ii) exists is checked before a user rule (its argument ``ii_exists``)
+    and, for the built-in rules (which do not read it), only when they pick (ii). A chosen
+    (ii) that does not exist becomes BRANCH_I or BRANCH_G (by ``fallback``), counted in
+    COUNT_FALLBACK; BRANCH_G also counts as (ii) in COUNT_II.
     """
+    kk = np.uint64(x.shape[1])
+    base = _U2 * kk * np.uint64(i)
+    ii = True
     if rule == USER:
+        ii = _ii_exists(xf, gf, base, kk)
         b = _choose(i, x, g, ii, t, cparams)
     else:
         b = builtin_choose(rule, i, x, g, ii, t, cparams)
     b = BRANCH_II if b != 0 else BRANCH_I
+    if b == BRANCH_II and rule != USER:
+        ii = _ii_exists(xf, gf, base, kk)
     if b == BRANCH_II and not ii:
         counts[i, COUNT_FALLBACK] += 1
         b = BRANCH_G if fallback == FALLBACK_G else BRANCH_I
     counts[i, COUNT_I if b == BRANCH_I else COUNT_II] += 1
-    return b, _apply(x, g, i, b)
+    return b, _apply(xf, gf, base, kk, b)
 
 
 def _integrate(problem, drive, t0, n_steps):
@@ -210,18 +219,24 @@ def _integrate(problem, drive, t0, n_steps):
     f, x0 = b(work[0]), b(work[1])
     probing = rule == LINEAR_WIDTH
     f2 = b(work[2]) if probing else f
-    _copy(x, x0)
+    kk = x.shape[1]
+    ukk, un = np.uint64(kk), np.uint64(n)
+    xf, ff, x0f = x.reshape(x.size), f.reshape(f.size), x0.reshape(x0.size)
+    _copy_flat(xf, x0f)
     _copy_flat(aux, aux0)
     _copy_flat(cparams, cparams0)
     for i in range(n):
         for c in range(3):
             counts0[i, c] = counts[i, c]
+    size = x.size
+    sf = samples.reshape(samples.size)
+    to_sample = sample_every  # steps to the next sample (never 0 when sample_every is 0)
     failed_step, failed_state = -1, -1
     steps = n_steps
     k = 0
     while k < steps:
         if k == failed_step:  # the second run is at the failed step: keep the state before
-            _copy(x, x0)
+            _copy_flat(xf, x0f)
             _copy_flat(aux, aux0)
         t = t0 + k * h
         for j in range(sig_kind.shape[0]):
@@ -235,11 +250,13 @@ def _integrate(problem, drive, t0, n_steps):
                 for i in range(n):
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
             _rhs(t, x, inputs, params, -1, f)
-            for i in range(n):  # every increment before the first choice (rules read all)
-                taken[i] = _scale(f, x, i, h)  # whether (ii) exists, until the branch
+            if rule == USER:  # it may read every increment: all before the first choice
+                _scale(ff, _U0, _U2 * ukk * un, h)
             for i in range(n):
-                ii = taken[i] != 0
-                br, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
+                if rule != USER:  # a built-in rule reads its component's increment only
+                    base = _U2 * ukk * np.uint64(i)
+                    _scale(ff, base, base + _U2 * ukk, h)
+                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, t, cparams, counts)
                 taken[i] = br
                 if not fin and bad < 0:
                     bad = i
@@ -250,8 +267,9 @@ def _integrate(problem, drive, t0, n_steps):
                 if probing:
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
                 _rhs(t, x, inputs, params, i, f)
-                ii = _scale(f, x, i, h)
-                br, fin = _step_component(rule, fallback, x, f, i, ii, t, cparams, counts)
+                base = _U2 * ukk * np.uint64(i)
+                _scale(ff, base, base + _U2 * ukk, h)
+                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, t, cparams, counts)
                 taken[i] = br
                 if not fin and bad < 0:
                     bad = i
@@ -259,13 +277,13 @@ def _integrate(problem, drive, t0, n_steps):
                     fixed += _post(x, params, i)
         if bad < 0 and fixed > 0:
             for i in range(n):
-                for kk in range(x.shape[1]):
-                    if not (math.isfinite(x[i, kk, 0]) and math.isfinite(x[i, kk, 1])):
+                for j in range(2 * kk * i, 2 * kk * (i + 1)):
+                    if not math.isfinite(xf[j]):
                         bad = i
         if bad >= 0:
             if failed_step < 0:  # the first run: again from the call's start, to this step
                 failed_step, failed_state = k, bad
-                _copy(x0, x)
+                _copy_flat(x0f, xf)
                 _copy_flat(aux0, aux)
                 _copy_flat(cparams0, cparams)
                 for i in range(n):
@@ -273,14 +291,18 @@ def _integrate(problem, drive, t0, n_steps):
                         counts[i, c] = counts0[i, c]
                 steps = k + 1
                 k = 0
+                to_sample = sample_every
                 continue
-            _copy(x0, x)  # the second run failed where the first did
+            _copy_flat(x0f, xf)  # the second run failed where the first did
             _copy_flat(aux0, aux)
             return DIVERGED, k, bad
-        if sample_every > 0 and (k + 1) % sample_every == 0:
+        to_sample -= 1
+        if to_sample == 0:  # a countdown: no integer division per step
+            to_sample = sample_every
             s = (k + 1) // sample_every - 1
-            samples[s] = x
-            branches[s] = taken
+            _copy_flat(xf, sf[size * s : size * (s + 1)])
+            for i in range(n):
+                branches[s, i] = taken[i]
         k += 1
     if failed_step >= 0:
         return DIVERGED, failed_step, failed_state

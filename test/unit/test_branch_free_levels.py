@@ -43,6 +43,38 @@ def test_product_is_the_branching_one_bit_for_bit():
         assert (_bits(got) == _bits(want)).all(), (a, b, got, want)
 
 
+def test_crisp_product_is_the_general_one_bit_for_bit():
+    rng = np.random.default_rng(31)
+    for _ in range(20000):
+        c, b = _cut(rng)[0], _cut(rng)
+        with np.errstate(invalid="ignore"):
+            got = iv.mul_crisp(c, *b)
+            want = iv.mul(c, c, *b)
+            old = frozen.mul(c, c, *b)
+        assert (_bits(got) == _bits(want)).all() and (_bits(got) == _bits(old)).all(), (c, b)
+
+
+def test_the_packed_flag_marks_crisp_a_and_mu_and_no_offset():
+    levels = alpha_levels(5)
+    flag = {}
+    for name, values in {
+        "paper": {},
+        "crisp": {"a": 0.0, "mu": 1.5},
+        "a as a degenerate trapezoid": {"a": [0.7, 0.7, 0.7]},
+        "fuzzy a": {"a": [0.8, 0.9, 1.1, 1.3]},
+        "fuzzy mu": {"mu": [0.3, 0.4, 0.5]},
+        "an offset": {"disturbance_spread": [-0.1, 0.0, 0.2]},
+        "a crisp offset": {"disturbance_spread": 0.1},
+    }.items():
+        packed = dry_friction.MODEL.make_params(values).pack(levels, 1e-5)
+        assert len(packed) == 2 + 7 * len(levels) + 1, name
+        flag[name] = packed[-1]
+    assert flag == {
+        "paper": 1.0, "crisp": 1.0, "a as a degenerate trapezoid": 1.0, "fuzzy a": 0.0,
+        "fuzzy mu": 0.0, "an offset": 0.0, "a crisp offset": 0.0,
+    }  # fmt: skip
+
+
 def test_signum_cut_is_the_branching_one_bit_for_bit():
     rng = np.random.default_rng(30)
     for _ in range(20000):
@@ -81,6 +113,10 @@ def test_dry_friction_rhs_is_the_branching_one_bit_for_bit(k):
         {"a": [0.8, 0.9, 1.1, 1.3], "mu": [0.3, 0.4, 0.5]},
         {"eps": 0.0, "disturbance_spread": [-0.1, 0.0, 0.2]},
         {"mu": 0.0, "a": [0.0, 0.5, 1.0], "delta": 1.0},
+        # crisp a and mu, d = 0: the shorter level loop (the packed flag)
+        {"a": 0.0, "mu": 1.5},
+        {"a": 2.0, "mu": 0.0, "eps": 0.0},
+        {"a": [0.7, 0.7, 0.7], "mu": 0.4, "delta": 1.0},
     ]
     for values in variants:
         packed = dry_friction.MODEL.make_params(values).pack(levels, 1e-5)

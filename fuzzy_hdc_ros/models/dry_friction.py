@@ -7,10 +7,10 @@ be fuzzy; every operation is level-wise interval arithmetic. Defaults are the pa
 Section 4 values.
 
 Packed parameters (:meth:`DryFrictionParams.pack`): ``[eps, delta]``, the K levels, the cut
-blocks of ``a``, ``mu``, ``d`` (K pairs each), and a flag: 1 when ``a`` and ``mu`` are crisp
-and ``d`` is 0 at every level (the paper's model: the rhs then takes its shorter level loop,
-bit for bit the same). The crisp right-hand side of the same equation, for the attainable
-set's samples, is :mod:`.dry_friction_crisp`.
+blocks of ``a``, ``mu``, ``d`` (K pairs each), and a flag: 1 when ``a`` and ``mu`` are one
+number each and ``d`` is 0 at every level (the paper's model: the rhs then takes its shorter
+level loops, bit for bit the same). The crisp right-hand side of the same equation, for the
+attainable set's samples, is :mod:`.dry_friction_crisp`.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class DryFrictionParams(FuzzyParams):
         head = [self.eps, self.delta]
         cuts = cut_blocks(self, CUT_NAMES, levels)
         a, mu, d = cuts.reshape(len(CUT_NAMES), len(levels), 2)
-        crisp = bool(np.all(a[:, 0] == a[:, 1]) and np.all(mu[:, 0] == mu[:, 1]) and np.all(d == 0))
+        crisp = bool(np.all(a == a[0, 0]) and np.all(mu == mu[0, 0]) and np.all(d == 0))
         return np.concatenate([head, levels, cuts, [float(crisp)]]).astype(float)
 
 
@@ -89,11 +89,19 @@ def rhs(t, x, inputs, params, comp, out):
         vbar = 0.5 * (x[1, k - 1, 0] + x[1, k - 1, 1])
         # Sgn(v) at level r: (s_a + w, s_c - w), w = delta r s_b (fuzzy/signum.py)
         s_a, s_b, s_c = sgn_coeffs(vbar, eps)
-        if params[np.uint64(_LEVELS + 7 * k)] != 0.0:  # crisp a and mu, d = 0
+        if params[np.uint64(_LEVELS + 7 * k)] != 0.0:  # one a and one mu, d = 0
+            a, _ = _cut(params, _A, 0, k)
+            mu, _ = _cut(params, _MU, 0, k)
+            if s_b == 0.0:  # a crisp Sgn (w = 0): u - mu Sgn is the same at every level
+                ms_lo, ms_hi = iv.mul_crisp(mu, s_a, s_c)
+                c_lo, c_hi = u - ms_hi, u - ms_lo
+                for j in range(k):
+                    av_lo, av_hi = iv.mul_crisp(a, x[1, j, 0], x[1, j, 1])
+                    out[1, j, 0] = c_lo - av_hi - x[0, j, 1]
+                    out[1, j, 1] = c_hi - av_lo - x[0, j, 0]
+                return
             for j in range(k):
                 w = delta * params[np.uint64(_LEVELS + j)] * s_b
-                a, _ = _cut(params, _A, j, k)
-                mu, _ = _cut(params, _MU, j, k)
                 ms_lo, ms_hi = iv.mul_crisp(mu, s_a + w, s_c - w)
                 av_lo, av_hi = iv.mul_crisp(a, x[1, j, 0], x[1, j, 1])
                 out[1, j, 0] = u - ms_hi - av_hi - x[0, j, 1]

@@ -54,10 +54,18 @@ def branch_ii(xlo: float, xhi: float, glo: float, ghi: float) -> tuple[float, fl
 def mul(alo: float, ahi: float, blo: float, bhi: float) -> tuple[float, float]:
     """``[a] * [b]``: min and max of the four endpoint products.
 
-    No branch, so that a loop over levels compiles to vector code. A degenerate factor (a
-    crisp parameter, a crisp sample) repeats two of the products; the min and max are
-    then those of the two distinct ones, bit for bit.
+    A degenerate nonzero factor (a crisp parameter, a crisp sample) repeats two of the
+    products, so two of them give the same result bit for bit. A zero cut ``[-0.0, 0.0]``
+    compares equal but its products differ in sign: it takes the general path.
     """
+    if alo == ahi and alo != 0.0:
+        p = alo * blo
+        q = alo * bhi
+        return min(p, q), max(p, q)
+    if blo == bhi and blo != 0.0:
+        p = alo * blo
+        r = ahi * blo
+        return min(p, r), max(p, r)
     p = alo * blo
     q = alo * bhi
     r = ahi * blo

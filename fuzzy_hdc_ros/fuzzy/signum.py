@@ -31,7 +31,7 @@ def sgn_coeffs(vbar: float, eps: float) -> tuple[float, float, float]:
     return -1.0, 1.0 + s, 1.0 + 2.0 * s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sgn_cut(vbar: float, eps: float, delta: float, r: float) -> tuple[float, float]:
     """(lower, upper) of the r-cut of Sgn_{eps,delta} at the crisp point vbar (closed form:
     crisp -1 or +1 outside the transition, where ``w = 0``)."""

@@ -14,13 +14,16 @@ component i with ``post_mask[i]``): symplectic Euler for velocity-then-position/
 orderings.
 
 The kernel's own level loops (the increments ``g = h f``, the existence of branch (ii),
-the branches) run on flat views of the ``(n, K, 2)`` arrays with unsigned indices (no
-negative-index wrap-around), so that the compiler knows where each cut's pair is and
-vectorizes them. A user rule may read every increment and gets whether (ii) exists: both are
-made before its first choice. A built-in rule reads its own component's increment only and
-ignores that argument: each component's increment is made right before its choice (the
-model's scalar stores of the other components have reached the cache by the time they are
-read as vectors), and whether (ii) exists is checked only for a pick of (ii).
+the branches) have two forms, chosen per model (``_FLAT``). For a model whose rhs is inlined
+into the kernel (``inline="always"``: dry friction) they run on flat views of the
+``(n, K, 2)`` arrays with unsigned indices (no negative-index wrap-around), which the
+compiler vectorizes; each built-in rule's increment is made right before its choice (a
+built-in rule reads its own component's only), and whether (ii) exists is checked only when
+(ii) is picked (the built-in rules ignore that argument). For an rhs called as a function
+(the cylinder's: inlined, it compiles for minutes) they are scalar code on the ``(n, K, 2)``
+arrays, the existence of (ii) checked in the pass that makes the increment (vector loads
+right after the call's scalar stores would wait for them). A user rule may read every
+increment and gets whether (ii) exists: both are made before its first choice.
 
 Before the rhs of each step, the model's ``input_dynamics`` hook turns the step's raw
 inputs into the ones the rhs sees and advances the crisp auxiliary state ``aux`` (not
@@ -108,6 +111,45 @@ def _apply(xf, gf, base, kk, branch):
 
 
 @njit(cache=True, inline="always")
+def _apply_g_cuts(x, g, i):
+    """Write the g-difference x_i ⊖_g (-1) g_i, from the core outwards; False if non-finite."""
+    kk = x.shape[1]
+    lo_in = math.inf
+    hi_in = -math.inf
+    for k in range(kk - 1, -1, -1):
+        a = x[i, k, 0] + g[i, k, 1]
+        b = x[i, k, 1] + g[i, k, 0]
+        lo_in = min(lo_in, min(a, b))
+        hi_in = max(hi_in, max(a, b))
+        x[i, k, 0] = lo_in
+        x[i, k, 1] = hi_in
+    return math.isfinite(lo_in) and math.isfinite(hi_in)
+
+
+@njit(cache=True, inline="always")
+def _apply_cuts(x, g, i, branch):
+    """:func:`_apply` on the (n, K, 2) arrays (scalar code: see _FLAT)."""
+    if branch == BRANCH_G:
+        return _apply_g_cuts(x, g, i)
+    ok = True
+    if branch == BRANCH_I:
+        for k in range(x.shape[1]):
+            lo = x[i, k, 0] + g[i, k, 0]
+            hi = x[i, k, 1] + g[i, k, 1]
+            x[i, k, 0] = lo
+            x[i, k, 1] = hi
+            ok &= math.isfinite(lo) & math.isfinite(hi)
+    else:
+        for k in range(x.shape[1]):
+            lo = x[i, k, 0] + g[i, k, 1]
+            hi = x[i, k, 1] + g[i, k, 0]
+            x[i, k, 0] = lo
+            x[i, k, 1] = hi
+            ok &= math.isfinite(lo) & math.isfinite(hi)
+    return ok
+
+
+@njit(cache=True, inline="always")
 def _copy_flat(src, dst):
     for j in range(src.shape[0]):
         dst[j] = src[j]
@@ -134,11 +176,40 @@ def _ii_exists(xf, gf, base, kk):
     return not bad
 
 
+@njit(cache=True, inline="always")
+def _scale_check(f, x, i, h):
+    """The increment ``g_i = h f_i``, in place of f_i, and whether branch (ii) of component
+    i exists (:func:`_ii_exists`) in the same pass, on the (n, K, 2) arrays (scalar code:
+    see _FLAT)."""
+    kk = x.shape[1]
+    plo = -math.inf
+    phi = math.inf
+    bad = False
+    for k in range(kk):
+        g_lo = f[i, k, 0] * h
+        g_hi = f[i, k, 1] * h
+        f[i, k, 0] = g_lo
+        f[i, k, 1] = g_hi
+        lo = x[i, k, 0] + g_hi
+        hi = x[i, k, 1] + g_lo
+        bad |= (lo > hi) | (lo < plo) | (hi > phi)
+        plo = lo
+        phi = hi
+    return not bad
+
+
 # the hooks of one model: globals of each compiled copy of _integrate (see kernel_for)
 _rhs: Any = None
 _post: Any = None
 _input_dynamics: Any = None
 _choose: Any = None
+#: whether the kernel's level loops run on the flat views (vector code, (ii) checked
+#: only when a built-in rule picks it) or on the (n, K, 2) arrays in scalar code, the
+#: existence of (ii) checked with each increment: the first for a model whose rhs is
+#: inlined into the kernel (its stores and the loops' vector loads are then scheduled
+#: together), the second for an rhs called as a function, whose scalar stores a vector
+#: load right after would wait for
+_FLAT: Any = True
 
 
 def _probe(t, x, inputs, params, i, f2, row, h, cparams):
@@ -166,30 +237,44 @@ def _probe(t, x, inputs, params, i, f2, row, h, cparams):
     cparams[3 * n + 1 + i] = h * 0.5 * (w_hi + w_lo)
 
 
-def _step_component(rule, fallback, x, g, xf, gf, i, t, cparams, counts):
+def _increment(f, x, ff, i, h):
+    """Make the increment of component i; returns whether branch (ii) exists (not _FLAT),
+    else True (checked later, when needed: :func:`_step_component`)."""
+    if _FLAT:
+        kk = np.uint64(x.shape[1])
+        base = _U2 * kk * np.uint64(i)
+        _scale(ff, base, base + _U2 * kk, h)
+        return True
+    return _scale_check(f, x, i, h)
+
+
+def _step_component(rule, fallback, x, g, xf, gf, i, ii, t, cparams, counts):
     """Choose and apply the branch of component i; returns (branch, finite).
 
-    Whether branch (ii) exists is checked before a user rule (its argument ``ii_exists``)
-    and, for the built-in rules (which do not read it), only when they pick (ii). A chosen
-    (ii) that does not exist becomes BRANCH_I or BRANCH_G (by ``fallback``), counted in
-    COUNT_FALLBACK; BRANCH_G also counts as (ii) in COUNT_II.
+    ``ii``: whether branch (ii) exists, checked by the caller unless _FLAT; with _FLAT it
+    is checked here, before a user rule (its argument ``ii_exists``) and, for the built-in
+    rules (which do not read it), only when they pick (ii). A chosen (ii) that does not
+    exist becomes BRANCH_I or BRANCH_G (by ``fallback``), counted in COUNT_FALLBACK;
+    BRANCH_G also counts as (ii) in COUNT_II.
     """
     kk = np.uint64(x.shape[1])
     base = _U2 * kk * np.uint64(i)
-    ii = True
-    if rule == USER:
+    if _FLAT and rule == USER:
         ii = _ii_exists(xf, gf, base, kk)
+    if rule == USER:
         b = _choose(i, x, g, ii, t, cparams)
     else:
         b = builtin_choose(rule, i, x, g, ii, t, cparams)
     b = BRANCH_II if b != 0 else BRANCH_I
-    if b == BRANCH_II and rule != USER:
+    if _FLAT and b == BRANCH_II and rule != USER:
         ii = _ii_exists(xf, gf, base, kk)
     if b == BRANCH_II and not ii:
         counts[i, COUNT_FALLBACK] += 1
         b = BRANCH_G if fallback == FALLBACK_G else BRANCH_I
     counts[i, COUNT_I if b == BRANCH_I else COUNT_II] += 1
-    return b, _apply(xf, gf, base, kk, b)
+    if _FLAT:
+        return b, _apply(xf, gf, base, kk, b)
+    return b, _apply_cuts(x, g, i, b)
 
 
 def _integrate(problem, drive, t0, n_steps):
@@ -220,7 +305,6 @@ def _integrate(problem, drive, t0, n_steps):
     probing = rule == LINEAR_WIDTH
     f2 = b(work[2]) if probing else f
     kk = x.shape[1]
-    ukk, un = np.uint64(kk), np.uint64(n)
     xf, ff, x0f = x.reshape(x.size), f.reshape(f.size), x0.reshape(x0.size)
     _copy_flat(xf, x0f)
     _copy_flat(aux, aux0)
@@ -251,12 +335,13 @@ def _integrate(problem, drive, t0, n_steps):
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
             _rhs(t, x, inputs, params, -1, f)
             if rule == USER:  # it may read every increment: all before the first choice
-                _scale(ff, _U0, _U2 * ukk * un, h)
+                for i in range(n):
+                    taken[i] = _increment(f, x, ff, i, h)  # whether (ii) exists, till the branch
             for i in range(n):
                 if rule != USER:  # a built-in rule reads its component's increment only
-                    base = _U2 * ukk * np.uint64(i)
-                    _scale(ff, base, base + _U2 * ukk, h)
-                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, t, cparams, counts)
+                    taken[i] = _increment(f, x, ff, i, h)
+                ii = taken[i] != 0
+                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, ii, t, cparams, counts)
                 taken[i] = br
                 if not fin and bad < 0:
                     bad = i
@@ -267,9 +352,8 @@ def _integrate(problem, drive, t0, n_steps):
                 if probing:
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
                 _rhs(t, x, inputs, params, i, f)
-                base = _U2 * ukk * np.uint64(i)
-                _scale(ff, base, base + _U2 * ukk, h)
-                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, t, cparams, counts)
+                ii = _increment(f, x, ff, i, h)
+                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, ii, t, cparams, counts)
                 taken[i] = br
                 if not fin and bad < 0:
                     bad = i
@@ -310,7 +394,7 @@ def _integrate(problem, drive, t0, n_steps):
 
 
 #: the helpers that the compiled copies of _integrate inline (each compiled once for all)
-_INLINE = ("_probe", "_step_component")
+_INLINE = ("_probe", "_increment", "_step_component")
 _KERNELS: dict[tuple[int, ...], Any] = {}
 
 
@@ -330,6 +414,7 @@ def _compile(hooks: tuple[Any, ...], name_label: str) -> Any:
     name = names.kernel_name(name_label, files) if files else f"integrate_{name_label}"
     env = dict(globals())
     env.update(_rhs=hooks[0], _post=hooks[1], _input_dynamics=hooks[2], _choose=hooks[3])
+    env.update(_FLAT=getattr(hooks[0], "targetoptions", {}).get("inline") == "always")
     inline = {} if config.DISABLE_JIT else {"inline": "always"}
     for helper in _INLINE:  # each copy calls its own hooks from its own helpers
         env[helper] = njit(**inline)(_clone(globals()[helper], env, helper))

@@ -1,5 +1,6 @@
-"""The branch-free level loops (interval product, signum coefficients, the dry-friction
-right-hand side) bit for bit against their earlier branching form, frozen in plain Python
+"""The level loops of the dry-friction right-hand side (the signum's level-independent
+coefficients, the product by a crisp factor, the shorter loops of crisp parameters) and the
+interval product bit for bit against their earlier branching form, frozen in plain Python
 (``test/support/frozen_dry_friction.py``), on random fuzzy states and parameters."""
 
 from __future__ import annotations

@@ -361,8 +361,8 @@ def _integrate(problem, drive, t0, n_steps):
                     fixed += _post(x, params, i)
         if bad < 0 and fixed > 0:
             for i in range(n):
-                for j in range(2 * kk * i, 2 * kk * (i + 1)):
-                    if not math.isfinite(xf[j]):
+                for lv in range(kk):
+                    if not (math.isfinite(x[i, lv, 0]) and math.isfinite(x[i, lv, 1])):
                         bad = i
         if bad >= 0:
             if failed_step < 0:  # the first run: again from the call's start, to this step

@@ -20,7 +20,8 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 def sgn_coeffs(vbar: float, eps: float) -> tuple[float, float, float]:
     """``(a, b, c)`` with the r-cut of Sgn_{eps,delta} at vbar ``(a + w, c - w)``,
     ``w = delta r b``: what the cuts of every level share, so that a loop over the levels
-    has no branch (:func:`sgn_cut`)."""
+    has no branch; bit for bit the cuts of :func:`sgn_cut` (which keeps its early returns:
+    the cylinder's rhs, which calls it per level, runs faster with them)."""
     if vbar <= -eps:
         return -1.0, 0.0, -1.0
     if vbar >= eps:
@@ -33,11 +34,17 @@ def sgn_coeffs(vbar: float, eps: float) -> tuple[float, float, float]:
 
 @njit(cache=True)
 def sgn_cut(vbar: float, eps: float, delta: float, r: float) -> tuple[float, float]:
-    """(lower, upper) of the r-cut of Sgn_{eps,delta} at the crisp point vbar (closed form:
-    crisp -1 or +1 outside the transition, where ``w = 0``)."""
-    a, b, c = sgn_coeffs(vbar, eps)
-    w = delta * r * b
-    return a + w, c - w
+    """(lower, upper) of the r-cut of Sgn_{eps,delta} at the crisp point vbar (closed form)."""
+    if vbar <= -eps:
+        return -1.0, -1.0
+    if vbar >= eps:
+        return 1.0, 1.0
+    s = vbar / eps
+    if s >= 0.0:
+        w = delta * r * (1.0 - s)
+        return -1.0 + 2.0 * s + w, 1.0 - w
+    w = delta * r * (1.0 + s)
+    return -1.0 + w, 1.0 + 2.0 * s - w
 
 
 @njit(cache=True, inline="always")

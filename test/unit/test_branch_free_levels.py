@@ -11,7 +11,7 @@ import pytest
 
 from fuzzy_hdc_ros.fuzzy import interval as iv
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
-from fuzzy_hdc_ros.fuzzy.signum import sgn_cut
+from fuzzy_hdc_ros.fuzzy.signum import sgn_coeffs, sgn_cut
 from fuzzy_hdc_ros.models import dry_friction
 
 SPECIAL = (0.0, -0.0, 1.0, -1.0, 2.5, -3.0, 1e-300, np.inf, -np.inf)
@@ -76,7 +76,7 @@ def test_the_packed_flag_marks_crisp_a_and_mu_and_no_offset():
     }  # fmt: skip
 
 
-def test_signum_cut_is_the_branching_one_bit_for_bit():
+def test_signum_cut_and_coefficients_are_the_branching_one_bit_for_bit():
     rng = np.random.default_rng(30)
     for _ in range(20000):
         eps = float(rng.choice([0.0, 1e-4, 1e-3, 0.5]))
@@ -85,7 +85,10 @@ def test_signum_cut_is_the_branching_one_bit_for_bit():
             vbar = float(rng.choice([0.0, -0.0, eps, -eps]))
         delta, r = float(rng.uniform()), float(rng.uniform())
         got, want = sgn_cut(vbar, eps, delta, r), frozen.sgn_cut(vbar, eps, delta, r)
+        a, b, c = sgn_coeffs(vbar, eps)
+        w = delta * r * b
         assert (_bits(got) == _bits(want)).all(), (vbar, eps, delta, r)
+        assert (_bits((a + w, c - w)) == _bits(want)).all(), (vbar, eps, delta, r)
 
 
 def _fuzzy_state(rng: np.random.Generator, k: int) -> np.ndarray:

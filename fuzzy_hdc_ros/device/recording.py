@@ -37,6 +37,7 @@ import numpy as np
 
 from fuzzy_hdc_ros.device import recorder_process as process
 from fuzzy_hdc_ros.device.config import Config
+from fuzzy_hdc_ros.device.thread_names import name_os_thread
 from fuzzy_hdc_ros.errors import InvalidInputError
 
 #: custom_data keys (strings) for the re-simulation
@@ -271,7 +272,7 @@ class Recorder:
 
     # ------------------------------------------------------------------ the drain thread
     def _run(self) -> None:
-        _name_os_thread(RECORDER_THREAD)
+        name_os_thread(RECORDER_THREAD)
         while not self._stop.wait(self._interval):
             self._drain()
         self._drain()
@@ -402,15 +403,3 @@ def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
         view = view[os.write(fd, view) :]
-
-
-def _name_os_thread(name: str) -> None:
-    """Give the calling thread an OS name (Linux ``prctl(PR_SET_NAME)``; Python 3.11 names
-    only its own thread objects); nothing where that is not available."""
-    import ctypes
-
-    try:
-        libc = ctypes.CDLL(None)  # the process's own symbols: libc's prctl on Linux
-        libc.prctl(15, name.encode()[:15], 0, 0, 0)  # 15 = PR_SET_NAME
-    except (OSError, AttributeError):
-        pass

@@ -20,10 +20,13 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from fuzzy_hdc_ros.device.device import POLL_S, Device
+from fuzzy_hdc_ros.device.thread_names import name_os_thread
 from fuzzy_hdc_ros.node import realtime
 
 #: how long close() waits for the tick thread (s)
 JOIN_S = 5.0
+#: the tick thread's name, also its OS name (``top -H``)
+TICK_THREAD = "hdc_ticks"
 
 
 class PacingClock:
@@ -101,7 +104,7 @@ class TickThread:
         #: who logs the scheduling: the constructor, unless it stopped waiting for it
         self._report_lock = threading.Lock()
         self._waiting = True
-        self._thread = threading.Thread(target=self._run, name="hdc_ticks", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=TICK_THREAD, daemon=True)
         self._thread.start()
         self._started.wait(JOIN_S)  # the scheduling is known once the constructor returns
         with self._report_lock:
@@ -117,6 +120,7 @@ class TickThread:
             self._log.info(f"tick thread: {sched.policy} with priority {sched.priority}")
 
     def _run(self) -> None:
+        name_os_thread(TICK_THREAD)
         try:
             sched = realtime.configure_sched_fifo(self._priority)
         except Exception as exc:  # never keep the ticks from running

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -89,3 +90,30 @@ def test_the_tick_thread_logs_it_when_its_starter_stopped_waiting(monkeypatch):
     log, device = _run(monkeypatch, delay_s=0.3, join_s=0.01)
     assert log.lines == [("warn", REFUSED, "hdc_ticks")]
     assert device.passes >= 3
+
+
+def _os_names() -> set[str]:
+    tasks = Path("/proc/self/task")
+    names = set()
+    for t in tasks.iterdir():
+        try:
+            names.add((t / "comm").read_text().strip())
+        except OSError:  # a thread that ended meanwhile
+            continue
+    return names
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+def test_the_tick_thread_has_its_os_name(monkeypatch):
+    """``top -H`` and the benchmarks find the tick thread by its OS name."""
+    monkeypatch.setattr(realtime, "configure_sched_fifo", _refusing(0.0))
+    assert ticks.TICK_THREAD not in _os_names()
+    thread = TickThread([Ticked(_Device(), _Clock(), threading.RLock(), None, _Log())])
+    try:
+        end = time.monotonic() + 5.0
+        while ticks.TICK_THREAD not in _os_names() and time.monotonic() < end:
+            time.sleep(0.01)
+        assert ticks.TICK_THREAD in _os_names()
+    finally:
+        thread.stop()
+    assert ticks.TICK_THREAD not in _os_names()

@@ -124,6 +124,7 @@ def _run_once(
     from fuzzy_hdc_ros.device.recording import RECORDER_THREAD
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.executors import make_executor
+    from fuzzy_hdc_ros.node.ticks import TICK_THREAD
 
     cmd = [
         sys.executable,
@@ -193,6 +194,8 @@ def _run_once(
         wcpu0 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         cpu0, w0, ticks0 = _cpu_s(proc.pid), time.monotonic(), cpu_ticks()
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
+        tick_tid = _thread_id(proc.pid, TICK_THREAD)
+        tick0 = _cpu_s(proc.pid, tick_tid) if tick_tid else math.nan
         t_end = w0 + seconds
         next_cmd = w0
         while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
@@ -202,6 +205,7 @@ def _run_once(
             ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
         cpu1, w1, steal = _cpu_s(proc.pid), time.monotonic(), steal_pct(ticks0, cpu_ticks())
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
+        tick1 = _cpu_s(proc.pid, tick_tid) if tick_tid else math.nan
         wcpu1 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         n, n_stamps = len(arrivals), len(stamps)
         late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
@@ -247,6 +251,7 @@ def _run_once(
             node_dropped=node_dropped if node_dropped is not None else math.nan,
             cpu_per_tick_us=(cpu1 - cpu0 + wcpu1 - wcpu0) / max(n, 1) * 1e6,
             recorder_per_tick_us=(rec1 - rec0) / max(n, 1) * 1e6,
+            tick_thread_per_tick_us=(tick1 - tick0) / max(n, 1) * 1e6,
             writer_per_tick_us=(wcpu1 - wcpu0) / max(n, 1) * 1e6,
             cpu_pct=100.0 * (cpu1 - cpu0 + wcpu1 - wcpu0) / (w1 - w0),
             steal_pct=steal,
@@ -316,6 +321,36 @@ def publish_paths(env: dict, calls: int = 100_000, repeats: int = 5) -> dict[str
     return {k: float(np.median(v)) / calls for k, v in times.items()}
 
 
+def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
+    """CPU seconds per tick of the two parts of the node's tick that no Python around them
+    removes, in this process, medians of ``repeats`` alternating runs: ``wake``, a thread
+    that only sleeps to the node's schedule (``RATE``); ``kernel``, the tick's kernel call
+    (the device's stepper advancing its substeps with U = 0 held, as in the node runs)."""
+    import numpy as np
+
+    from fuzzy_hdc_ros.device.device import Device
+    from fuzzy_hdc_ros.models import registry
+
+    dev = Device(registry.get(MODEL), {"model": MODEL, "rate_hz": RATE, "alpha_levels": K})
+    st, substeps = dev.stepper, dev.cfg.substeps
+    u = np.zeros(len(registry.get(MODEL).inputs))
+    st.advance_held(substeps, u)  # loads the kernel
+    wake, kernel = [], []
+    for _ in range(repeats):
+        cpu, due = time.thread_time(), time.monotonic()
+        for _ in range(ticks):
+            due += 1.0 / RATE
+            rest = due - time.monotonic()
+            if rest > 0:
+                time.sleep(rest)
+        wake.append((time.thread_time() - cpu) / ticks)
+        cpu = time.thread_time()
+        for _ in range(ticks // 4):
+            st.advance_held(substeps, u)
+        kernel.append((time.thread_time() - cpu) / (ticks // 4))
+    return {"wake": float(np.median(wake)), "kernel": float(np.median(kernel))}
+
+
 def _median(runs: list[dict[str, Any]], key: str) -> float:
     import numpy as np
 
@@ -356,6 +391,13 @@ PER_RUN = (
     ("dropped", "dropped ticks", "node_dropped", "", None),
     ("cpu_tick", "CPU per tick (node and bag writer processes)", "cpu_per_tick_us", "us", None),
     ("cpu", "CPU (node and bag writer processes)", "cpu_pct", "% of a core", None),
+    (
+        "tick_thread",
+        "CPU per tick of the tick thread (kernel, the tick's Python, publishing, sleep and wake)",
+        "tick_thread_per_tick_us",
+        "us",
+        None,
+    ),
     ("latency_p50", "command-to-publish latency, median", "lat_median_ms", "ms", None),
     ("latency_p99", "command-to-publish latency, p99", "lat_p99_ms", "ms", None),
     ("exit_code", "exit code after SIGINT (largest)", "exit_code", "", None),
@@ -366,6 +408,7 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
     """Medians over ``pairs`` alternating runs with recording off and on."""
     env = bench_env()
     paths = publish_paths(env)
+    floor = floors()
     _run_once(MODEL, None, 0.5, env)  # warm the JIT cache
     res: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
@@ -432,6 +475,18 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
         Row("node.recording_overhead.smallest", "the same, smallest pair", ratios[0], "%"),
         Row("node.recording_overhead.largest", "the same, largest pair", ratios[-1], "%"),
         Row(
+            "node.floor.wake",
+            f"a thread that only sleeps to a {RATE:g} Hz schedule: CPU per wake",
+            floor["wake"] * 1e6,
+            "us",
+        ),
+        Row(
+            "node.floor.kernel",
+            "one tick's kernel call (the node's stepper, its substeps at U = 0): CPU",
+            floor["kernel"] * 1e6,
+            "us",
+        ),
+        Row(
             "node.publish",
             "publish a serialized Float64 by `Publisher.publish` (one subscriber)",
             paths["publish"] * 1e6,
@@ -459,6 +514,8 @@ WORKLOAD = Workload(
     "a `valve_voltage` sent to the `applied_valve_voltage` carrying it. Medians over "
     f"{PAIRS} alternating runs of 10 s with recording off and on (a node's CPU varies by "
     "several percent between runs on a shared machine); the recording overhead is the ratio "
-    "of the two medians.",
+    "of the two medians. The floor rows measure in the measuring process what a tick cannot "
+    "cost less than on this machine: a thread's sleep and wake at the tick rate, and the "
+    "kernel call of one tick.",
     rows=rows,
 )

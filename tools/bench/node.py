@@ -321,6 +321,78 @@ def publish_paths(env: dict, calls: int = 100_000, repeats: int = 5) -> dict[str
     return {k: float(np.median(v)) / calls for k, v in times.items()}
 
 
+#: a subscriber process for :func:`cross_process_publish` (domain and topic as arguments)
+_SUBSCRIBER = """
+import sys, time, rclpy
+from std_msgs.msg import Float64
+ctx = rclpy.Context(); rclpy.init(context=ctx, domain_id=int(sys.argv[1]))
+node = rclpy.create_node(sys.argv[3], context=ctx)
+node.create_subscription(Float64, sys.argv[2], lambda d: None, 1000, raw=True)
+ex = rclpy.executors.SingleThreadedExecutor(context=ctx); ex.add_node(node)
+end = time.monotonic() + 300  # ends at SIGINT, at the latest after 300 s
+try:
+    while ctx.ok() and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.1)
+except KeyboardInterrupt:
+    pass
+finally:
+    ctx.try_shutdown()
+"""
+
+
+def cross_process_publish(env: dict, ticks: int = 2000, repeats: int = 5) -> float:
+    """CPU seconds per publish of a serialized std_msgs/Float64 by ``publish_raw`` at
+    ``RATE`` to a subscriber in another process (the publisher sleeps between publishes,
+    as the tick thread does), median of ``repeats`` runs: what delivering one tick to one
+    subscriber process costs the publishing thread."""
+    import numpy as np
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64
+
+    from fuzzy_hdc_ros.interface import wire
+    from fuzzy_hdc_ros.node.output import fast_publish
+
+    topic, name = f"bench_cross_{random.randrange(1 << 16)}", f"bench_sub_{os.getpid()}"
+    sub = subprocess.Popen(
+        [sys.executable, "-c", _SUBSCRIBER, env["ROS_DOMAIN_ID"], topic, name],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node(f"bench_cross_pub_{random.randrange(1 << 16)}", context=ctx)
+    try:
+        pub = node.create_publisher(Float64, topic, 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        end = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        if pub.get_subscription_count() < 1:
+            return math.nan
+        data, raw = wire.float64(0.5), fast_publish(pub)
+        runs = []
+        for _ in range(repeats):
+            cpu, due = 0.0, time.monotonic()
+            for _ in range(ticks):
+                due += 1.0 / RATE
+                rest = due - time.monotonic()
+                if rest > 0:
+                    time.sleep(rest)
+                c = time.thread_time()
+                raw(data)
+                cpu += time.thread_time() - c
+            runs.append(cpu / ticks)
+        ex.shutdown()
+        return float(np.median(runs))
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+        stop([sub])
+
+
 def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
     """CPU seconds per tick of the two parts of the node's tick that no Python around them
     removes, in this process, medians of ``repeats`` alternating runs: ``wake``, a thread
@@ -409,6 +481,7 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
     env = bench_env()
     paths = publish_paths(env)
     floor = floors()
+    cross = cross_process_publish(env)
     _run_once(MODEL, None, 0.5, env)  # warm the JIT cache
     res: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
@@ -487,6 +560,13 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
             "us",
         ),
         Row(
+            "node.floor.publish",
+            f"publish a serialized Float64 at {RATE:g} Hz to a subscriber in another process: "
+            "CPU per publish",
+            cross * 1e6,
+            "us",
+        ),
+        Row(
             "node.publish",
             "publish a serialized Float64 by `Publisher.publish` (one subscriber)",
             paths["publish"] * 1e6,
@@ -515,7 +595,8 @@ WORKLOAD = Workload(
     f"{PAIRS} alternating runs of 10 s with recording off and on (a node's CPU varies by "
     "several percent between runs on a shared machine); the recording overhead is the ratio "
     "of the two medians. The floor rows measure in the measuring process what a tick cannot "
-    "cost less than on this machine: a thread's sleep and wake at the tick rate, and the "
+    "cost less than on this machine: a thread's sleep and wake at the tick rate, the first "
+    "delivery of a tick to a subscriber in another process (it wakes that process) and the "
     "kernel call of one tick.",
     rows=rows,
 )

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -23,7 +23,7 @@ from mcap.opcode import Opcode
 from mcap.records import Chunk, DataEnd, Header, Message
 
 from fuzzy_hdc_ros.bag import layout, mcapio
-from fuzzy_hdc_ros.bag.catalog import Catalog, Recovery
+from fuzzy_hdc_ros.bag.catalog import Catalog, Recovery, TopicInfo
 from fuzzy_hdc_ros.bag.chunks import ChunkView, Row
 from fuzzy_hdc_ros.bag.errors import BagError, BagFormatError, TypeNotFoundError
 from fuzzy_hdc_ros.bag.integrity import Check, Integrity
@@ -253,13 +253,20 @@ class BagReader(Catalog):
             if raw:
                 yield BagMessage(info.name, info.type, log, pub, data)
             elif cid in decoders:
-                try:
-                    msg = decoders[cid](data)
-                except Exception as exc:  # rclpy raises several kinds on bad CDR
-                    raise BagFormatError(
-                        f"{self.path}: cannot decode a {info.type} message on {info.name}: {exc}"
-                    ) from exc
-                yield BagMessage(info.name, info.type, log, pub, data, msg)
+                yield BagMessage(
+                    info.name, info.type, log, pub, data, self.decoded(decoders[cid], info, data)
+                )
+
+    def decoded(self, decode: Callable[[bytes], Any], info: TopicInfo, data: bytes) -> Any:
+        """``decode(data)``: a message of ``info``'s topic; BagFormatError, one line naming the
+        bag, the type and the topic, when the bytes are not such a message."""
+        try:
+            return decode(data)
+        except Exception as exc:  # rclpy raises several kinds on bad CDR
+            why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise BagFormatError(
+                f"{self.path}: cannot decode a {info.type} message on {info.name}: {why}"
+            ) from None
 
     def _loose_messages(self, cids: set[int] | None) -> Iterator[Row]:
         """Every message in file order, with mcap's StreamReader (chunk and data CRCs checked)."""

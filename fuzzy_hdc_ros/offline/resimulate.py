@@ -274,12 +274,7 @@ def _chunked(reader: Any, wanted: set[str], gaps: list[Gap]):
         done = i
         for cid, log, pub, data in view.messages(set(cids)):
             info = cids[cid]
-            try:
-                msg = decode[cid](data)
-            except Exception as exc:  # rclpy raises several kinds on bad CDR
-                raise InvalidInputError(
-                    f"{reader.path}: cannot decode a {info.type} message on {info.name}: {exc}"
-                ) from None
+            msg = reader.decoded(decode[cid], info, data)
             yield "message", BagMessage(info.name, info.type, log, pub, data, msg)
     for j in range(done + 1, len(order)):
         if order[j].chunk_start_offset in damaged:
@@ -291,7 +286,8 @@ def resimulate(path: str | Path, allow_gaps: bool = False) -> Resimulation:
 
     InvalidInputError (one line) when the bag is not such a recording, when it has a damaged
     chunk (naming its span; ``allow_gaps``: the intact spans only, module docstring) or
-    when nothing could be re-simulated."""
+    when nothing could be re-simulated; BagFormatError (one line) for a message that does not
+    decode."""
     from fuzzy_hdc_ros.bag.reader import BagReader
 
     with BagReader(path) as reader:

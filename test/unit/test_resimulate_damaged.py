@@ -9,11 +9,12 @@ import re
 import pytest
 from bag_helpers import writer_sink
 
+from fuzzy_hdc_ros.bag.errors import BagFormatError
 from fuzzy_hdc_ros.bag.reader import BagReader
 from fuzzy_hdc_ros.bag.writer import BagWriter
 from fuzzy_hdc_ros.cli.main import main
 from fuzzy_hdc_ros.device.device import Device
-from fuzzy_hdc_ros.interface import topics
+from fuzzy_hdc_ros.interface import topics, wire
 from fuzzy_hdc_ros.models import registry
 from fuzzy_hdc_ros.offline.resimulate import resimulate
 
@@ -148,3 +149,44 @@ def test_a_reindexed_copy_keeps_the_lost_span_and_is_not_re_simulated_across_it(
     code, out, err = _run(capsys, ["simulate", "--input", str(copy), "--allow-gaps"])
     assert code == 0 and out.splitlines()[0].endswith("max |difference| = 0")
     assert "resumed at the state recorded" in out
+
+
+#: the CDR header and 3 bytes: not a std_msgs/Float64 (which needs 8 after the header)
+NOT_A_FLOAT64 = b"\x00\x01\x00\x00\x07\x07\x07"
+
+
+def test_a_message_that_does_not_decode_is_one_line_naming_its_topic(tmp_path):
+    bag = tmp_path / "bad_cdr.mcap"
+    with BagWriter(bag) as w:
+        w.add_topic("/x", topics.FLOAT64)
+        w.write("/x", wire.float64(0.5), T0)
+        w.write("/x", NOT_A_FLOAT64, T0 + 1)
+    with BagReader(bag) as r:
+        read = r.messages()
+        assert next(read).msg.data == 0.5  # rclpy's own decoding of the good one
+        with pytest.raises(BagFormatError) as caught:
+            next(read)
+    text = str(caught.value)
+    assert "\n" not in text and f"a {topics.FLOAT64} message on /x" in text, text
+
+
+def test_a_recording_with_an_undecodable_command_is_refused_in_one_line(tmp_path, capsys):
+    bag = tmp_path / "bad_command.mcap"
+    model = registry.get("hdc")
+    now = [T0]
+    dev = Device(model, {"model": "hdc", "rate_hz": 1000.0, "alpha_levels": 3}, lambda: now[0])
+    with BagWriter(bag) as w:
+        for c in dev.outputs:
+            w.add_topic(f"/{c.topic}", c.type)
+        dev.start(writer_sink(w))
+        for i in range(20):
+            now[0] += PERIOD
+            dev.tick(now[0])
+            if i == 10:
+                w.write(f"/{topics.APPLIED_VALVE_VOLTAGE}", NOT_A_FLOAT64, now[0])
+    with pytest.raises(BagFormatError, match="cannot decode"):
+        resimulate(bag)
+    code, _out, err = _run(capsys, ["simulate", "--input", str(bag)])
+    errors = [line for line in err.splitlines() if "error:" in line]
+    assert code == 2 and len(errors) == 1, err
+    assert f"{topics.FLOAT64} message on /{topics.APPLIED_VALVE_VOLTAGE}" in errors[0]

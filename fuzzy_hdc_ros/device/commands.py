@@ -6,6 +6,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+
+def finite(counters: Any, value: float | None) -> float | None:
+    """``value`` as a finite float, counted in ``counters.received``; None when it is refused:
+    ``None`` (a malformed message) counted in ``counters.malformed``, a value that is not a
+    finite number in ``counters.rejected``."""
+    counters.received += 1
+    if value is None:
+        counters.malformed += 1
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not math.isfinite(v):
+        counters.rejected += 1
+        return None
+    return v
 
 
 @dataclass
@@ -27,16 +46,8 @@ class CommandInput:
     def accept(self, value: float | None, now_ns: int) -> bool:
         """Take a command; False (and counted) when it is not a finite number (``None``: a
         malformed message, counted as such)."""
-        self.received += 1
-        if value is None:
-            self.malformed += 1
-            return False
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            v = math.nan
-        if not math.isfinite(v):
-            self.rejected += 1
+        v = finite(self, value)
+        if v is None:
             return False
         if v > self.limit or v < -self.limit:
             self.clamped += 1

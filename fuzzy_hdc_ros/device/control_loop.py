@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from fuzzy_hdc_ros.device.commands import finite
 from fuzzy_hdc_ros.device.control_spec import DEVICE_PREFIX, FEEDBACKS
 from fuzzy_hdc_ros.device.position_control import PidGains, PositionController
 from fuzzy_hdc_ros.errors import InvalidInputError
@@ -109,16 +110,8 @@ class Setpoint:
         """Take a received setpoint; False (and counted) when it is not finite (None: a
         malformed message, counted apart). (``now_ns``: the signature of
         :class:`~.commands.CommandInput`; a setpoint never times out.)"""
-        self.received += 1
-        if value is None:
-            self.malformed += 1
-            return False
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            v = math.nan
-        if not math.isfinite(v):
-            self.rejected += 1
+        v = finite(self, value)
+        if v is None:
             return False
         self.value = self._clamp(v)
         return True

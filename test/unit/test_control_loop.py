@@ -12,6 +12,8 @@ from control_reference import predicted_settling as _predicted_settling
 from control_reference import steady_speeds as _kv
 
 from fuzzy_hdc_ros.device import control_loop as cl
+from fuzzy_hdc_ros.device.commands import CommandInput
+from fuzzy_hdc_ros.device.control_loop import Setpoint
 from fuzzy_hdc_ros.device.control_spec import DEVICE_PREFIX, device_specs
 from fuzzy_hdc_ros.device.device import Device
 from fuzzy_hdc_ros.errors import InvalidInputError
@@ -262,3 +264,12 @@ def test_device_controller_parameters_are_live_and_checked():
     h = dev.health().values
     assert h["setpoints_clamped"] == 1 and h["setpoints_rejected"] == 1 and h["kp"] == 10.0
     assert Device(HDC, {"model": "hdc", "alpha_levels": 2}).loop is None
+
+
+@pytest.mark.parametrize("make", [lambda: CommandInput(limit=1.0), Setpoint])
+def test_commands_and_setpoints_count_what_they_refuse_alike(make):
+    box = make()
+    taken = [box.accept(v, 0) for v in (None, math.nan, -math.inf, "x", 0.25)]
+    assert taken == [False, False, False, False, True]
+    assert (box.received, box.malformed, box.rejected) == (5, 1, 3)
+    assert box.value == 0.25

@@ -22,6 +22,13 @@ from tools.bench.registry import Row, Workload, at_most
 MODEL = "hdc"
 RATE = 1000.0
 K = 11
+
+
+def drive(t: float) -> float:
+    """U(t) of the measured runs: the piston moves over most of its stroke."""
+    return 0.4 * math.sin(math.pi * t)
+
+
 #: the node's namespace in the benchmark
 NS = "/bench"
 #: off/on runs, alternating: the node's CPU varies by several percent between runs on a
@@ -397,7 +404,8 @@ def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
     """CPU seconds per tick of the two parts of the node's tick that no Python around them
     removes, in this process, medians of ``repeats`` alternating runs: ``wake``, a thread
     that only sleeps to the node's schedule (``RATE``); ``kernel``, the tick's kernel call
-    (the device's stepper advancing its substeps with U = 0 held, as in the node runs)."""
+    (the device's stepper advancing its substeps, U following :func:`drive` from tick to
+    tick, as in the node runs)."""
     import numpy as np
 
     from fuzzy_hdc_ros.device.device import Device
@@ -408,6 +416,7 @@ def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
     u = np.zeros(len(registry.get(MODEL).inputs))
     st.advance_held(substeps, u)  # loads the kernel
     wake, kernel = [], []
+    tick = 0
     for _ in range(repeats):
         cpu, due = time.thread_time(), time.monotonic()
         for _ in range(ticks):
@@ -418,7 +427,9 @@ def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
         wake.append((time.thread_time() - cpu) / ticks)
         cpu = time.thread_time()
         for _ in range(ticks // 4):
+            u[0] = drive(tick / RATE)
             st.advance_held(substeps, u)
+            tick += 1
         kernel.append((time.thread_time() - cpu) / (ticks // 4))
     return {"wake": float(np.median(wake)), "kernel": float(np.median(kernel))}
 
@@ -486,8 +497,9 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
     res: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
         for i in range(pairs):  # alternating, so that slow phases of the machine hit both
-            res["off"].append(_run_once(MODEL, None, seconds, env))
-            res["on"].append(_run_once(MODEL, str(Path(tmp) / f"bench{i}.mcap"), seconds, env))
+            res["off"].append(_run_once(MODEL, None, seconds, env, profile=drive))
+            bag = str(Path(tmp) / f"bench{i}.mcap")
+            res["on"].append(_run_once(MODEL, bag, seconds, env, profile=drive))
     out = [
         Row(
             "node.start",
@@ -555,7 +567,7 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
         ),
         Row(
             "node.floor.kernel",
-            "one tick's kernel call (the node's stepper, its substeps at U = 0): CPU",
+            "one tick's kernel call (the node's stepper, its substeps, U as in the runs): CPU",
             floor["kernel"] * 1e6,
             "us",
         ),
@@ -586,7 +598,8 @@ WORKLOAD = Workload(
     name="node",
     title="`hdc_node` at 1 kHz",
     about=f"`hdc_node` in its own process (model `{MODEL}`, K = {K}, {RATE:g} Hz, "
-    "`command_timeout` 0), seen from a measuring process on the same machine: late ticks by "
+    "`command_timeout` 0, driven by U = 0.4 sin(pi t) at 50 Hz), seen from a measuring process "
+    "on the same machine: late ticks by "
     "arrival (a `position` message more than one period behind the schedule fitted to the "
     "median; includes delivery and the subscriber's own delays), by the `joint_states` stamp "
     "(the time the node started the tick) and by the node's own count (diagnostics); CPU per "

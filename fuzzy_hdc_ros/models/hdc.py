@@ -43,7 +43,7 @@ from numba import njit
 
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy import interval as iv
-from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_cut
+from fuzzy_hdc_ros.fuzzy.signum import check_signum
 from fuzzy_hdc_ros.models import hdc_crisp, hdc_limits
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import (
@@ -290,22 +290,115 @@ def _level(params, j):
 
 
 @njit(cache=True, inline="always")
-def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params):
+def _sgn_parts(vbar, eps):
+    """The level-independent part of :func:`~.signum.sgn_cut`: ``(sign, a, b, c)`` with the
+    r-cut ``(a + w, b - w)``, ``w = delta r c`` (the same bits); ``sign`` is the crisp
+    value (+1 or -1, then a = b = sign and c = 0) or 0 when Sgn is fuzzy."""
+    if vbar <= -eps:
+        return -1, -1.0, -1.0, 0.0
+    if vbar >= eps:
+        return 1, 1.0, 1.0, 0.0
+    s = vbar / eps
+    if s >= 0.0:
+        return 0, -1.0 + 2.0 * s, 1.0, 1.0 - s
+    return 0, -1.0, 1.0 + 2.0 * s, 1.0 + s
+
+
+@njit(cache=True, inline="always")
+def _stribeck(x, params, out, k):
+    """``exp(-|v| / alpha)`` of every level into out[V] (as :func:`~.interval.exp_neg`).
+
+    An exponent of 0 gives 1 and an exponent equal to the previous one (the other end of the
+    level, or an end of the level before) its result, bit for bit what ``exp`` returns, so
+    ``exp`` runs only for new exponents: crisp and resting velocities cost none or one
+    per level.
+    """
+    last_arg, last_e = 0.0, 1.0
+    for j in range(k):
+        vlo, vhi = _ends(x, V, j)
+        m_lo, m_hi = iv.iabs(vlo, vhi)
+        al_lo, al_hi = _cut(params, _ALPHA, j, k)
+        arg_hi = -m_lo / al_hi  # the high end exp(-lo / s_hi)
+        arg_lo = -m_hi / al_lo
+        if arg_hi == 0.0:
+            e_hi = 1.0
+        elif arg_hi != last_arg:
+            last_arg, last_e = arg_hi, math.exp(arg_hi)
+            e_hi = last_e
+        else:
+            e_hi = last_e
+        if arg_lo == arg_hi:
+            e_lo = e_hi
+        elif arg_lo == 0.0:
+            e_lo = 1.0
+        elif arg_lo != last_arg:
+            last_arg, last_e = arg_lo, math.exp(arg_lo)
+            e_lo = last_e
+        else:
+            e_lo = last_e
+        out[V, j, 0] = e_lo
+        out[V, j, 1] = e_hi
+
+
+@njit(cache=True, inline="always")
+def _acceleration(x, inputs, params, out, k):
+    """out[V]: ``[A_A pA - A_B pB - F_f(v) - F_d] / m`` of every level; out[V] holds the
+    Stribeck factors on entry (:func:`_stribeck`)."""
+    delta, fd = params[_DELTA], inputs[1]
+    vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
+    sv, sa, sb, sc = _sgn_parts(vbar, params[_EPS])
+    for j in range(k):
+        vlo, vhi = _ends(x, V, j)
+        e_lo, e_hi = _ends(out, V, j)
+        fc_lo, fc_hi = _cut(params, _FC, j, k)
+        fs_lo, fs_hi = _cut(params, _FS, j, k)
+        g_lo = fc_lo + fs_lo * e_lo  # F_c, F_s >= 0 and 0 < e <= 1
+        g_hi = fc_hi + fs_hi * e_hi
+        if sv > 0:
+            f_lo, f_hi = g_lo, g_hi
+        elif sv < 0:
+            f_lo, f_hi = -g_hi, -g_lo
+        else:
+            w = delta * _level(params, j) * sc
+            f_lo, f_hi = iv.mul(sa + w, sb - w, g_lo, g_hi)
+        # F_f = mu v + Sgn(v) (F_c + F_s e); hydraulic force A_A pA - A_B pB
+        mu_lo, mu_hi = _cut(params, _MU, j, k)
+        mv_lo, mv_hi = iv.mul(mu_lo, mu_hi, vlo, vhi)
+        ff_lo = mv_lo + f_lo
+        ff_hi = mv_hi + f_hi
+        aa_lo, aa_hi = _cut(params, _AA, j, k)
+        ab_lo, ab_hi = _cut(params, _AB, j, k)
+        pa_lo, pa_hi = _ends(x, PA, j)
+        pb_lo, pb_hi = _ends(x, PB, j)
+        fh_lo = aa_lo * pa_lo - ab_hi * pb_hi  # areas and pressures >= 0
+        fh_hi = aa_hi * pa_hi - ab_lo * pb_lo
+        d_lo, d_hi = _cut(params, _FD, j, k)
+        # F_d plus the fuzzy spread; skipped when exactly 0 (bit for bit the crisp load)
+        fd_lo = fd if d_lo == 0.0 else fd + d_lo
+        fd_hi = fd if d_hi == 0.0 else fd + d_hi
+        im_lo, im_hi = _cut(params, _IM, j, k)
+        out[V, j, 0], out[V, j, 1] = iv.mul(
+            fh_lo - ff_hi - fd_hi, fh_hi - ff_lo - fd_lo, im_lo, im_hi
+        )
+
+
+@njit(cache=True, inline="always")
+def _valve_flow(plo, phi, u, sign, s_lo, s_hi, j, k, params):
     """Cut of ``G a(p, u) u`` for the crisp (saturated) voltage u: interval arithmetic.
 
-    ``crisp`` is Sgn(u) when it is crisp (+1 or -1), 0 when it is fuzzy (|u| < valve_eps);
-    then ``[sgn_lo, sgn_hi]`` is its cut at this level.
+    ``sign`` is Sgn(u) when it is crisp (+1 or -1), 0 when it is fuzzy (|u| < valve_eps);
+    then ``[s_lo, s_hi]`` is its cut at this level.
     """
     p0_lo, p0_hi = _cut(params, _P0, j, k)
     pt_lo, pt_hi = _cut(params, _PT, j, k)
-    if crisp > 0:  # (p0 + pt - 2p)/2 + (p0 - pt)/2 = p0 - p, decreasing in p
+    if sign > 0:  # (p0 + pt - 2p)/2 + (p0 - pt)/2 = p0 - p, decreasing in p
         x_lo, x_hi = p0_lo - phi, p0_hi - plo
-    elif crisp < 0:  # -(p0 + pt - 2p)/2 + (p0 - pt)/2 = p - pt
+    elif sign < 0:  # -(p0 + pt - 2p)/2 + (p0 - pt)/2 = p - pt
         x_lo, x_hi = plo - pt_hi, phi - pt_lo
     else:
         mid_lo = 0.5 * (p0_lo + pt_lo)
         mid_hi = 0.5 * (p0_hi + pt_hi)
-        x_lo, x_hi = iv.mul(mid_lo - phi, mid_hi - plo, sgn_lo, sgn_hi)
+        x_lo, x_hi = iv.mul(mid_lo - phi, mid_hi - plo, s_lo, s_hi)
         x_lo += 0.5 * (p0_lo - pt_hi)
         x_hi += 0.5 * (p0_hi - pt_lo)
     dp, inv_sqrt_dp = params[_DPLIN], params[_INV_SQRT_DP]
@@ -317,13 +410,65 @@ def _valve_flow(plo, phi, u, sgn_lo, sgn_hi, crisp, j, k, params):
 
 
 @njit(cache=True, inline="always")
-def _crisp_sign(v, eps):
-    """Sgn_{eps}(v) when it is crisp (+1 or -1, the order of sgn_cut), else 0."""
-    if v <= -eps:
-        return -1
-    if v >= eps:
-        return 1
-    return 0
+def _pressure_rate(x, inputs, params, side, out, k):
+    """out[side] (PA or PB): ``E / V(y) * (flow into the chamber)`` of every level."""
+    u = min(max(inputs[0], -1.0), 1.0)
+    h, delta = params[_H], params[_DELTA]
+    leaky = params[_LEAKY] != 0.0  # the leak-free model skips those terms
+    su, sa, sb, sc = _sgn_parts(u, params[_VEPS])
+    a = _AA if side == PA else _AB
+    l_lo = l_hi = 0.0
+    sg_lo = sg_hi = 0.0
+    for j in range(k):
+        if su == 0:
+            w = delta * _level(params, j) * sc
+            sg_lo, sg_hi = sa + w, sb - w
+        vlo, vhi = _ends(x, V, j)
+        y_lo, y_hi = _ends(x, Y, j)
+        # volumes at y clamped to the stroke: always >= V_pipe > 0
+        ylo = min(max(y_lo, 0.0), h)
+        yhi = min(max(y_hi, 0.0), h)
+        palo, pahi = _ends(x, PA, j)
+        pblo, pbhi = _ends(x, PB, j)
+        e_lo, e_hi = _cut(params, _E, j, k)
+        vp_lo, vp_hi = _cut(params, _VP, j, k)
+        ar_lo, ar_hi = _cut(params, a, j, k)
+        av_lo, av_hi = iv.mul(ar_lo, ar_hi, vlo, vhi)
+        if side == PA:
+            q_lo, q_hi = _valve_flow(palo, pahi, u, su, sg_lo, sg_hi, j, k, params)
+        else:
+            q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -su, -sg_hi, -sg_lo, j, k, params)
+        if leaky:
+            cv_lo, cv_hi = _cut(params, _CV, j, k)
+            ci_lo, ci_hi = _cut(params, _CI, j, k)
+            p0_lo, p0_hi = _cut(params, _P0, j, k)
+            pt_lo, pt_hi = _cut(params, _PT, j, k)
+            ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
+            # C_i (pA - pB), the internal leak from A to B; C_v (p0 + pt - 2 p) into a chamber
+            i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
+            if side == PA:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
+                c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
+                l_lo = c_lo - i_hi
+                l_hi = c_hi - i_lo
+            else:  # into B: C_v (p0 + pt - 2 pB) + C_i (pA - pB)
+                c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
+                l_lo = c_lo + i_lo
+                l_hi = c_hi + i_hi
+        if side == PA:  # flow into A: G a(pA, U) U + leakage - A_A v
+            d_lo, d_hi = iv.div_pos(
+                q_lo + l_lo - av_hi,
+                q_hi + l_hi - av_lo,
+                vp_lo + ar_lo * ylo,
+                vp_hi + ar_hi * yhi,
+            )
+        else:  # flow into B: A_B v + G a(pB, -U) (-U) + leakage
+            d_lo, d_hi = iv.div_pos(
+                av_lo + q_lo + l_lo,
+                av_hi + q_hi + l_hi,
+                vp_lo + ar_lo * (h - yhi),
+                vp_hi + ar_hi * (h - ylo),
+            )
+        out[side, j, 0], out[side, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
 
 
 @njit(cache=True, inline="always")
@@ -333,111 +478,15 @@ def _rhs_levels(t, x, inputs, params, comp, out):
     if comp < 0 or comp == Y:
         for j in range(k):
             out[Y, j, 0], out[Y, j, 1] = _ends(x, V, j)
-    delta = params[_DELTA]
     if comp < 0 or comp == V:
-        eps = params[_EPS]
-        fd = inputs[1]
-        vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
-        sv = _crisp_sign(vbar, eps)
-        # the Stribeck factor exp(-|v| / alpha) first, into out[V]: the loop below then has
-        # no function call (around which every live float would be spilled)
-        for j in range(k):
-            vlo, vhi = _ends(x, V, j)
-            m_lo, m_hi = iv.iabs(vlo, vhi)
-            al_lo, al_hi = _cut(params, _ALPHA, j, k)
-            out[V, j, 0], out[V, j, 1] = iv.exp_neg(m_lo, m_hi, al_lo, al_hi)
-        for j in range(k):
-            vlo, vhi = _ends(x, V, j)
-            e_lo, e_hi = _ends(out, V, j)
-            fc_lo, fc_hi = _cut(params, _FC, j, k)
-            fs_lo, fs_hi = _cut(params, _FS, j, k)
-            g_lo = fc_lo + fs_lo * e_lo  # F_c, F_s >= 0 and 0 < e <= 1
-            g_hi = fc_hi + fs_hi * e_hi
-            if sv > 0:
-                f_lo, f_hi = g_lo, g_hi
-            elif sv < 0:
-                f_lo, f_hi = -g_hi, -g_lo
-            else:
-                s_lo, s_hi = sgn_cut(vbar, eps, delta, _level(params, j))
-                f_lo, f_hi = iv.mul(s_lo, s_hi, g_lo, g_hi)
-            # F_f = mu v + Sgn(v) (F_c + F_s e); hydraulic force A_A pA - A_B pB
-            mu_lo, mu_hi = _cut(params, _MU, j, k)
-            mv_lo, mv_hi = iv.mul(mu_lo, mu_hi, vlo, vhi)
-            ff_lo = mv_lo + f_lo
-            ff_hi = mv_hi + f_hi
-            aa_lo, aa_hi = _cut(params, _AA, j, k)
-            ab_lo, ab_hi = _cut(params, _AB, j, k)
-            pa_lo, pa_hi = _ends(x, PA, j)
-            pb_lo, pb_hi = _ends(x, PB, j)
-            fh_lo = aa_lo * pa_lo - ab_hi * pb_hi  # areas and pressures >= 0
-            fh_hi = aa_hi * pa_hi - ab_lo * pb_lo
-            d_lo, d_hi = _cut(params, _FD, j, k)
-            # F_d plus the fuzzy spread; skipped when exactly 0 (bit for bit the crisp load)
-            fd_lo = fd if d_lo == 0.0 else fd + d_lo
-            fd_hi = fd if d_hi == 0.0 else fd + d_hi
-            im_lo, im_hi = _cut(params, _IM, j, k)
-            out[V, j, 0], out[V, j, 1] = iv.mul(
-                fh_lo - ff_hi - fd_hi, fh_hi - ff_lo - fd_lo, im_lo, im_hi
-            )
-    if comp < 0 or comp >= PA:
-        u = min(max(inputs[0], -1.0), 1.0)
-        h, ueps = params[_H], params[_VEPS]
-        leaky = params[_LEAKY] != 0.0  # the leak-free model skips those terms
-        l_lo = l_hi = 0.0
-        su = _crisp_sign(u, ueps)
-        for j in range(k):
-            r = _level(params, j)
-            sg_lo = sg_hi = 0.0
-            if su == 0:
-                sg_lo, sg_hi = sgn_cut(u, ueps, delta, r)
-            vlo, vhi = _ends(x, V, j)
-            y_lo, y_hi = _ends(x, Y, j)
-            # volumes at y clamped to the stroke: always >= V_pipe > 0
-            ylo = min(max(y_lo, 0.0), h)
-            yhi = min(max(y_hi, 0.0), h)
-            palo, pahi = _ends(x, PA, j)
-            pblo, pbhi = _ends(x, PB, j)
-            e_lo, e_hi = _cut(params, _E, j, k)
-            vp_lo, vp_hi = _cut(params, _VP, j, k)
-            if leaky:
-                cv_lo, cv_hi = _cut(params, _CV, j, k)
-                ci_lo, ci_hi = _cut(params, _CI, j, k)
-                p0_lo, p0_hi = _cut(params, _P0, j, k)
-                pt_lo, pt_hi = _cut(params, _PT, j, k)
-                ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
-                # C_i (pA - pB), the internal leak from A to B
-                i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
-            if comp < 0 or comp == PA:
-                aa_lo, aa_hi = _cut(params, _AA, j, k)
-                q_lo, q_hi = _valve_flow(palo, pahi, u, sg_lo, sg_hi, su, j, k, params)
-                if leaky:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
-                    c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
-                    l_lo = c_lo - i_hi
-                    l_hi = c_hi - i_lo
-                av_lo, av_hi = iv.mul(aa_lo, aa_hi, vlo, vhi)
-                d_lo, d_hi = iv.div_pos(
-                    q_lo + l_lo - av_hi,
-                    q_hi + l_hi - av_lo,
-                    vp_lo + aa_lo * ylo,
-                    vp_hi + aa_hi * yhi,
-                )
-                out[PA, j, 0], out[PA, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
-            if comp < 0 or comp == PB:
-                ab_lo, ab_hi = _cut(params, _AB, j, k)
-                q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -sg_hi, -sg_lo, -su, j, k, params)
-                # flow into B: A_B v + G a(pB, -U) (-U) + C_v (p0 + pt - 2 pB) + C_i (pA - pB)
-                if leaky:
-                    c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
-                    l_lo = c_lo + i_lo
-                    l_hi = c_hi + i_hi
-                bv_lo, bv_hi = iv.mul(ab_lo, ab_hi, vlo, vhi)
-                d_lo, d_hi = iv.div_pos(
-                    bv_lo + q_lo + l_lo,
-                    bv_hi + q_hi + l_hi,
-                    vp_lo + ab_lo * (h - yhi),
-                    vp_hi + ab_hi * (h - ylo),
-                )
-                out[PB, j, 0], out[PB, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
+        # the Stribeck factors first, into out[V]: the loop of the acceleration then has no
+        # function call (around which every live float would be spilled)
+        _stribeck(x, params, out, k)
+        _acceleration(x, inputs, params, out, k)
+    if comp < 0 or comp == PA:
+        _pressure_rate(x, inputs, params, PA, out, k)
+    if comp < 0 or comp == PB:
+        _pressure_rate(x, inputs, params, PB, out, k)
 
 
 @njit(RHS, cache=True, error_model="numpy")

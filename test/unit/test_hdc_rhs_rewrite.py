@@ -1,18 +1,15 @@
-"""The cylinder's branch-free interval right-hand side bit for bit against its earlier form
-(``test/support/hdc_rhs_before.py``, frozen), and its helpers against the package's interval
-and signum functions, on random fuzzy states: crisp and degenerate cuts, cuts straddling
-and touching zero, positions outside the stroke, fuzzy and crisp parameters, with and
-without leakage, every sign case of the velocity and the valve command."""
+"""The cylinder's interval right-hand side bit for bit against its earlier form
+(``test/support/hdc_rhs_before.py``, frozen), and the hoisted signum against ``sgn_cut``,
+on random fuzzy states: crisp and degenerate cuts, cuts straddling and touching zero,
+positions outside the stroke, fuzzy and crisp parameters, with and without leakage, every
+sign case of the velocity and the valve command."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
 from hdc_rhs_before import rhs_before
 
-from fuzzy_hdc_ros.fuzzy import interval as iv
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
 from fuzzy_hdc_ros.fuzzy.signum import sgn_cut
 from fuzzy_hdc_ros.models import hdc
@@ -107,38 +104,7 @@ def test_rhs_is_bitwise_the_earlier_form(seed):
                 )
 
 
-ENDS = (-2.0, -1.0, -0.0, 0.0, 0.5, 3.0, math.inf, -math.inf)
-
-
-def _cuts():
-    for a in ENDS:
-        for b in ENDS:
-            if a <= b:
-                yield a, b
-
-
-def test_branch_free_products_and_quotients_are_the_interval_functions():
-    for alo, ahi in _cuts():
-        for blo, bhi in _cuts():
-            assert (
-                _bits(np.array(hdc._mul(alo, ahi, blo, bhi))).tolist()
-                == _bits(np.array(iv.mul(alo, ahi, blo, bhi))).tolist()
-            ), (alo, ahi, blo, bhi)
-            if blo > 0.0 and math.isfinite(bhi) and math.isfinite(alo) and math.isfinite(ahi):
-                assert (
-                    _bits(np.array(hdc._div_pos(alo, ahi, blo, bhi))).tolist()
-                    == _bits(np.array(iv.div_pos(alo, ahi, blo, bhi))).tolist()
-                ), (alo, ahi, blo, bhi)
-
-
-def test_branch_free_sqrt_and_hoisted_signum_are_the_package_functions():
-    for dp in (0.0, 1e3):
-        inv = 1.0 / math.sqrt(dp) if dp else 0.0
-        for x in (-4e6, -dp, -10.0, -0.0, 0.0, 10.0, dp, 9e6, math.inf):
-            want = iv.signed_sqrt(x, dp, inv)
-            assert np.array(hdc._signed_sqrt(x, dp, inv)).view(np.uint64) == np.array(want).view(
-                np.uint64
-            ), (x, dp)
+def test_hoisted_signum_is_sgn_cut():
     for eps in (0.0, 1e-3):
         for vbar in (-2e-3, -1e-3, -4e-4, -0.0, 0.0, 3e-4, 1e-3, 0.5):
             sign, a, b, c = hdc._sgn_parts(vbar, eps)

@@ -419,6 +419,9 @@ def _pressure_rate(x, inputs, params, side, out, k):
     a = _AA if side == PA else _AB
     l_lo = l_hi = 0.0
     sg_lo = sg_hi = 0.0
+    # a closed valve of the leak-free model passes no oil: the flow's products are zeros
+    # whose sign the sum loses (it adds 0.0), the same bits for finite pressures
+    closed = u == 0.0 and not leaky
     for j in range(k):
         if su == 0:
             w = delta * _level(params, j) * sc
@@ -434,7 +437,9 @@ def _pressure_rate(x, inputs, params, side, out, k):
         vp_lo, vp_hi = _cut(params, _VP, j, k)
         ar_lo, ar_hi = _cut(params, a, j, k)
         av_lo, av_hi = iv.mul(ar_lo, ar_hi, vlo, vhi)
-        if side == PA:
+        if closed:
+            q_lo = q_hi = 0.0
+        elif side == PA:
             q_lo, q_hi = _valve_flow(palo, pahi, u, su, sg_lo, sg_hi, j, k, params)
         else:
             q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -su, -sg_hi, -sg_lo, j, k, params)

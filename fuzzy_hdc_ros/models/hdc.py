@@ -305,14 +305,31 @@ def _sgn_parts(vbar, eps):
 
 
 @njit(cache=True, inline="always")
-def _stribeck(x, params, out, k):
-    """``exp(-|v| / alpha)`` of every level into out[V] (as :func:`~.interval.exp_neg`).
+def _exp_new(arg, last_arg, last_e):
+    """``(exp(arg), arg, exp(arg))`` with exp run only when it must: 1 for an exponent of 0
+    and ``last_e`` for ``last_arg`` again (the bits that exp returns); the last two are
+    the (exponent, result) to remember."""
+    if arg == 0.0:
+        return 1.0, last_arg, last_e
+    if arg != last_arg:
+        e = math.exp(arg)
+        return e, arg, e
+    return last_e, last_arg, last_e
 
-    An exponent of 0 gives 1 and an exponent equal to the previous one (the other end of the
-    level, or an end of the level before) its result, bit for bit what ``exp`` returns, so
-    ``exp`` runs only for new exponents: crisp and resting velocities cost none or one
-    per level.
+
+@njit(cache=True, inline="always")
+def _stribeck(x, params, out, k, sv, sa, sb, sc):
+    """``exp(-|v| / alpha)`` of every level into out[V] (as :func:`~.interval.exp_neg`),
+    for the signum of v given as :func:`_sgn_parts`.
+
+    exp runs only for new exponents (:func:`_exp_new`: the other end of the level, or an
+    end of the level before), so a crisp or stopped velocity costs one or none per level.
+    The low end is not evaluated where it cannot reach the result: where the fuzzy signum's
+    cut has 0 strictly inside, ``Sgn (F_c + F_s e)`` is the cut times its upper end (both
+    products nonzero), and any factor in ``[0, e_hi]`` gives the same bits; it is stored
+    as e_hi there.
     """
+    delta = params[_DELTA]
     last_arg, last_e = 0.0, 1.0
     for j in range(k):
         vlo, vhi = _ends(x, V, j)
@@ -320,33 +337,25 @@ def _stribeck(x, params, out, k):
         al_lo, al_hi = _cut(params, _ALPHA, j, k)
         arg_hi = -m_lo / al_hi  # the high end exp(-lo / s_hi)
         arg_lo = -m_hi / al_lo
-        if arg_hi == 0.0:
-            e_hi = 1.0
-        elif arg_hi != last_arg:
-            last_arg, last_e = arg_hi, math.exp(arg_hi)
-            e_hi = last_e
-        else:
-            e_hi = last_e
-        if arg_lo == arg_hi:
-            e_lo = e_hi
-        elif arg_lo == 0.0:
-            e_lo = 1.0
-        elif arg_lo != last_arg:
-            last_arg, last_e = arg_lo, math.exp(arg_lo)
-            e_lo = last_e
-        else:
-            e_lo = last_e
+        e_hi, last_arg, last_e = _exp_new(arg_hi, last_arg, last_e)
+        lo_needed = arg_lo != arg_hi
+        if lo_needed and sv == 0:
+            w = delta * _level(params, j) * sc
+            g_hi = _cut(params, _FC, j, k)[1] + _cut(params, _FS, j, k)[1] * e_hi
+            lo_needed = not ((sa + w) * g_hi < 0.0 and (sb - w) * g_hi > 0.0)
+        e_lo = e_hi
+        if lo_needed:
+            e_lo, last_arg, last_e = _exp_new(arg_lo, last_arg, last_e)
         out[V, j, 0] = e_lo
         out[V, j, 1] = e_hi
 
 
 @njit(cache=True, inline="always")
-def _acceleration(x, inputs, params, out, k):
-    """out[V]: ``[A_A pA - A_B pB - F_f(v) - F_d] / m`` of every level; out[V] holds the
-    Stribeck factors on entry (:func:`_stribeck`)."""
+def _acceleration(x, inputs, params, out, k, sv, sa, sb, sc):
+    """out[V]: ``[A_A pA - A_B pB - F_f(v) - F_d] / m`` of every level, for the signum of v
+    given as :func:`_sgn_parts`; out[V] holds the Stribeck factors on entry
+    (:func:`_stribeck`)."""
     delta, fd = params[_DELTA], inputs[1]
-    vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
-    sv, sa, sb, sc = _sgn_parts(vbar, params[_EPS])
     for j in range(k):
         vlo, vhi = _ends(x, V, j)
         e_lo, e_hi = _ends(out, V, j)
@@ -486,8 +495,10 @@ def _rhs_levels(t, x, inputs, params, comp, out):
     if comp < 0 or comp == V:
         # the Stribeck factors first, into out[V]: the loop of the acceleration then has no
         # function call (around which every live float would be spilled)
-        _stribeck(x, params, out, k)
-        _acceleration(x, inputs, params, out, k)
+        vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
+        sv, sa, sb, sc = _sgn_parts(vbar, params[_EPS])
+        _stribeck(x, params, out, k, sv, sa, sb, sc)
+        _acceleration(x, inputs, params, out, k, sv, sa, sb, sc)
     if comp < 0 or comp == PA:
         _pressure_rate(x, inputs, params, PA, out, k)
     if comp < 0 or comp == PB:

@@ -58,7 +58,11 @@ def _state(rng: np.random.Generator, k: int, kind: str) -> np.ndarray:
             lo -= abs(s) * 0.01 * rng.random()
             hi += abs(s) * 0.01 * rng.random()
         if i == V and rng.random() < 0.2:
-            x[i, :, 0] = -x[i, :, 1]  # symmetric about 0: exponents of 0 at every level
+            # symmetric about 0 (still nested): exponents of 0 at every level
+            x[i, :, 1] = np.maximum(np.abs(x[i, :, 0]), np.abs(x[i, :, 1]))
+            x[i, :, 0] = -x[i, :, 1]
+    assert np.all(x[:, :, 0] <= x[:, :, 1]) and np.all(np.diff(x[:, :, 0], axis=1) >= 0)
+    assert np.all(np.diff(x[:, :, 1], axis=1) <= 0)
     return x
 
 

@@ -446,42 +446,33 @@ def _pressure_rate(x, inputs, params, side, out, k):
         vp_lo, vp_hi = _cut(params, _VP, j, k)
         ar_lo, ar_hi = _cut(params, a, j, k)
         av_lo, av_hi = iv.mul(ar_lo, ar_hi, vlo, vhi)
-        if closed:
-            q_lo = q_hi = 0.0
-        elif side == PA:
-            q_lo, q_hi = _valve_flow(palo, pahi, u, su, sg_lo, sg_hi, j, k, params)
+        # the chamber's pressure, and the valve seen from it (B: -U, the sign's cut negated);
+        # each side is one choice here, so that the helpers below compile once per side
+        if side == PA:
+            p_lo, p_hi, ui, si, s_lo, s_hi = palo, pahi, u, su, sg_lo, sg_hi
         else:
-            q_lo, q_hi = _valve_flow(pblo, pbhi, -u, -su, -sg_hi, -sg_lo, j, k, params)
+            p_lo, p_hi, ui, si, s_lo, s_hi = pblo, pbhi, -u, -su, -sg_hi, -sg_lo
+        q_lo = q_hi = 0.0
+        if not closed:
+            q_lo, q_hi = _valve_flow(p_lo, p_hi, ui, si, s_lo, s_hi, j, k, params)
         if leaky:
             cv_lo, cv_hi = _cut(params, _CV, j, k)
             ci_lo, ci_hi = _cut(params, _CI, j, k)
             p0_lo, p0_hi = _cut(params, _P0, j, k)
             pt_lo, pt_hi = _cut(params, _PT, j, k)
             ps_lo, ps_hi = p0_lo + pt_lo, p0_hi + pt_hi
-            # C_i (pA - pB), the internal leak from A to B; C_v (p0 + pt - 2 p) into a chamber
+            # C_v (p0 + pt - 2 p) into the chamber; C_i (pA - pB), the leak from A to B
+            c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * p_hi, ps_hi - 2.0 * p_lo)
             i_lo, i_hi = iv.mul(ci_lo, ci_hi, palo - pbhi, pahi - pblo)
-            if side == PA:  # into A: C_v (p0 + pt - 2 pA) - C_i (pA - pB)
-                c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pahi, ps_hi - 2.0 * palo)
-                l_lo = c_lo - i_hi
-                l_hi = c_hi - i_lo
-            else:  # into B: C_v (p0 + pt - 2 pB) + C_i (pA - pB)
-                c_lo, c_hi = iv.mul(cv_lo, cv_hi, ps_lo - 2.0 * pbhi, ps_hi - 2.0 * pblo)
-                l_lo = c_lo + i_lo
-                l_hi = c_hi + i_hi
-        if side == PA:  # flow into A: G a(pA, U) U + leakage - A_A v
-            d_lo, d_hi = iv.div_pos(
-                q_lo + l_lo - av_hi,
-                q_hi + l_hi - av_lo,
-                vp_lo + ar_lo * ylo,
-                vp_hi + ar_hi * yhi,
-            )
-        else:  # flow into B: A_B v + G a(pB, -U) (-U) + leakage
-            d_lo, d_hi = iv.div_pos(
-                av_lo + q_lo + l_lo,
-                av_hi + q_hi + l_hi,
-                vp_lo + ar_lo * (h - yhi),
-                vp_hi + ar_hi * (h - ylo),
-            )
+            l_lo = c_lo - i_hi if side == PA else c_lo + i_lo
+            l_hi = c_hi - i_lo if side == PA else c_hi + i_hi
+        if side == PA:  # flow into A: G a(pA, U) U + leakage - A_A v; V_A = V_p + A_A y
+            n_lo, n_hi = q_lo + l_lo - av_hi, q_hi + l_hi - av_lo
+            z_lo, z_hi = ylo, yhi
+        else:  # flow into B: A_B v + G a(pB, -U) (-U) + leakage; V_B = V_p + A_B (H - y)
+            n_lo, n_hi = av_lo + q_lo + l_lo, av_hi + q_hi + l_hi
+            z_lo, z_hi = h - yhi, h - ylo
+        d_lo, d_hi = iv.div_pos(n_lo, n_hi, vp_lo + ar_lo * z_lo, vp_hi + ar_hi * z_hi)
         out[side, j, 0], out[side, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
 
 

@@ -22,6 +22,13 @@ from tools.bench.registry import Row, Workload, at_most
 MODEL = "hdc"
 RATE = 1000.0
 K = 11
+
+
+def drive(t: float) -> float:
+    """U(t) of the measured runs: the piston moves over most of its stroke."""
+    return 0.4 * math.sin(math.pi * t)
+
+
 #: the node's namespace in the benchmark
 NS = "/bench"
 #: off/on runs, alternating: the node's CPU varies by several percent between runs on a
@@ -124,6 +131,7 @@ def _run_once(
     from fuzzy_hdc_ros.device.recording import RECORDER_THREAD
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.executors import make_executor
+    from fuzzy_hdc_ros.node.ticks import TICK_THREAD
 
     cmd = [
         sys.executable,
@@ -193,6 +201,8 @@ def _run_once(
         wcpu0 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         cpu0, w0, ticks0 = _cpu_s(proc.pid), time.monotonic(), cpu_ticks()
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
+        tick_tid = _thread_id(proc.pid, TICK_THREAD)
+        tick0 = _cpu_s(proc.pid, tick_tid) if tick_tid else math.nan
         t_end = w0 + seconds
         next_cmd = w0
         while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
@@ -202,6 +212,7 @@ def _run_once(
             ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
         cpu1, w1, steal = _cpu_s(proc.pid), time.monotonic(), steal_pct(ticks0, cpu_ticks())
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
+        tick1 = _cpu_s(proc.pid, tick_tid) if tick_tid else math.nan
         wcpu1 = _cpu_s(writer) if writer else (math.nan if record else 0.0)
         n, n_stamps = len(arrivals), len(stamps)
         late, late_stamp = _late(arrivals, 1.0 / RATE), _late(stamps, 1.0 / RATE)
@@ -247,6 +258,7 @@ def _run_once(
             node_dropped=node_dropped if node_dropped is not None else math.nan,
             cpu_per_tick_us=(cpu1 - cpu0 + wcpu1 - wcpu0) / max(n, 1) * 1e6,
             recorder_per_tick_us=(rec1 - rec0) / max(n, 1) * 1e6,
+            tick_thread_per_tick_us=(tick1 - tick0) / max(n, 1) * 1e6,
             writer_per_tick_us=(wcpu1 - wcpu0) / max(n, 1) * 1e6,
             cpu_pct=100.0 * (cpu1 - cpu0 + wcpu1 - wcpu0) / (w1 - w0),
             steal_pct=steal,
@@ -316,6 +328,112 @@ def publish_paths(env: dict, calls: int = 100_000, repeats: int = 5) -> dict[str
     return {k: float(np.median(v)) / calls for k, v in times.items()}
 
 
+#: a subscriber process for :func:`cross_process_publish` (domain and topic as arguments)
+_SUBSCRIBER = """
+import sys, time, rclpy
+from std_msgs.msg import Float64
+ctx = rclpy.Context(); rclpy.init(context=ctx, domain_id=int(sys.argv[1]))
+node = rclpy.create_node(sys.argv[3], context=ctx)
+node.create_subscription(Float64, sys.argv[2], lambda d: None, 1000, raw=True)
+ex = rclpy.executors.SingleThreadedExecutor(context=ctx); ex.add_node(node)
+end = time.monotonic() + 300  # ends at SIGINT, at the latest after 300 s
+try:
+    while ctx.ok() and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.1)
+except KeyboardInterrupt:
+    pass
+finally:
+    ctx.try_shutdown()
+"""
+
+
+def cross_process_publish(env: dict, ticks: int = 2000, repeats: int = 5) -> float:
+    """CPU seconds per publish of a serialized std_msgs/Float64 by ``publish_raw`` at
+    ``RATE`` to a subscriber in another process (the publisher sleeps between publishes,
+    as the tick thread does), median of ``repeats`` runs: what delivering one tick to one
+    subscriber process costs the publishing thread."""
+    import numpy as np
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64
+
+    from fuzzy_hdc_ros.interface import wire
+    from fuzzy_hdc_ros.node.output import fast_publish
+
+    topic, name = f"bench_cross_{random.randrange(1 << 16)}", f"bench_sub_{os.getpid()}"
+    sub = subprocess.Popen(
+        [sys.executable, "-c", _SUBSCRIBER, env["ROS_DOMAIN_ID"], topic, name],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node(f"bench_cross_pub_{random.randrange(1 << 16)}", context=ctx)
+    try:
+        pub = node.create_publisher(Float64, topic, 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        end = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        if pub.get_subscription_count() < 1:
+            return math.nan
+        data, raw = wire.float64(0.5), fast_publish(pub)
+        runs = []
+        for _ in range(repeats):
+            cpu, due = 0.0, time.monotonic()
+            for _ in range(ticks):
+                due += 1.0 / RATE
+                rest = due - time.monotonic()
+                if rest > 0:
+                    time.sleep(rest)
+                c = time.thread_time()
+                raw(data)
+                cpu += time.thread_time() - c
+            runs.append(cpu / ticks)
+        ex.shutdown()
+        return float(np.median(runs))
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+        stop([sub])
+
+
+def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
+    """CPU seconds per tick of the two parts of the node's tick that no Python around them
+    removes, in this process, medians of ``repeats`` alternating runs: ``wake``, a thread
+    that only sleeps to the node's schedule (``RATE``); ``kernel``, the tick's kernel call
+    (the device's stepper advancing its substeps, U following :func:`drive` from tick to
+    tick, as in the node runs)."""
+    import numpy as np
+
+    from fuzzy_hdc_ros.device.device import Device
+    from fuzzy_hdc_ros.models import registry
+
+    dev = Device(registry.get(MODEL), {"model": MODEL, "rate_hz": RATE, "alpha_levels": K})
+    st, substeps = dev.stepper, dev.cfg.substeps
+    u = np.zeros(len(registry.get(MODEL).inputs))
+    st.advance_held(substeps, u)  # loads the kernel
+    wake, kernel = [], []
+    tick = 0
+    for _ in range(repeats):
+        cpu, due = time.thread_time(), time.monotonic()
+        for _ in range(ticks):
+            due += 1.0 / RATE
+            rest = due - time.monotonic()
+            if rest > 0:
+                time.sleep(rest)
+        wake.append((time.thread_time() - cpu) / ticks)
+        cpu = time.thread_time()
+        for _ in range(ticks // 4):
+            u[0] = drive(tick / RATE)
+            st.advance_held(substeps, u)
+            tick += 1
+        kernel.append((time.thread_time() - cpu) / (ticks // 4))
+    return {"wake": float(np.median(wake)), "kernel": float(np.median(kernel))}
+
+
 def _median(runs: list[dict[str, Any]], key: str) -> float:
     import numpy as np
 
@@ -356,6 +474,13 @@ PER_RUN = (
     ("dropped", "dropped ticks", "node_dropped", "", None),
     ("cpu_tick", "CPU per tick (node and bag writer processes)", "cpu_per_tick_us", "us", None),
     ("cpu", "CPU (node and bag writer processes)", "cpu_pct", "% of a core", None),
+    (
+        "tick_thread",
+        "CPU per tick of the tick thread (kernel, the tick's Python, publishing, sleep and wake)",
+        "tick_thread_per_tick_us",
+        "us",
+        None,
+    ),
     ("latency_p50", "command-to-publish latency, median", "lat_median_ms", "ms", None),
     ("latency_p99", "command-to-publish latency, p99", "lat_p99_ms", "ms", None),
     ("exit_code", "exit code after SIGINT (largest)", "exit_code", "", None),
@@ -366,12 +491,15 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
     """Medians over ``pairs`` alternating runs with recording off and on."""
     env = bench_env()
     paths = publish_paths(env)
+    floor = floors()
+    cross = cross_process_publish(env)
     _run_once(MODEL, None, 0.5, env)  # warm the JIT cache
     res: dict[str, list[dict[str, Any]]] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="fuzzy_hdc_bench_node_") as tmp:
         for i in range(pairs):  # alternating, so that slow phases of the machine hit both
-            res["off"].append(_run_once(MODEL, None, seconds, env))
-            res["on"].append(_run_once(MODEL, str(Path(tmp) / f"bench{i}.mcap"), seconds, env))
+            res["off"].append(_run_once(MODEL, None, seconds, env, profile=drive))
+            bag = str(Path(tmp) / f"bench{i}.mcap")
+            res["on"].append(_run_once(MODEL, bag, seconds, env, profile=drive))
     out = [
         Row(
             "node.start",
@@ -432,6 +560,25 @@ def rows(seconds: float = 10.0, pairs: int = PAIRS) -> list[Row]:
         Row("node.recording_overhead.smallest", "the same, smallest pair", ratios[0], "%"),
         Row("node.recording_overhead.largest", "the same, largest pair", ratios[-1], "%"),
         Row(
+            "node.floor.wake",
+            f"a thread that only sleeps to a {RATE:g} Hz schedule: CPU per wake",
+            floor["wake"] * 1e6,
+            "us",
+        ),
+        Row(
+            "node.floor.kernel",
+            "one tick's kernel call (the node's stepper, its substeps, U as in the runs): CPU",
+            floor["kernel"] * 1e6,
+            "us",
+        ),
+        Row(
+            "node.floor.publish",
+            f"publish a serialized Float64 at {RATE:g} Hz to a subscriber in another process: "
+            "CPU per publish",
+            cross * 1e6,
+            "us",
+        ),
+        Row(
             "node.publish",
             "publish a serialized Float64 by `Publisher.publish` (one subscriber)",
             paths["publish"] * 1e6,
@@ -451,7 +598,8 @@ WORKLOAD = Workload(
     name="node",
     title="`hdc_node` at 1 kHz",
     about=f"`hdc_node` in its own process (model `{MODEL}`, K = {K}, {RATE:g} Hz, "
-    "`command_timeout` 0), seen from a measuring process on the same machine: late ticks by "
+    "`command_timeout` 0, driven by U = 0.4 sin(pi t) at 50 Hz), seen from a measuring process "
+    "on the same machine: late ticks by "
     "arrival (a `position` message more than one period behind the schedule fitted to the "
     "median; includes delivery and the subscriber's own delays), by the `joint_states` stamp "
     "(the time the node started the tick) and by the node's own count (diagnostics); CPU per "
@@ -459,6 +607,9 @@ WORKLOAD = Workload(
     "a `valve_voltage` sent to the `applied_valve_voltage` carrying it. Medians over "
     f"{PAIRS} alternating runs of 10 s with recording off and on (a node's CPU varies by "
     "several percent between runs on a shared machine); the recording overhead is the ratio "
-    "of the two medians.",
+    "of the two medians. The floor rows measure in the measuring process what a tick cannot "
+    "cost less than on this machine: a thread's sleep and wake at the tick rate, the first "
+    "delivery of a tick to a subscriber in another process (it wakes that process) and the "
+    "kernel call of one tick.",
     rows=rows,
 )

@@ -1,6 +1,7 @@
-"""The kernel's level loops on its flat views (branch (ii)'s existence, the three ways of
-applying a branch) against plain numpy interval arithmetic, compiled, on random fuzzy
-states, increments of both signs, and non-finite values."""
+"""The kernel's level loops in both their forms (on the flat views, and on the (n, K, 2)
+arrays: :mod:`fuzzy_hdc_ros.solver.kernel`, ``_FLAT``) against plain numpy interval
+arithmetic, compiled, on random fuzzy states, increments of both signs, and non-finite
+values: branch (ii)'s existence, the increment, and the three ways of applying a branch."""
 
 from __future__ import annotations
 
@@ -61,7 +62,17 @@ def _base(i: int) -> np.uint64:
     return np.uint64(2 * K * i)
 
 
-def test_branch_ii_exists_as_numpy_says():
+def _exists_flat(x: np.ndarray, g: np.ndarray, i: int) -> bool:
+    return kernel._ii_exists(x.ravel(), g.ravel(), _base(i), np.uint64(K))
+
+
+def _exists_cuts(x: np.ndarray, g: np.ndarray, i: int) -> bool:
+    """The (n, K, 2) form scales f by h itself: h = 1 leaves the increment as it is."""
+    return kernel._scale_check(g.copy(), x, i, 1.0)
+
+
+@pytest.mark.parametrize("exists", [_exists_flat, _exists_cuts])
+def test_branch_ii_exists_as_numpy_says(exists):
     rng = np.random.default_rng(290)
     seen = set()
     for _ in range(400):
@@ -69,14 +80,38 @@ def test_branch_ii_exists_as_numpy_says():
         with np.errstate(invalid="ignore"):
             for i in range(N):
                 want = _exists(x[i], g[i])
-                got = kernel._ii_exists(x.ravel(), g.ravel(), _base(i), np.uint64(K))
-                assert got == want, (i, x[i], g[i])
+                assert exists(x, g, i) == want, (i, x[i], g[i])
                 seen.add(want)
     assert seen == {True, False}
 
 
+def test_both_forms_make_the_increment_as_numpy_does():
+    rng = np.random.default_rng(289)
+    for _ in range(100):
+        f, h = _increment(rng), float(rng.uniform(1e-6, 1e-2))
+        with np.errstate(invalid="ignore", over="ignore"):
+            want = f * h
+            for i in range(N):
+                flat, cuts = f.copy(), f.copy()
+                kernel._scale(flat.ravel(), _base(i), _base(i) + np.uint64(2 * K), h)
+                kernel._scale_check(cuts, _state(rng), i, h)
+                for got in (flat, cuts):
+                    assert (_bits(got[i]) == _bits(want[i])).all()
+                    others = [j for j in range(N) if j != i]
+                    assert (_bits(got[others]) == _bits(f[others])).all()
+
+
+def _apply_flat(x: np.ndarray, g: np.ndarray, i: int, branch: int) -> bool:
+    return kernel._apply(x.ravel(), g.ravel(), _base(i), np.uint64(K), branch)
+
+
+def _apply_cuts(x: np.ndarray, g: np.ndarray, i: int, branch: int) -> bool:
+    return kernel._apply_cuts(x, g, i, branch)
+
+
+@pytest.mark.parametrize("apply", [_apply_flat, _apply_cuts])
 @pytest.mark.parametrize("branch", [kernel.BRANCH_I, kernel.BRANCH_II, kernel.BRANCH_G])
-def test_applied_branch_is_numpy_bit_for_bit(branch):
+def test_applied_branch_is_numpy_bit_for_bit(branch, apply):
     rng = np.random.default_rng(291 + branch)
     finite = set()
     for _ in range(400):
@@ -86,7 +121,7 @@ def test_applied_branch_is_numpy_bit_for_bit(branch):
             for i in range(N):
                 want = _applied(x[i], g[i], branch)
                 got = x.copy()
-                ok = kernel._apply(got.ravel(), g.ravel(), _base(i), np.uint64(K), branch)
+                ok = apply(got, g, i, branch)
                 assert (_bits(got[i]) == _bits(want)).all(), (i, branch)
                 others = [j for j in range(N) if j != i]
                 assert (_bits(got[others]) == _bits(x[others])).all()  # only component i

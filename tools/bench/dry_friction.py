@@ -11,6 +11,9 @@ from tools.bench.registry import Row, Workload, at_least
 
 STEPS = 2_000_000
 LEVELS = (3, 11, 21, 101)
+#: fuzzy a and mu (the rows above run the paper's crisp values, which the model's rhs
+#: takes a shorter loop for)
+FUZZY = {"a": [0.9, 1.0, 1.0, 1.1], "mu": [0.36, 0.4, 0.4, 0.44]}
 
 
 @njit(cache=True)
@@ -71,15 +74,28 @@ def rows() -> list[Row]:
                     at_least(0.15, 29),
                 )
             )
+    st = make_stepper("dry_friction", 11, "friction", 1e-5, params=FUZZY)
+    st.advance(10, u)
+    rate = STEPS / best_of(lambda: st.advance(STEPS, u))
+    out.append(
+        Row(
+            "dry_friction.k11.fuzzy_params.ratio",
+            "K = 11 with fuzzy a and mu (+-10 %) over the crisp baseline",
+            rate / base,
+            "",
+        )
+    )
     return out
 
 
 WORKLOAD = Workload(
     name="dry_friction",
     title="Dry friction: the fuzzy Euler kernel",
-    about="The paper's equation (2) at dt = 1e-5 s, u = sin t, rule `friction`: steps per "
-    "second of `Stepper.advance` for several K (the fastest of three runs of 2 million steps "
-    "after a warm-up), beside a crisp explicit Euler of the same equation compiled by numba "
-    "in the same process.",
+    about="The paper's equation (2) at dt = 1e-5 s, u = sin t, rule `friction`, the paper's "
+    "crisp a and mu and crisp initial values (the model's defaults): steps per second of "
+    "`Stepper.advance` for several K (the fastest of three runs of 2 million steps after a "
+    "warm-up), beside a crisp explicit Euler of the same equation compiled by numba in the "
+    "same process; and K = 11 with fuzzy a and mu, for which the model's rhs runs its "
+    "general loop.",
     rows=rows,
 )

@@ -56,7 +56,7 @@ def _rate(threads: int, calls: int = 20, repeats: int = 12) -> tuple[float, floa
 
 
 def _live() -> dict:
-    from tools.bench.node import _run_once, bench_env
+    from tools.bench.node import _run_once, bench_env, drive
 
     with tempfile.TemporaryDirectory() as d:
         return _run_once("hdc", str(Path(d) / "run.mcap"), LIVE_SECONDS, bench_env(),
@@ -64,7 +64,7 @@ def _live() -> dict:
                          diag_keys=("extension_samples", "extension_error_share_position",
                                     "extension_error_share_velocity",
                                     "extension_real_time"),
-                         profile=lambda t: 0.4 * math.sin(math.pi * t))  # fmt: skip
+                         profile=drive)  # fmt: skip
 
 
 def rows() -> list[Row]:

@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,18 @@ K = 11
 def drive(t: float) -> float:
     """U(t) of the measured runs: the piston moves over most of its stroke."""
     return 0.4 * math.sin(math.pi * t)
+
+
+def _paced(ticks: int) -> Iterator[int]:
+    """``range(ticks)``, each one after sleeping until it is due on a ``RATE`` schedule (as
+    the node's tick thread sleeps)."""
+    due = time.monotonic()
+    for i in range(ticks):
+        due += 1.0 / RATE
+        rest = due - time.monotonic()
+        if rest > 0:
+            time.sleep(rest)
+        yield i
 
 
 #: the node's namespace in the benchmark
@@ -382,12 +395,8 @@ def cross_process_publish(env: dict, ticks: int = 2000, repeats: int = 5) -> flo
         data, raw = wire.float64(0.5), fast_publish(pub)
         runs = []
         for _ in range(repeats):
-            cpu, due = 0.0, time.monotonic()
-            for _ in range(ticks):
-                due += 1.0 / RATE
-                rest = due - time.monotonic()
-                if rest > 0:
-                    time.sleep(rest)
+            cpu = 0.0
+            for _ in _paced(ticks):
                 c = time.thread_time()
                 raw(data)
                 cpu += time.thread_time() - c
@@ -411,19 +420,17 @@ def floors(repeats: int = 5, ticks: int = 2000) -> dict[str, float]:
     from fuzzy_hdc_ros.device.device import Device
     from fuzzy_hdc_ros.models import registry
 
-    dev = Device(registry.get(MODEL), {"model": MODEL, "rate_hz": RATE, "alpha_levels": K})
+    model = registry.get(MODEL)
+    dev = Device(model, {"model": MODEL, "rate_hz": RATE, "alpha_levels": K})
     st, substeps = dev.stepper, dev.cfg.substeps
-    u = np.zeros(len(registry.get(MODEL).inputs))
+    u = np.zeros(len(model.inputs))
     st.advance_held(substeps, u)  # loads the kernel
     wake, kernel = [], []
     tick = 0
     for _ in range(repeats):
-        cpu, due = time.thread_time(), time.monotonic()
-        for _ in range(ticks):
-            due += 1.0 / RATE
-            rest = due - time.monotonic()
-            if rest > 0:
-                time.sleep(rest)
+        cpu = time.thread_time()
+        for _ in _paced(ticks):
+            pass
         wake.append((time.thread_time() - cpu) / ticks)
         cpu = time.thread_time()
         for _ in range(ticks // 4):

@@ -106,8 +106,10 @@ class World:
         return self.prefix if n == 0 else f"{self.prefix}_{n + 1}"
 
     def add(self, node: Any, close: Callable[[], Any] | None = None) -> None:
-        """Spin ``node`` from now on and bring its clock to the graph's time; ``close``
-        runs at :meth:`close` (default: ``node.destroy_node``)."""
+        """Spin ``node`` from now on, bring its clock to the graph's time and let it take
+        what is latched for it (the graph settles: the transient-local messages the other
+        nodes hold reach its subscriptions and their callbacks run before this returns);
+        ``close`` runs at :meth:`close` (default: ``node.destroy_node``)."""
         if node.context is not self.context:
             raise ValueError(
                 f"node {node.get_fully_qualified_name()} is on another rclpy context: create it "
@@ -117,6 +119,10 @@ class World:
         self._nodes.append(node)
         self._closers.append(close or node.destroy_node)
         self._show(self.now_ns)
+        # _show returns once the clocks show the time, which can be before a latched
+        # message for the new subscriptions is delivered: settling waits for its
+        # acknowledgement, then runs its callback
+        self.settle()
 
     def add_device(self, device: Any) -> None:
         """A device (``node``, ``sync``, ``next_due_ns``, ``tick``) on the graph."""

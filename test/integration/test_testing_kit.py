@@ -5,6 +5,7 @@ kit's refusals."""
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -107,6 +108,33 @@ def test_a_sim_time_timer_that_comes_due_at_a_tick_runs_before_it(hdc_device):
     cfg = dev.device.cfg
     reference = offline_closed_loop(cfg.make_stepper(), 200, cfg.substeps, every=2)
     np.testing.assert_array_equal(dev.history("position").bounds, reference)
+
+
+def test_a_node_added_has_what_is_latched_for_it_when_add_node_returns(hdc_device):
+    """Each of 20 nodes added one after the other has taken the device's latched
+    ``model_config`` (the device's description of its start) by the time ``add_node``
+    returns, with no wait or advance of its own: the new clocks showing the time does not
+    mean the latched message has been delivered."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    dev = hdc_device(model="hdc", alpha_levels=3, rate_hz=200.0)
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    expected = dev.device.describe("start")
+    for i in range(20):
+        node = rclpy.create_node(f"late_joiner_{i}", namespace=dev.namespace)
+        got: list[str] = []
+        node.create_subscription(
+            String, "model_config", lambda m, got=got: got.append(m.data), latched
+        )
+        dev.add_node(node)
+        assert len(got) == 1, f"add {i}: {len(got)} model_config messages"
+        assert json.loads(got[0]) == expected
 
 
 def test_two_devices_at_two_rates_share_the_clock_in_their_own_namespaces(hdc_device):

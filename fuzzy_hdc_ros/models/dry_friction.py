@@ -33,6 +33,16 @@ _EPS, _DELTA, _LEVELS = 0, 1, 2
 CUT_NAMES = ("a", "mu", "disturbance_spread")
 _A, _MU, _D = range(3)
 
+#: doubles per level before the crisp flag: the level itself and one cut pair per block
+_PER_LEVEL = 1 + 2 * len(CUT_NAMES)
+
+
+@njit(cache=True, inline="always")
+def _flag_index(k):
+    """Where the packed vector holds the crisp flag: after the K levels and the cut blocks
+    (an unsigned index, as :func:`_cut`'s)."""
+    return np.uint64(_LEVELS + _PER_LEVEL * k)
+
 
 @dataclass(frozen=True)
 class DryFrictionParams(FuzzyParams):
@@ -56,7 +66,9 @@ class DryFrictionParams(FuzzyParams):
         cuts = cut_blocks(self, CUT_NAMES, levels)
         a, mu, d = cuts.reshape(len(CUT_NAMES), len(levels), 2)
         crisp = bool(np.all(a == a[0, 0]) and np.all(mu == mu[0, 0]) and np.all(d == 0))
-        return np.concatenate([head, levels, cuts, [float(crisp)]]).astype(float)
+        out = np.concatenate([head, levels, cuts, [float(crisp)]]).astype(float)
+        assert out.size == _LEVELS + _PER_LEVEL * len(levels) + 1  # the flag last
+        return out
 
 
 @njit(cache=True, inline="always")
@@ -89,7 +101,7 @@ def rhs(t, x, inputs, params, comp, out):
         vbar = 0.5 * (x[1, k - 1, 0] + x[1, k - 1, 1])
         # Sgn(v) at level r: (s_a + w, s_c - w), w = delta r s_b (fuzzy/signum.py)
         s_a, s_b, s_c = sgn_coeffs(vbar, eps)
-        if params[np.uint64(_LEVELS + 7 * k)] != 0.0:  # one a and one mu, d = 0
+        if params[_flag_index(k)] != 0.0:  # one a and one mu, d = 0
             a, _ = _cut(params, _A, 0, k)
             mu, _ = _cut(params, _MU, 0, k)
             if s_b == 0.0:  # a crisp Sgn (w = 0): u - mu Sgn is the same at every level

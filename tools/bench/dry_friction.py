@@ -27,13 +27,23 @@ def crisp_euler(n: int, h: float) -> float:
     return y
 
 
-def best_of(fn, repeat: int = 3) -> float:
-    """Seconds of the fastest of ``repeat`` calls of ``fn`` (the least disturbed run)."""
-    best = math.inf
+def best_of(make, repeat: int = 3) -> float:
+    """Seconds of the fastest of ``repeat`` runs made by ``make`` (the least disturbed)."""
+    return best_alternating((make,), repeat)[0]
+
+
+def best_alternating(makes, repeat: int = 5) -> list[float]:
+    """Seconds of the fastest run of each of ``makes``, run in turn ``repeat`` times: a
+    ratio of two of them is taken over the same stretch of the machine's varying speed.
+    Each ``make()`` returns a fresh run (untimed), so that every repetition does the same
+    work: a stepper that went on would time later stretches of the trajectory."""
+    best = [math.inf] * len(makes)
     for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
+        for i, make in enumerate(makes):
+            run = make()
+            t = time.perf_counter()
+            run()
+            best[i] = min(best[i], time.perf_counter() - t)
     return best
 
 
@@ -42,25 +52,36 @@ def rows() -> list[Row]:
     from fuzzy_hdc_ros.solver.signals import parse
 
     u = [parse("sin")]
+
+    def fuzzy(k: int, params: dict | None = None):
+        def make():
+            st = make_stepper("dry_friction", k, "friction", 1e-5, params=params)
+            st.advance(10, u)  # loads the kernel
+            return lambda: st.advance(STEPS, u)
+
+        return make
+
+    def crisp():
+        return lambda: crisp_euler(STEPS, 1e-5)
+
     crisp_euler(10, 1e-5)
-    base = STEPS / best_of(lambda: crisp_euler(STEPS, 1e-5))
+    # the baseline and K = 11 (the ratio's two runs) alternate
+    t_base, t_k11 = best_alternating((crisp, fuzzy(11)), repeat=9)
     out = [
         Row(
             "dry_friction.crisp",
             "crisp Euler of the same equation (baseline)",
-            base / 1e6,
+            STEPS / t_base / 1e6,
             "M steps/s",
         )
     ]
     for k in LEVELS:
-        st = make_stepper("dry_friction", k, "friction", 1e-5)
-        st.advance(10, u)
-        rate = STEPS / best_of(lambda st=st: st.advance(STEPS, u))
+        t = t_k11 if k == 11 else best_of(fuzzy(k))
         out.append(
             Row(
                 f"dry_friction.k{k}",
                 f"fuzzy Euler, K = {k}, rule friction",
-                rate / 1e6,
+                STEPS / t / 1e6,
                 "M steps/s",
             )
         )
@@ -69,19 +90,17 @@ def rows() -> list[Row]:
                 Row(
                     "dry_friction.k11.ratio",
                     "K = 11 over the crisp baseline",
-                    rate / base,
+                    t_base / t_k11,
                     "",
                     at_least(0.15, 29),
                 )
             )
-    st = make_stepper("dry_friction", 11, "friction", 1e-5, params=FUZZY)
-    st.advance(10, u)
-    rate = STEPS / best_of(lambda: st.advance(STEPS, u))
+    t_fuzzy, t_crisp = best_alternating((fuzzy(11, FUZZY), crisp), repeat=5)
     out.append(
         Row(
             "dry_friction.k11.fuzzy_params.ratio",
             "K = 11 with fuzzy a and mu (+-10 %) over the crisp baseline",
-            rate / base,
+            t_crisp / t_fuzzy,
             "",
         )
     )
@@ -93,9 +112,11 @@ WORKLOAD = Workload(
     title="Dry friction: the fuzzy Euler kernel",
     about="The paper's equation (2) at dt = 1e-5 s, u = sin t, rule `friction`, the paper's "
     "crisp a and mu and crisp initial values (the model's defaults): steps per second of "
-    "`Stepper.advance` for several K (the fastest of three runs of 2 million steps after a "
-    "warm-up), beside a crisp explicit Euler of the same equation compiled by numba in the "
-    "same process; and K = 11 with fuzzy a and mu, for which the model's rhs runs its "
-    "general loop.",
+    "`Stepper.advance` for several K (the fastest of three runs of 2 million steps, each "
+    "from the initial state after a warm-up), beside a crisp explicit Euler of the same "
+    "equation compiled by numba in the same process; and K = 11 with fuzzy a and mu, for "
+    "which the model's rhs runs its general loop. Each ratio's two runs alternate (nine "
+    "times for the paper's model, five with fuzzy a and mu) and the fastest of each is "
+    "taken.",
     rows=rows,
 )

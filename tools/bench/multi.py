@@ -47,6 +47,7 @@ from typing import Any
 
 from tools.bench.flood import PRIORITIES
 from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns, stop
+from tools.bench.page import cpu_ticks, steal_pct
 from tools.bench.registry import Row, Target, Workload
 
 RATE = 1000.0
@@ -144,11 +145,12 @@ def run_setting(
         for box in (*arrivals.values(), *stamps.values()):
             box.clear()
         diags.clear()
-        cpu0, w0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
+        cpu0, w0, ticks0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic(), cpu_ticks()
         t_end = w0 + seconds
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.01)
         cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
+        steal = steal_pct(ticks0, cpu_ticks())
         period = publish_every / RATE
         late_pct, worst_late_pct = _late_shares(arrivals.values(), period)
         stamp_late_pct, worst_stamp_late_pct = _late_shares(stamps.values(), period)
@@ -174,6 +176,7 @@ def run_setting(
             worst_node_late_pct=worst_node,
             cpu_per_tick_us=(cpu1 - cpu0) / max(n_total * publish_every, 1) * 1e6,
             cores=(cpu1 - cpu0) / (w1 - w0),
+            steal_pct=steal,
         )
     finally:
         out["exit_code"] = stop(procs)
@@ -349,6 +352,7 @@ ROWS = (
     ("CPU", "cores", 2, "cores"),
     ("exit code after SIGINT (largest)", "exit_code", 0, ""),
     ("machine load, 1 min", "load", 2, ""),
+    ("CPU time the host took (steal)", "steal_pct", 2, "%"),
 )
 #: the rows that also get the ratio priority on / priority off (same run)
 RATIO_KEYS = (
@@ -384,6 +388,7 @@ PAGE_ROWS = (
     ("rate_slowest", "received rate, slowest cylinder", "slowest_rate", "Hz"),
     ("cpu_tick", "CPU per tick", "cpu_per_tick_us", "us"),
     ("cores", "CPU", "cores", "cores"),
+    ("steal", "CPU time the host took from this machine meanwhile (steal)", "steal_pct", "%"),
 )
 PAGE_SECONDS = 10.0
 
@@ -442,7 +447,8 @@ WORKLOAD = Workload(
     "subscribes to every cylinder's `joint_states`: late ticks by stamp (the time the "
     "device started the tick), by the devices' own count and by arrival here (which also "
     "counts this process's own delays), the received rate and the CPU of the device "
-    f"processes, over {PAGE_SECONDS:g} s per setting.",
+    f"processes, over {PAGE_SECONDS:g} s per setting, with the CPU time the host took from "
+    "this virtual machine meanwhile (late ticks at 1 kHz follow it).",
     rows=rows,
 )
 

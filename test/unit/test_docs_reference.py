@@ -133,6 +133,22 @@ def test_every_link_to_the_benchmark_page_names_one_of_its_rows():
     assert not missing, "links to rows the page does not have:\n" + "\n".join(missing)
 
 
+def test_every_row_a_doc_names_is_on_the_benchmark_page():
+    """A row id in backticks (``node.off.cpu_tick``, of a workload the page has) names a
+    row the page has, as a link does."""
+    ids = set(page.row_cells(BENCHMARKS.read_text()))
+    workloads = {rid.split(".", 1)[0] for rid in ids}
+    named = re.compile(r"`([a-z][\w]*(?:\.[\w*]+)+)`")
+    missing = []
+    for doc in _docs():
+        for rid in named.findall((ROOT / doc).read_text()):
+            if rid.split(".", 1)[0] not in workloads or "*" in rid or rid in ids:
+                continue
+            if not re.search(r"\.(py|yaml|md|mcap|png)$", rid):  # not a file's name
+                missing.append(f"{doc}: `{rid}`")
+    assert not missing, "rows the page does not have:\n" + "\n".join(missing)
+
+
 def test_the_benchmark_commands_the_docs_give_exist():
     modules = {p.stem for p in (ROOT / "tools" / "bench").glob("*.py")}
     bad = []

@@ -8,7 +8,8 @@ run in ``processes`` processes of ``hdc_multi`` (N split as evenly as possible, 
 thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
 cylinder's ``joint_states`` (published every ``publish_every`` ticks; the devices'
 publishers get a history of HISTORY_S seconds through a params file, so that this process
-loses no message when it lags behind) and counts late ticks two ways, as the node
+loses no message when it lags behind), drives each cylinder with the node benchmark's
+U(t) at 50 Hz while it measures, and counts late ticks two ways, as the node
 benchmark does, per cylinder: by arrival (a message more than one publishing period behind
 the schedule fitted to the median offset: message i is due at t0 + i periods, so once
 ticks go missing, dropped by the device's catch-up limit, the later half of the run counts
@@ -46,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from tools.bench.flood import PRIORITIES
-from tools.bench.node import _cpu_s, _late, bench_env, stamp_ns, stop
+from tools.bench.node import _cpu_s, _late, bench_env, drive, stamp_ns, stop
 from tools.bench.page import cpu_ticks, steal_pct
 from tools.bench.registry import Row, Target, Workload
 
@@ -84,6 +85,7 @@ def run_setting(
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
 
     from fuzzy_hdc_ros.interface import topics
     from fuzzy_hdc_ros.node.executors import make_executor
@@ -131,6 +133,8 @@ def run_setting(
             JointState, f"{ns}/{topics.JOINT_STATES}", on_joint, int(HISTORY_S * RATE), raw=True
         )
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 100)
+    # each cylinder driven as the node workload drives its node (during the measured window)
+    commands = [node.create_publisher(Float64, f"{ns}/{topics.VALVE_VOLTAGE}", 10) for ns in names]
     ex = make_executor("events", ctx)
     ex.add_node(node)
     load0 = os.getloadavg()[0]
@@ -139,6 +143,8 @@ def run_setting(
         end = time.monotonic() + 90
         while not all(arrivals.values()) and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
+        while any(c.get_subscription_count() < 1 for c in commands) and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
         warm = time.monotonic() + 2.0
         while time.monotonic() < warm:
             ex.spin_once(timeout_sec=0.01)
@@ -146,9 +152,14 @@ def run_setting(
             box.clear()
         diags.clear()
         cpu0, w0, ticks0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic(), cpu_ticks()
-        t_end = w0 + seconds
+        t_end, next_cmd = w0 + seconds, w0
         while time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.01)
+            if time.monotonic() >= next_cmd:  # U = drive(t) at 50 Hz to every cylinder
+                msg = Float64(data=float(drive(time.monotonic() - w0)))
+                for c in commands:
+                    c.publish(msg)
+                next_cmd += 0.02
+            ex.spin_once(timeout_sec=0.005)
         cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
         steal = steal_pct(ticks0, cpu_ticks())
         period = publish_every / RATE
@@ -444,9 +455,11 @@ WORKLOAD = Workload(
     about=f"N cylinders (model `hdc`, K = {K}, {RATE:g} Hz, dt = 1e-5 s, every tick "
     f"published, `thread_priority` {PRIORITIES[0]}) in one or two `hdc_multi` processes, "
     "beside one plain `hdc_node` as the baseline, seen from a measuring process that "
-    "subscribes to every cylinder's `joint_states`: late ticks by stamp (the time the "
-    "device started the tick), by the devices' own count and by arrival here (which also "
-    "counts this process's own delays), the received rate and the CPU of the device "
+    "subscribes to every cylinder's `joint_states` and drives every cylinder with U = 0.4 "
+    "sin(pi t) at 50 Hz during the measured window (as the node workload drives its node): "
+    "late ticks by stamp (the time the device started the tick), by the devices' own count "
+    "and by arrival here (which also counts this process's own delays), the received rate "
+    "and the CPU of the device "
     f"processes, over {PAGE_SECONDS:g} s per setting, with the CPU time the host took from "
     "this virtual machine meanwhile (late ticks at 1 kHz follow it).",
     rows=rows,

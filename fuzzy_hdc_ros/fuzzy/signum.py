@@ -17,19 +17,27 @@ from fuzzy_hdc_ros.errors import InvalidInputError
 
 
 @njit(cache=True, inline="always")
-def sgn_coeffs(vbar: float, eps: float) -> tuple[float, float, float]:
-    """``(a, b, c)`` with the r-cut of Sgn_{eps,delta} at vbar ``(a + w, c - w)``,
-    ``w = delta r b``: what the cuts of every level share, so that a loop over the levels
-    has no branch; bit for bit the cuts of :func:`sgn_cut` (which keeps its early returns:
-    the cylinder's rhs, which calls it per level, runs faster with them)."""
+def sgn_parts(vbar: float, eps: float) -> tuple[int, float, float, float]:
+    """What the cuts of Sgn_{eps,delta} at vbar share over the levels, so that a loop over
+    the levels has no branch: ``(sign, a, b, c)`` with the r-cut ``(a + w, b - w)``,
+    ``w = delta r c``, bit for bit the cuts of :func:`sgn_cut`; ``sign`` is the crisp value
+    (+1 or -1, then a = b = sign and c = 0) or 0 when Sgn is fuzzy."""
     if vbar <= -eps:
-        return -1.0, 0.0, -1.0
+        return -1, -1.0, -1.0, 0.0
     if vbar >= eps:
-        return 1.0, 0.0, 1.0
+        return 1, 1.0, 1.0, 0.0
     s = vbar / eps
     if s >= 0.0:
-        return -1.0 + 2.0 * s, 1.0 - s, 1.0
-    return -1.0, 1.0 + s, 1.0 + 2.0 * s
+        return 0, -1.0 + 2.0 * s, 1.0, 1.0 - s
+    return 0, -1.0, 1.0 + 2.0 * s, 1.0 + s
+
+
+@njit(cache=True, inline="always")
+def sgn_coeffs(vbar: float, eps: float) -> tuple[float, float, float]:
+    """:func:`sgn_parts` without the sign, as ``(a, b, c)`` with the r-cut ``(a + w, c - w)``,
+    ``w = delta r b``."""
+    _, a, c, b = sgn_parts(vbar, eps)
+    return a, b, c
 
 
 @njit(cache=True)

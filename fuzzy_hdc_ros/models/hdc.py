@@ -43,7 +43,7 @@ from numba import njit
 
 from fuzzy_hdc_ros.errors import InvalidInputError
 from fuzzy_hdc_ros.fuzzy import interval as iv
-from fuzzy_hdc_ros.fuzzy.signum import check_signum
+from fuzzy_hdc_ros.fuzzy.signum import check_signum, sgn_parts
 from fuzzy_hdc_ros.models import hdc_crisp, hdc_limits
 from fuzzy_hdc_ros.models.base import ModelSpec, StateInfo
 from fuzzy_hdc_ros.models.params import (
@@ -290,21 +290,6 @@ def _level(params, j):
 
 
 @njit(cache=True, inline="always")
-def _sgn_parts(vbar, eps):
-    """The level-independent part of :func:`~.signum.sgn_cut`: ``(sign, a, b, c)`` with the
-    r-cut ``(a + w, b - w)``, ``w = delta r c`` (the same bits); ``sign`` is the crisp
-    value (+1 or -1, then a = b = sign and c = 0) or 0 when Sgn is fuzzy."""
-    if vbar <= -eps:
-        return -1, -1.0, -1.0, 0.0
-    if vbar >= eps:
-        return 1, 1.0, 1.0, 0.0
-    s = vbar / eps
-    if s >= 0.0:
-        return 0, -1.0 + 2.0 * s, 1.0, 1.0 - s
-    return 0, -1.0, 1.0 + 2.0 * s, 1.0 + s
-
-
-@njit(cache=True, inline="always")
 def _exp_new(arg, last_arg, last_e):
     """``(exp(arg), arg, exp(arg))`` with exp run only when it must: 1 for an exponent of 0
     and ``last_e`` for ``last_arg`` again (the bits that exp returns); the last two are
@@ -320,7 +305,7 @@ def _exp_new(arg, last_arg, last_e):
 @njit(cache=True, inline="always")
 def _stribeck(x, params, out, k, sv, sa, sb, sc):
     """``exp(-|v| / alpha)`` of every level into out[V] (as :func:`~.interval.exp_neg`),
-    for the signum of v given as :func:`_sgn_parts`.
+    for the signum of v given as :func:`~.signum.sgn_parts`.
 
     exp runs only for new exponents (:func:`_exp_new`: the other end of the level, or an
     end of the level before), so a crisp or stopped velocity costs one or none per level.
@@ -353,7 +338,7 @@ def _stribeck(x, params, out, k, sv, sa, sb, sc):
 @njit(cache=True, inline="always")
 def _acceleration(x, inputs, params, out, k, sv, sa, sb, sc):
     """out[V]: ``[A_A pA - A_B pB - F_f(v) - F_d] / m`` of every level, for the signum of v
-    given as :func:`_sgn_parts`; out[V] holds the Stribeck factors on entry
+    given as :func:`~.signum.sgn_parts`; out[V] holds the Stribeck factors on entry
     (:func:`_stribeck`)."""
     delta, fd = params[_DELTA], inputs[1]
     for j in range(k):
@@ -424,7 +409,7 @@ def _pressure_rate(x, inputs, params, side, out, k):
     u = min(max(inputs[0], -1.0), 1.0)
     h, delta = params[_H], params[_DELTA]
     leaky = params[_LEAKY] != 0.0  # the leak-free model skips those terms
-    su, sa, sb, sc = _sgn_parts(u, params[_VEPS])
+    su, sa, sb, sc = sgn_parts(u, params[_VEPS])
     a = _AA if side == PA else _AB
     l_lo = l_hi = 0.0
     sg_lo = sg_hi = 0.0
@@ -487,7 +472,7 @@ def _rhs_levels(t, x, inputs, params, comp, out):
         # the Stribeck factors first, into out[V]: the loop of the acceleration then has no
         # function call (around which every live float would be spilled)
         vbar = 0.5 * (x[V, k - 1, 0] + x[V, k - 1, 1])
-        sv, sa, sb, sc = _sgn_parts(vbar, params[_EPS])
+        sv, sa, sb, sc = sgn_parts(vbar, params[_EPS])
         _stribeck(x, params, out, k, sv, sa, sb, sc)
         _acceleration(x, inputs, params, out, k, sv, sa, sb, sc)
     if comp < 0 or comp == PA:

@@ -11,7 +11,7 @@ import pytest
 from hdc_rhs_before import rhs_before
 
 from fuzzy_hdc_ros.fuzzy.levels import alpha_levels
-from fuzzy_hdc_ros.fuzzy.signum import sgn_cut
+from fuzzy_hdc_ros.fuzzy.signum import sgn_cut, sgn_parts
 from fuzzy_hdc_ros.models import hdc
 from fuzzy_hdc_ros.models.hdc import PA, PB, HdcParams, V, Y
 
@@ -111,7 +111,7 @@ def test_rhs_is_bitwise_the_earlier_form(seed):
 def test_hoisted_signum_is_sgn_cut():
     for eps in (0.0, 1e-3):
         for vbar in (-2e-3, -1e-3, -4e-4, -0.0, 0.0, 3e-4, 1e-3, 0.5):
-            sign, a, b, c = hdc._sgn_parts(vbar, eps)
+            sign, a, b, c = sgn_parts(vbar, eps)
             for delta in (0.0, 0.6, 1.0):
                 for r in alpha_levels(11):
                     w = delta * r * c

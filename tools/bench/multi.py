@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from tools.bench.flood import PRIORITIES
-from tools.bench.node import _cpu_s, _late, bench_env, drive, stamp_ns, stop
+from tools.bench.node import _cpu_s, _late, bench_env, drive, spin_driven, stamp_ns, stop
 from tools.bench.page import cpu_ticks, steal_pct
 from tools.bench.registry import Row, Target, Workload
 
@@ -152,14 +152,7 @@ def run_setting(
             box.clear()
         diags.clear()
         cpu0, w0, ticks0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic(), cpu_ticks()
-        t_end, next_cmd = w0 + seconds, w0
-        while time.monotonic() < t_end:
-            if time.monotonic() >= next_cmd:  # U = drive(t) at 50 Hz to every cylinder
-                msg = Float64(data=float(drive(time.monotonic() - w0)))
-                for c in commands:
-                    c.publish(msg)
-                next_cmd += 0.02
-            ex.spin_once(timeout_sec=0.005)
+        spin_driven(ex, commands, drive, w0, w0 + seconds)  # U = drive(t) to every cylinder
         cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
         steal = steal_pct(ticks0, cpu_ticks())
         period = publish_every / RATE

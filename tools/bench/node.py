@@ -30,6 +30,21 @@ def drive(t: float) -> float:
     return 0.4 * math.sin(math.pi * t)
 
 
+def spin_driven(ex: Any, publishers: list[Any], profile: Any, w0: float, t_end: float) -> None:
+    """Spin ``ex`` until ``t_end`` (``time.monotonic`` s), sending U = ``profile(t - w0)``
+    as a std_msgs/Float64 to every publisher at 50 Hz (nothing when ``profile`` is None)."""
+    from std_msgs.msg import Float64
+
+    next_cmd = w0
+    while time.monotonic() < t_end:
+        if profile is not None and time.monotonic() >= next_cmd:
+            msg = Float64(data=float(profile(time.monotonic() - w0)))
+            for pub in publishers:
+                pub.publish(msg)
+            next_cmd += 0.02
+        ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
+
+
 def _paced(ticks: int) -> Iterator[int]:
     """``range(ticks)``, each one after sleeping until it is due on a ``RATE`` schedule (as
     the node's tick thread sleeps)."""
@@ -216,13 +231,8 @@ def _run_once(
         rec0 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         tick_tid = _thread_id(proc.pid, TICK_THREAD)
         tick0 = _cpu_s(proc.pid, tick_tid) if tick_tid else math.nan
-        t_end = w0 + seconds
-        next_cmd = w0
-        while time.monotonic() < t_end:  # phase 1: ticks as seen by a subscriber
-            if profile is not None and time.monotonic() >= next_cmd:  # driven at 50 Hz
-                pub.publish(Float64(data=float(profile(time.monotonic() - w0))))
-                next_cmd += 0.02
-            ex.spin_once(timeout_sec=0.005 if profile is not None else 0.01)
+        # phase 1: ticks as seen by a subscriber
+        spin_driven(ex, [pub], profile, w0, w0 + seconds)
         cpu1, w1, steal = _cpu_s(proc.pid), time.monotonic(), steal_pct(ticks0, cpu_ticks())
         rec1 = _cpu_s(proc.pid, rec_tid) if rec_tid else math.nan
         tick1 = _cpu_s(proc.pid, tick_tid) if tick_tid else math.nan

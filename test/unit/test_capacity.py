@@ -73,8 +73,12 @@ def test_the_device_runs_the_threads_its_capacity_chose():
 
 def test_an_interrupted_calibration_call_does_not_count(monkeypatch):
     """Calls of about 2 ms with every fourth one interrupted for 40 ms: the rate is that of
-    the 2 ms calls (their mean would make it 5 times slower)."""
+    the short calls, as the wrapper times them itself (their mean would be several times
+    slower). The bounds come from the wrapper's own clock, so a loaded machine that
+    stretches the 2 ms sleeps moves them with it."""
     real = configs.Config.make_stepper
+    short: list[float] = []
+    every: list[float] = []
 
     class Interrupted:
         def __init__(self, st):
@@ -85,11 +89,20 @@ def test_an_interrupted_calibration_call_does_not_count(monkeypatch):
 
         def advance_held(self, n, held):
             self.calls += 1
+            t = time.perf_counter()
             time.sleep(0.04 if self.calls % 4 == 0 else 0.002)
-            return self.st.advance_held(n, held)
+            out = self.st.advance_held(n, held)
+            took = time.perf_counter() - t
+            every.append(took)
+            if self.calls % 4 and self.calls > 1:  # not the warm-up call
+                short.append(took)
+            return out
 
     monkeypatch.setattr(configs.Config, "make_stepper",
                         lambda self, **kw: Interrupted(real(self, **kw)))  # fmt: skip
     cap = capacity._calibrate(_cfg(), 1)
     work = cap.samples * cap.substeps
-    assert work / 0.004 < cap.measured < work / 0.002
+    assert len(every) >= 5  # the warm-up call, three short ones and an interrupted one
+    mean = sum(every[1:]) / len(every[1:])
+    assert work / (max(short) + 1e-3) < cap.measured <= work / min(short)
+    assert cap.measured > 1.5 * work / mean

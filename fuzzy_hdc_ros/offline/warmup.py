@@ -210,9 +210,10 @@ def compile_notice(
     when everything loads from the cache), and at its end how long compiling took and where
     the cache is. ``log``: a line writer (default: stderr as it is when the block starts).
     With ``interrupt_code``, SIGINT or SIGTERM while numba compiles end the process with that
-    code at once (main thread only; numba swallows a KeyboardInterrupt in parts of a compile,
-    and the start would go on; nothing is open yet that needs closing, and numba writes its
-    cache files atomically: a temporary file, then a rename)."""
+    code at once, one between two compiles at the next compile (main thread only; numba
+    swallows a KeyboardInterrupt in parts of a compile, and the start would go on; nothing
+    is open yet that needs closing, and numba writes its cache files atomically: a
+    temporary file, then a rename)."""
     writer = stderr_writer() if log is None else contextlib.nullcontext(log)
     with writer as write, _compile_notice(prog, write, interrupt_code):
         yield
@@ -244,27 +245,55 @@ def _compile_notice(
     finally:
         event.unregister("numba:compile", compiles.listener)
         compiling(False)
+        guard.release()
 
 
 class _SignalExit:
-    """While armed (main thread only): SIGINT or SIGTERM end the process with ``code``."""
+    """While armed (main thread only): SIGINT or SIGTERM end the process with ``code``. In
+    the gaps between two compiles the handlers that were there before run, and the signal is
+    noted: the next compile that starts ends the process instead (a stop that falls in a gap
+    would otherwise wait for every later compile). :meth:`release` restores them for good."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self, code: int | None, prog: str, log: Callable[[str], None]) -> None:
         self.code, self.prog, self.log = code, prog, log
         self._old: dict[int, Any] | None = None
+        self._noted = False
 
     def _stop(self, signum: int, frame: object) -> None:
         self.log(f"{self.prog}: stopped while compiling the numba kernels")
         os._exit(self.code if self.code is not None else 1)
 
+    def _between(self, signum: int, frame: object) -> None:
+        self._noted = True
+        old = self._old.get(signum) if self._old is not None else None
+        if callable(old):
+            old(signum, frame)
+        elif old != signal.SIG_IGN:  # SIG_DFL: the process would end now
+            self._stop(signum, frame)
+
+    def _usable(self) -> bool:
+        return self.code is not None and threading.current_thread() is threading.main_thread()
+
     def arm(self, on: bool) -> None:
-        if self.code is None or threading.current_thread() is not threading.main_thread():
+        if not self._usable():
             return
-        if on and self._old is None:
-            self._old = {s: signal.signal(s, self._stop) for s in (signal.SIGINT, signal.SIGTERM)}
-        elif not on and self._old is not None:
+        if on and self._noted:
+            self._stop(0, None)
+        if self._old is None:
+            if not on:
+                return
+            self._old = {s: signal.getsignal(s) for s in self.SIGNALS}
+        for s in self.SIGNALS:
+            signal.signal(s, self._stop if on else self._between)
+
+    def release(self) -> None:
+        """The handlers as they were before the first compile."""
+        if self._old is not None and self._usable():
             for s, handler in self._old.items():
-                signal.signal(s, handler)
+                if handler is not None:  # None: not installed from Python
+                    signal.signal(s, handler)
             self._old = None
 
 

@@ -5,6 +5,8 @@ whatever the cache state, and not when nothing compiles; the progress of ``fuzzy
 from __future__ import annotations
 
 import os
+import signal
+import threading
 
 import numba
 import pytest
@@ -85,3 +87,53 @@ def test_warmup_progress_names_each_step(capsys, monkeypatch):
     assert ran == ["step 0", "step 1", "step 2"]
     err = capsys.readouterr().err
     assert "3/3" in err and "step 2" in err
+
+
+class _Exited(Exception):
+    pass
+
+
+@pytest.mark.skipif(
+    threading.current_thread() is not threading.main_thread(),
+    reason="signal handlers are set in the main thread only",
+)
+def test_a_stop_between_two_compiles_ends_the_next_compile(monkeypatch):
+    """A signal while numba compiles ends the process at once; one in the gap between two
+    compiles goes to the handler that was there (the node's: it sets its stop flag) and the
+    next compile ends the process; the block's end restores that handler."""
+    codes: list[int] = []
+
+    def exit_(code: int) -> None:
+        codes.append(code)
+        raise _Exited
+
+    monkeypatch.setattr(warmup.os, "_exit", exit_)
+    seen: list[int] = []
+    before = signal.signal(signal.SIGINT, lambda s, f: seen.append(s))
+    try:
+        lines: list[str] = []
+        guard = warmup._SignalExit(0, "prog", lines.append)
+        guard.arm(True)
+        with pytest.raises(_Exited):
+            signal.raise_signal(signal.SIGINT)
+        assert codes == [0] and lines == ["prog: stopped while compiling the numba kernels"]
+        guard.release()  # (the process would have ended)
+
+        guard = warmup._SignalExit(0, "prog", lines.append)
+        guard.arm(True)
+        guard.arm(False)  # a gap: the old handler runs, nothing ends
+        signal.raise_signal(signal.SIGINT)
+        assert seen == [signal.SIGINT] and codes == [0]
+        with pytest.raises(_Exited):
+            guard.arm(True)  # the next compile
+        assert codes == [0, 0] and len(lines) == 2
+        guard.release()
+
+        guard = warmup._SignalExit(0, "prog", lines.append)
+        guard.arm(True)
+        guard.arm(False)
+        guard.release()
+        signal.raise_signal(signal.SIGINT)
+        assert seen == [signal.SIGINT] * 2 and codes == [0, 0]
+    finally:
+        signal.signal(signal.SIGINT, before)

@@ -23,7 +23,7 @@ examples:
 more: fuzzy-hdc COMMAND --help, fuzzy-hdc help profiles (input profile syntax),
 fuzzy-hdc help completion (shell completion). The node itself is hdc_node
 (ros2 run fuzzy_hdc_ros hdc_node, or ros2 launch fuzzy_hdc_ros hdc.launch.py); its position
-controller hdc_position_controller, several cylinders in one process hdc_multi."""
+controller hdc_position_controller, several cylinders (one process per core) hdc_multi."""
 
 COMPLETION = """\
 Shell completion (argcomplete) for bash and zsh. Once per shell, or in ~/.bashrc:

@@ -64,12 +64,13 @@ def test_two_namespaced_devices_run_side_by_side_without_crosstalk(ticks):
     assert len(hw) == 2
 
 
-def test_multi_entry_point_rejects_a_bad_count_with_one_line(capfd):
+@pytest.mark.parametrize("bad", [["--count", "0"], ["--processes", "0"], ["--processes", "x"]])
+def test_multi_entry_point_rejects_a_bad_count_with_one_line(capfd, bad):
     from fuzzy_hdc_ros.node.multi import run
 
-    assert run(["hdc_multi", "--count", "0"]) == 2
+    assert run(["hdc_multi", *bad]) == 2
     err = capfd.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("hdc_multi: error:")
+    assert len(err) == 1 and err[0].startswith("hdc_multi: error:") and bad[0] in err[0]
 
 
 def test_a_controller_node_in_each_namespace_closes_its_own_loop():

@@ -1,11 +1,11 @@
 """Several 1 kHz cylinders on one machine: ``hdc_multi --count N`` seen from this process.
 
 ``make bench WORKLOAD=multi`` puts the settings of :data:`PAGE_SETTINGS` on the page;
-``python -m tools.bench.multi [--counts 1,2,3,4] [--publish-every 1,10] [--processes 1,2]
+``python -m tools.bench.multi [--counts 1,2,3,4] [--publish-every 1,10] [--processes 1,auto]
 [--seconds 10]`` prints the rows of any matrix of settings (an investigation tool). For each
 setting, N cylinders (model ``hdc``, K = 11, 1 kHz, dt = 1e-5 s: 100 substeps per tick)
-run in ``processes`` processes of ``hdc_multi`` (N split as evenly as possible, one tick
-thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
+run in one ``hdc_multi --count N --processes P`` (``auto``: one process per core; one
+tick thread per cylinder). This process subscribes (raw, rclpy's EventsExecutor) to every
 cylinder's ``joint_states`` (published every ``publish_every`` ticks; the devices'
 publishers get a history of HISTORY_S seconds through a params file, so that this process
 loses no message when it lags behind), drives each cylinder with the node benchmark's
@@ -19,9 +19,9 @@ time the device started the tick, same test): what the device did, seen over the
 Each publish_every starts with a baseline: one plain ``hdc_node``, measured the same way.
 Rows per setting: late ticks by arrival and by stamp (all cylinders, and the worst one),
 late ticks the nodes counted (diagnostics), received rate per cylinder (messages per
-second times publish_every: the tick rate they cover), CPU per tick
-(utime+stime of the ``hdc_multi`` processes over the ticks received) and the CPU in cores,
-and the 1-minute load. A setting "sustains" N cylinders when every cylinder's messages
+second times publish_every: the tick rate they cover), CPU per tick (utime+stime of the
+``hdc_multi`` process and its children over the ticks received) and the CPU in cores, and
+the 1-minute load. A setting "sustains" N cylinders when every cylinder's messages
 arrive at the tick rate (at least RATE_SHARE of it) and its late ticks by stamp are <= 1 %,
 and so are the late ticks the devices counted (which see every tick, also the ones that
 publish nothing).
@@ -46,6 +46,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzy_hdc_ros.node.shards import process_count
 from tools.bench.flood import PRIORITIES
 from tools.bench.node import _cpu_s, _late, bench_env, drive, spin_driven, stamp_ns, stop
 from tools.bench.page import cpu_ticks, steal_pct
@@ -62,17 +63,24 @@ RATE_SHARE = 0.99
 HISTORY_S = 2
 
 
-def _split(count: int, processes: int) -> list[int]:
-    """``count`` cylinders over ``processes`` processes, as evenly as possible."""
-    processes = max(1, min(processes, count))
-    base, extra = divmod(count, processes)
-    return [base + (i < extra) for i in range(processes)]
+def _tree_cpu_s(procs: list[subprocess.Popen]) -> float:
+    """utime + stime of ``procs`` and their child processes (``hdc_multi --processes``)."""
+    import psutil
+
+    total = 0.0
+    for p in procs:
+        try:
+            kids = psutil.Process(p.pid).children(recursive=True)
+        except psutil.Error:
+            kids = []
+        total += _cpu_s(p.pid) + sum(_cpu_s(k.pid) for k in kids)
+    return total
 
 
 def run_setting(
     count: int,
     publish_every: int,
-    processes: int,
+    processes: str,
     seconds: float,
     env: dict,
     baseline: bool = False,
@@ -98,28 +106,23 @@ def run_setting(
     diags: list[Any] = []
     mono = time.monotonic_ns
     procs: list[subprocess.Popen] = []
-    names: list[str] = []
     tmp = tempfile.TemporaryDirectory(prefix="bench_multi_")
-    for i, n in enumerate(_split(count, processes)):
-        prefix = f"{PREFIX}{i}_"
-        mine = [f"{prefix}{j}" for j in range(1, n + 1)]  # as hdc_multi numbers them
-        names += mine
-        params = Path(tmp.name) / f"depth{i}.yaml"
-        params.write_text(_history_params(mine, publish_every))
-        start = (
-            ["fuzzy_hdc_ros.node.main", "--ros-args", "-r", f"__ns:=/{prefix.strip('/')}1"]
-            if baseline
-            else ["fuzzy_hdc_ros.node.multi", "--count", str(n), "--prefix", prefix, "--ros-args"]
-        )
-        cmd = [
-            sys.executable, "-m", *start,
-            "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
-            "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
-            "-p", f"thread_priority:={priority}", "--params-file", str(params),
-        ]  # fmt: skip
-        procs.append(
-            subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        )
+    names = [f"{PREFIX}{j}" for j in range(1, count + 1)]  # as hdc_multi numbers them
+    params = Path(tmp.name) / "depth.yaml"
+    params.write_text(_history_params(names, publish_every))
+    start = (
+        ["fuzzy_hdc_ros.node.main", "--ros-args", "-r", f"__ns:={names[0]}"]
+        if baseline
+        else ["fuzzy_hdc_ros.node.multi", "--count", str(count), "--processes", str(processes),
+              "--prefix", PREFIX, "--ros-args"]
+    )  # fmt: skip
+    cmd = [
+        sys.executable, "-m", *start,
+        "-p", "model:=hdc", "-p", f"rate_hz:={RATE}", "-p", f"alpha_levels:={K}",
+        "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
+        "-p", f"thread_priority:={priority}", "--params-file", str(params),
+    ]  # fmt: skip
+    procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
     for ns in names:
         box: list[int] = []
         got: list[int] = []
@@ -151,9 +154,9 @@ def run_setting(
         for box in (*arrivals.values(), *stamps.values()):
             box.clear()
         diags.clear()
-        cpu0, w0, ticks0 = sum(_cpu_s(p.pid) for p in procs), time.monotonic(), cpu_ticks()
+        cpu0, w0, ticks0 = _tree_cpu_s(procs), time.monotonic(), cpu_ticks()
         spin_driven(ex, commands, drive, w0, w0 + seconds)  # U = drive(t) to every cylinder
-        cpu1, w1 = sum(_cpu_s(p.pid) for p in procs), time.monotonic()
+        cpu1, w1 = _tree_cpu_s(procs), time.monotonic()
         steal = steal_pct(ticks0, cpu_ticks())
         period = publish_every / RATE
         late_pct, worst_late_pct = _late_shares(arrivals.values(), period)
@@ -295,7 +298,7 @@ def _node_late_by_device(diags: list[Any]) -> dict[str, float]:
 def run(
     counts: tuple[int, ...] = (1, 2, 3, 4),
     publish_every: tuple[int, ...] = (1, 10),
-    processes: tuple[int, ...] = (1, 2),
+    processes: tuple[str, ...] = ("1", "auto"),
     seconds: float = 10.0,
     priorities: tuple[int, ...] = PRIORITIES,
 ) -> list[dict]:
@@ -312,14 +315,14 @@ def run(
         }
     ]
     for pe in publish_every:
-        settings = [(1, 1, True)] + [(n, p, False) for p in processes for n in counts if p <= n]
+        settings = [(1, "1", True)] + [(n, p, False) for p in processes for n in counts]
         for n, procs, baseline in settings:
             results = [
                 (p, run_setting(n, pe, procs, seconds, env, baseline, p)) for p in priorities
             ]
             base = results[-1][1]
             for priority, r in results:
-                what = "hdc_node (baseline)" if baseline else f"{procs} hdc_multi process(es)"
+                what = "hdc_node (baseline)" if baseline else f"hdc_multi --processes {procs}"
                 tag = (
                     f"{n} x hdc K={K} 1 kHz, publish_every {pe}, {what}, thread_priority {priority}"
                 )
@@ -371,8 +374,9 @@ RATIO_KEYS = (
 
 
 #: the page's settings: (id, cylinders, processes, baseline), every tick published,
-#: thread_priority 50; four cylinders is the target of issue #29
-PAGE_SETTINGS = (("baseline", 1, 1, True), ("4x1", 4, 1, False), ("4x2", 4, 2, False))
+#: thread_priority 50; ``hdc_multi --count 4`` (``--processes auto``) sustained is the target
+#: of issue #29
+PAGE_SETTINGS = (("baseline", 1, "1", True), ("4x1", 4, "1", False), ("4", 4, "auto", False))
 #: (id, what, field, unit) of each setting's rows
 PAGE_ROWS = (
     (
@@ -411,7 +415,12 @@ def rows() -> list[Row]:
     ]
     for sid, n, procs, baseline in PAGE_SETTINGS:
         r = run_setting(n, 1, procs, PAGE_SECONDS, env, baseline, PRIORITIES[0])
-        what = "one `hdc_node`" if baseline else f"{n} cylinders in {procs} `hdc_multi` process(es)"
+        what = (
+            "one `hdc_node`"
+            if baseline
+            else f"`hdc_multi --count {n} --processes {procs}`"
+            + (f" ({process_count(procs, n)} processes here)" if procs == "auto" else "")
+        )
         command = (
             f"python -m tools.bench.multi --counts {n} --publish-every 1 --processes "
             f"{procs} --seconds {PAGE_SECONDS:g} --priorities {PRIORITIES[0]}"
@@ -435,7 +444,7 @@ def rows() -> list[Row]:
                 "the devices)",
                 "yes" if sustained(r) else "no",
                 "",
-                None if baseline else Target("==", "yes", 29),
+                Target("==", "yes", 29) if procs == "auto" else None,
                 command,
             )
         )
@@ -446,7 +455,8 @@ WORKLOAD = Workload(
     name="multi",
     title="Several cylinders on one machine (`hdc_multi`)",
     about=f"N cylinders (model `hdc`, K = {K}, {RATE:g} Hz, dt = 1e-5 s, every tick "
-    f"published, `thread_priority` {PRIORITIES[0]}) in one or two `hdc_multi` processes, "
+    f"published, `thread_priority` {PRIORITIES[0]}) in one `hdc_multi` process and in "
+    "`hdc_multi --count 4` as it runs by default (`--processes auto`: one process per core), "
     "beside one plain `hdc_node` as the baseline, seen from a measuring process that "
     "subscribes to every cylinder's `joint_states` and drives every cylinder with U = 0.4 "
     "sin(pi t) at 50 Hz during the measured window (as the node workload drives its node): "
@@ -463,11 +473,16 @@ def _ints(text: str) -> tuple[int, ...]:
     return tuple(int(v) for v in text.split(","))
 
 
+def _processes(text: str) -> tuple[str, ...]:
+    return tuple(v if v == "auto" else str(int(v)) for v in text.split(","))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--counts", type=_ints, default=(1, 2, 3, 4))
     ap.add_argument("--publish-every", type=_ints, default=(1, 10))
-    ap.add_argument("--processes", type=_ints, default=(1, 2))
+    ap.add_argument("--processes", type=_processes, default=("1", "auto"),
+                    help="hdc_multi --processes values (auto: one per core)")  # fmt: skip
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--priorities", type=_ints, default=PRIORITIES, help="thread_priority values")
     a = ap.parse_args(argv)

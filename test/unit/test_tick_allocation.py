@@ -92,10 +92,13 @@ def _ours(snapshot: tracemalloc.Snapshot) -> tracemalloc.Snapshot:
     return snapshot.filter_traces(keep)
 
 
-def _grown(after: tracemalloc.Snapshot, before: tracemalloc.Snapshot) -> tuple[int, int]:
-    """(bytes, blocks) allocated inside the ticks between the two and still alive."""
+def _grown(after: tracemalloc.Snapshot, before: tracemalloc.Snapshot) -> tuple[int, int, str]:
+    """(bytes, blocks) allocated inside the ticks between the two and still alive, and the
+    three lines that allocated most of them (for the failure message)."""
     diff = _ours(after).compare_to(_ours(before), "filename")
-    return sum(d.size_diff for d in diff), sum(d.count_diff for d in diff)
+    top = sorted(_ours(after).compare_to(_ours(before), "lineno"), key=lambda d: -d.count_diff)
+    where = "; ".join(f"{d.traceback[0]}: {d.count_diff} blocks" for d in top[:3])
+    return sum(d.size_diff for d in diff), sum(d.count_diff for d in diff), where
 
 
 def test_a_steady_tick_keeps_nothing_and_builds_no_message():
@@ -111,8 +114,8 @@ def test_a_steady_tick_keeps_nothing_and_builds_no_message():
         after = tracemalloc.take_snapshot()
     finally:
         tracemalloc.stop()
-    size, blocks = _grown(after, before)
-    assert blocks < TICKS / 4, f"{blocks} blocks ({size} B) left behind by {TICKS} ticks"
+    size, blocks, where = _grown(after, before)
+    assert blocks < TICKS / 4, f"{blocks} blocks ({size} B) left behind by {TICKS} ticks: {where}"
     # every tick published the same objects: the device's buffers, patched in place
     now = [pubs[name].last for name in ticked]
     assert all(type(m) is bytearray for m in now)

@@ -73,7 +73,7 @@ def die_with_parent(parent: int) -> None:
 
 class Children:
     """The child processes of the parent's other shares. ``commands``: one argv each.
-    ``on_exit`` is called (in a watcher thread) when a child ends that was not stopped."""
+    ``on_exit`` is set (by a watcher thread) when a child ends before :meth:`stop`."""
 
     def __init__(self, commands: Sequence[Sequence[str]], on_exit: threading.Event) -> None:
         self._stopping = False

@@ -266,11 +266,13 @@ class _SignalExit:
         os._exit(self.code if self.code is not None else 1)
 
     def _between(self, signum: int, frame: object) -> None:
-        self._noted = True
         old = self._old.get(signum) if self._old is not None else None
+        if old == signal.SIG_IGN:  # ignored before: ignored now
+            return
+        self._noted = True
         if callable(old):
             old(signum, frame)
-        elif old != signal.SIG_IGN:  # SIG_DFL: the process would end now
+        else:  # SIG_DFL: the process would end now
             self._stop(signum, frame)
 
     def _usable(self) -> bool:

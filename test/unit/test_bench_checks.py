@@ -104,3 +104,17 @@ def test_the_flood_benchmark_separates_the_flooders_stalls_from_the_nodes_part()
     assert got["behind_p50_ms"] == pytest.approx(0.0, abs=1e-9)
     # behind = 0, 0, 0, 0.5 ms; numpy's p99 interpolates 97 % of the way to the largest
     assert got["behind_p99_ms"] == pytest.approx(0.97 * 0.5)
+
+
+def test_the_cylinder_workload_drives_the_node_workloads_input():
+    """``tools.bench.hdc.DRIVE`` (an input profile the kernel evaluates) is the node
+    workload's U(t), ``tools.bench.node.drive`` (Python), at every sampled time."""
+    import numpy as np
+
+    from fuzzy_hdc_ros.solver.signals import pack, parse, value
+    from tools.bench.hdc import DRIVE
+    from tools.bench.node import drive
+
+    kinds, par = pack([parse(DRIVE)])
+    for t in np.linspace(0.0, 7.3, 97):
+        assert abs(value(kinds[0], par, 0, float(t)) - drive(float(t))) < 1e-12, t

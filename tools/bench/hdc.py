@@ -1,7 +1,9 @@
 """Cylinder kernel speed: steps per second vs K, real-time factor per integrator, call cost.
 
-Each figure is the best of several short timed runs after a warm-up call (the machine may
-be shared; the best run is the least disturbed one).
+The steps run under :data:`DRIVE`, the node workload's U(t), so that the piston moves over
+most of its stroke as in the node runs (a held U drives it into an end stop within 0.1 s,
+where a step is cheaper). Each figure is the best of several short timed runs after a
+warm-up call (the machine may be shared; the best run is the least disturbed one).
 """
 
 from __future__ import annotations
@@ -10,12 +12,15 @@ import time
 
 from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import Stepper
+from fuzzy_hdc_ros.solver.signals import parse
 from tools.bench.registry import Row, Workload, at_most
 
 LEVELS = (3, 11, 21, 101)
 
 #: documented step of each integrator (docs/HDC.md)
 DOC_DT = {"explicit": 1e-5, "semi-implicit": 1e-5}
+#: U(t) = 0.4 sin(pi t), :func:`tools.bench.node.drive` as an input profile
+DRIVE = "sine:0.4,0.5"
 
 
 def _stepper(method: str, k: int, dt: float) -> Stepper:
@@ -36,11 +41,12 @@ def _call_time(n_steps: int, calls: int = 2000, repeats: int = 7) -> float:
 
 
 def _steps_per_second(st: Stepper, n: int, repeats: int) -> float:
-    st.advance_held(1000, [0.3, 0.0])  # warm-up (compilation, caches)
+    drive = [parse(DRIVE)]
+    st.advance(1000, drive)  # warm-up (compilation, caches)
     best = float("inf")
     for _ in range(repeats):
         t = time.perf_counter()
-        err = st.advance_held(n, [0.3, 0.0])
+        err = st.advance(n, drive)
         best = min(best, time.perf_counter() - t)
         if err is not None:
             raise RuntimeError(f"benchmark run diverged: {err}")
@@ -81,10 +87,12 @@ def rows() -> list[Row]:
 WORKLOAD = Workload(
     name="hdc",
     title="Cylinder: the fuzzy Euler kernel",
-    about="The cylinder (`hdc`, default parameters, rule `floor`, mid-stroke start, U = 0.3 "
-    "held): steps per second of `Stepper.advance_held` per integrator and K, the real-time "
-    "factor at the documented step, and the fixed cost of one kernel call (the Python around "
-    "the kernel and its entry, as a node tick pays it: a one-step call less one step), "
-    "each the fastest of several runs after a warm-up.",
+    about="The cylinder (`hdc`, default parameters, rule `floor`, mid-stroke start): steps "
+    f"per second of `Stepper.advance` under U(t) = 0.4 sin(pi t) (`{DRIVE}`, the node "
+    "workload's input: the piston moves over most of its stroke) per integrator and K, the "
+    "real-time factor at the documented step, and the fixed cost of one kernel call "
+    "(`advance_held`, U = 0.3: the Python around the kernel and its entry, as a node tick "
+    "pays it: a one-step call less one step), each the fastest of several runs after a "
+    "warm-up.",
     rows=rows,
 )

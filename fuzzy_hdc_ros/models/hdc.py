@@ -461,9 +461,15 @@ def _pressure_rate(x, inputs, params, side, out, k):
         out[side, j, 0], out[side, j, 1] = iv.mul(e_lo, e_hi, d_lo, d_hi)
 
 
-@njit(cache=True, inline="always")
-def _rhs_levels(t, x, inputs, params, comp, out):
-    """The body of :func:`rhs`."""
+@njit(RHS, cache=True, error_model="numpy")
+def rhs(t, x, inputs, params, comp, out):
+    """Level-wise right-hand side of the cylinder (all components if comp < 0).
+
+    Every parameter is its cut at the level (crisp: a degenerate cut). Scalar indexing
+    only: no array views or temporaries (reference-count atomics per step). The body is
+    here, not in an inlined helper: numba's inliner copies a callee's IR at a cost that grows
+    with its blocks times its variables, the largest part of this function's first compile.
+    """
     k = x.shape[1]
     if comp < 0 or comp == Y:
         for j in range(k):
@@ -479,16 +485,6 @@ def _rhs_levels(t, x, inputs, params, comp, out):
         _pressure_rate(x, inputs, params, PA, out, k)
     if comp < 0 or comp == PB:
         _pressure_rate(x, inputs, params, PB, out, k)
-
-
-@njit(RHS, cache=True, error_model="numpy")
-def rhs(t, x, inputs, params, comp, out):
-    """Level-wise right-hand side of the cylinder (all components if comp < 0).
-
-    Every parameter is its cut at the level (crisp: a degenerate cut). Scalar indexing
-    only: no array views or temporaries (reference-count atomics per step).
-    """
-    _rhs_levels(t, x, inputs, params, comp, out)
 
 
 @njit(POST, cache=True)

@@ -303,6 +303,7 @@ def _integrate(problem, drive, t0, n_steps):
     n_aux = aux.shape[0]
     f, x0 = b(work[0]), b(work[1])
     probing = rule == LINEAR_WIDTH
+    explicit = method == EXPLICIT
     f2 = b(work[2]) if probing else f
     kk = x.shape[1]
     xf, ff, x0f = x.reshape(x.size), f.reshape(f.size), x0.reshape(x0.size)
@@ -329,28 +330,33 @@ def _integrate(problem, drive, t0, n_steps):
             _input_dynamics(inputs, aux, params)
         bad = -1
         fixed = 0
-        if method == EXPLICIT:
-            if probing:  # every probe on the state at the start of the step
-                for i in range(n):
+        # one stage (explicit: every component from f at the start of the step) or one per
+        # component in ``order`` (semi-implicit); the probes have one call site, so that they
+        # are inlined once (numba's inliner copies a callee's IR at a cost that grows with its
+        # blocks times its variables, and the probes hold two right-hand sides)
+        for stage in range(1 if explicit else order.shape[0]):
+            if probing:  # explicit: every probe on the state at the start of the step
+                lo, hi = (0, n) if explicit else (order[stage], order[stage] + 1)
+                for i in range(lo, hi):
                     _probe(t, x, inputs, params, i, f2, row, h, cparams)
-            _rhs(t, x, inputs, params, -1, f)
-            if rule == USER:  # it may read every increment: all before the first choice
+            if explicit:
+                _rhs(t, x, inputs, params, -1, f)
+                if rule == USER:  # it may read every increment: all before the first choice
+                    for i in range(n):
+                        taken[i] = _increment(f, x, ff, i, h)  # whether (ii) exists, till then
                 for i in range(n):
-                    taken[i] = _increment(f, x, ff, i, h)  # whether (ii) exists, till the branch
-            for i in range(n):
-                if rule != USER:  # a built-in rule reads its component's increment only
-                    taken[i] = _increment(f, x, ff, i, h)
-                ii = taken[i] != 0
-                br, fin = _step_component(rule, fallback, x, f, xf, ff, i, ii, t, cparams, counts)
-                taken[i] = br
-                if not fin and bad < 0:
-                    bad = i
-            fixed += _post(x, params, -1)
-        else:
-            for oi in range(order.shape[0]):
-                i = order[oi]
-                if probing:
-                    _probe(t, x, inputs, params, i, f2, row, h, cparams)
+                    if rule != USER:  # a built-in rule reads its component's increment only
+                        taken[i] = _increment(f, x, ff, i, h)
+                    ii = taken[i] != 0
+                    br, fin = _step_component(
+                        rule, fallback, x, f, xf, ff, i, ii, t, cparams, counts
+                    )
+                    taken[i] = br
+                    if not fin and bad < 0:
+                        bad = i
+                fixed += _post(x, params, -1)
+            else:
+                i = order[stage]
                 _rhs(t, x, inputs, params, i, f)
                 ii = _increment(f, x, ff, i, h)
                 br, fin = _step_component(rule, fallback, x, f, xf, ff, i, ii, t, cparams, counts)

@@ -299,19 +299,30 @@ class _SignalExit:
             self._old = None
 
 
+#: collection thresholds while numba compiles: it makes millions of short-lived IR objects
+#: (its inliner deep-copies every inlined function's IR), and with the default thresholds
+#: collections of the older generations walk that growing heap again and again; with these
+#: the young generation is collected often and the older ones seldom: a shorter compile, for
+#: a higher peak of memory (docs/NODE.md, First start)
+COMPILE_THRESHOLDS = (100_000, 50, 1000)
+
+
 class _Collecting:
     """While armed: garbage collections on (compiling leaves much cyclic garbage; ``hdc_node``
-    starts without them), as they were after."""
+    starts without them) at :data:`COMPILE_THRESHOLDS`; after, as they were."""
 
     def __init__(self) -> None:
-        self._was: bool | None = None
+        self._was: tuple[bool, tuple[int, int, int]] | None = None
 
     def arm(self, on: bool) -> None:
         if on and self._was is None:
-            self._was = gc.isenabled()
+            self._was = (gc.isenabled(), gc.get_threshold())
+            gc.set_threshold(*COMPILE_THRESHOLDS)
             gc.enable()
         elif not on and self._was is not None:
-            if not self._was:
+            enabled, thresholds = self._was
+            gc.set_threshold(*thresholds)
+            if not enabled:
                 gc.disable()
             self._was = None
 
@@ -360,7 +371,12 @@ def main(argv: list[str] | None = None) -> int:
         bag = True
     except ImportError:
         bag = False
-    done = load(bag=bag, bytecode=True)
+    collecting = _Collecting()  # the build's compile, at the compile thresholds too
+    collecting.arm(True)
+    try:
+        done = load(bag=bag, bytecode=True)
+    finally:
+        collecting.arm(False)
     print(f"fuzzy_hdc_ros warmup: {', '.join(done)} in {time.monotonic() - t0:.1f} s")
     return 0
 

@@ -50,22 +50,31 @@ def test_no_notice_when_nothing_compiles():
     assert lines == []
 
 
-def test_garbage_collection_is_on_only_while_compiling():
+def test_garbage_collection_is_on_only_while_compiling_at_the_compile_thresholds():
     import gc
 
-    seen: list[bool] = []
+    seen: list[tuple[bool, tuple[int, int, int]]] = []
     f = _fresh_function()
+    before = gc.get_threshold()
     gc.disable()
     try:
-        with warmup.compile_notice("prog", lambda line: seen.append(gc.isenabled())):
+        with warmup.compile_notice("prog", lambda line: seen.append(_gc_state())):
             f(1)
-            after_compile = gc.isenabled()
+            after_compile = _gc_state()
         assert not gc.isenabled()
     finally:
         gc.enable()
+    assert gc.get_threshold() == before != warmup.COMPILE_THRESHOLDS
     if os.environ.get("NUMBA_DISABLE_JIT") != "1":
-        assert seen[0] is True  # the notice is logged from inside the compile
-        assert after_compile is False
+        # the notice is logged from inside the compile
+        assert seen[0] == (True, warmup.COMPILE_THRESHOLDS)
+        assert after_compile == (False, before)
+
+
+def _gc_state() -> tuple[bool, tuple[int, int, int]]:
+    import gc
+
+    return gc.isenabled(), gc.get_threshold()
 
 
 def test_warmup_steps_cover_every_model_and_solution():

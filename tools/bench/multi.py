@@ -305,7 +305,7 @@ def run(
     """Rows ``{"benchmark", "value", "unit"}`` for every setting, once per priority (back
     to back; the rows of each but the last have the ratio to the last one's)."""
     env = bench_env()
-    run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
+    run_setting(1, 1, "1", 0.5, env)  # warm the JIT cache
     rows: list[dict] = [
         {
             "benchmark": "Python loop speed beside a kernel thread / alone (switch interval "
@@ -403,7 +403,7 @@ PAGE_SECONDS = 10.0
 
 def rows() -> list[Row]:
     env = bench_env()
-    run_setting(1, 1, 1, 0.5, env)  # warm the JIT cache
+    run_setting(1, 1, "1", 0.5, env)  # warm the JIT cache
     out = [
         Row(
             "multi.gil",

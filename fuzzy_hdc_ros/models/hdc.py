@@ -34,6 +34,7 @@ The crisp right-hand side of the same equations, for the attainable set's sample
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -152,10 +153,15 @@ class HdcParams(FuzzyParams):
         if self.valve_order not in VALVE_ORDERS:
             raise InvalidInputError(f"valve_order must be 0, 1 or 2, got {self.valve_order:g}")
 
-    @property
+    @functools.cached_property
     def piston_area_b(self) -> float:
         """A_B = A_A / phi at the nominal values."""
         return self.nominal("piston_area_a") / self.nominal("area_ratio")
+
+    @functools.cached_property
+    def nominal_areas(self) -> tuple[float, float]:
+        """``(A_A, A_B)`` at the nominal values, worked out once (every tick's effort)."""
+        return self.nominal("piston_area_a"), self.piston_area_b
 
     def _derived_cuts(self, levels: np.ndarray) -> dict[str, np.ndarray]:
         """Cuts of A_B = A_A / phi and 1/m (positive intervals: ends divide crosswise)."""
@@ -190,8 +196,8 @@ class HdcParams(FuzzyParams):
 def hydraulic_force(params: HdcParams, x: np.ndarray) -> float:
     """``A_A pA - A_B pB`` at the core midpoints and the nominal areas (joint_states effort)."""
     pa, pb = x[PA, -1].tolist(), x[PB, -1].tolist()
-    aa = params.nominal("piston_area_a")
-    return 0.5 * aa * (pa[0] + pa[1]) - 0.5 * params.piston_area_b * (pb[0] + pb[1])
+    aa, ab = params.nominal_areas
+    return 0.5 * aa * (pa[0] + pa[1]) - 0.5 * ab * (pb[0] + pb[1])
 
 
 def valve_step(params: HdcParams, dt: float) -> tuple[float, ...]:

@@ -18,19 +18,12 @@ import threading
 from collections.abc import Sequence
 
 from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.host import usable_cores
 
 #: seconds a child gets to stop after SIGINT before SIGKILL
 STOP_S = 10.0
 #: ``prctl`` option: the signal a process gets when its parent thread ends (linux/prctl.h)
 _PR_SET_PDEATHSIG = 1
-
-
-def usable_cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
 
 
 def process_count(value: str, count: int) -> int:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import itertools
-import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 from numba import njit, types
 
+from fuzzy_hdc_ros.host import usable_cores
 from fuzzy_hdc_ros.models.base import ModelSpec
 from fuzzy_hdc_ros.models.signatures import (
     INPUT_DYNAMICS_T,
@@ -40,10 +40,7 @@ MIN_THREADED = 200_000
 
 def default_threads() -> int:
     """One range of samples per core this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    return usable_cores()
 
 
 _INPUTS_SIG = types.void(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from fuzzy_hdc_ros.errors import InvalidInputError
+from fuzzy_hdc_ros.host import usable_cores
 from fuzzy_hdc_ros.node import shards
 
 
@@ -23,7 +24,7 @@ def test_every_cylinder_is_in_one_share_and_shares_differ_by_at_most_one(count, 
 
 
 def test_auto_is_one_process_per_usable_core_and_at_most_one_per_cylinder():
-    cores = shards.usable_cores()
+    cores = usable_cores()
     assert shards.process_count("auto", 64) == min(64, cores)
     assert shards.process_count("auto", 1) == 1
 

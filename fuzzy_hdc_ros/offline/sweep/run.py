@@ -75,10 +75,9 @@ class SweepResult:
 
 def default_workers() -> int:
     """One worker process per core this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
+    from fuzzy_hdc_ros.host import usable_cores
+
+    return usable_cores()
 
 
 def _worker_setup_plugin(version: str, models: list[str], numba_cache_dir: str | None):

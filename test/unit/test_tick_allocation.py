@@ -95,8 +95,9 @@ def _ours(snapshot: tracemalloc.Snapshot) -> tracemalloc.Snapshot:
 def _grown(after: tracemalloc.Snapshot, before: tracemalloc.Snapshot) -> tuple[int, int, str]:
     """(bytes, blocks) allocated inside the ticks between the two and still alive, and the
     three lines that allocated most of them (for the failure message)."""
-    diff = _ours(after).compare_to(_ours(before), "filename")
-    top = sorted(_ours(after).compare_to(_ours(before), "lineno"), key=lambda d: -d.count_diff)
+    now, then = _ours(after), _ours(before)
+    diff = now.compare_to(then, "filename")
+    top = sorted(now.compare_to(then, "lineno"), key=lambda d: -d.count_diff)
     where = "; ".join(f"{d.traceback[0]}: {d.count_diff} blocks" for d in top[:3])
     return sum(d.size_diff for d in diff), sum(d.count_diff for d in diff), where
 

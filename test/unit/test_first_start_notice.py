@@ -4,6 +4,7 @@ whatever the cache state, and not when nothing compiles; the progress of ``fuzzy
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import threading
@@ -51,8 +52,6 @@ def test_no_notice_when_nothing_compiles():
 
 
 def test_garbage_collection_is_on_only_while_compiling_at_the_compile_thresholds():
-    import gc
-
     seen: list[tuple[bool, tuple[int, int, int]]] = []
     f = _fresh_function()
     before = gc.get_threshold()
@@ -72,8 +71,6 @@ def test_garbage_collection_is_on_only_while_compiling_at_the_compile_thresholds
 
 
 def _gc_state() -> tuple[bool, tuple[int, int, int]]:
-    import gc
-
     return gc.isenabled(), gc.get_threshold()
 
 

@@ -63,18 +63,15 @@ RATE_SHARE = 0.99
 HISTORY_S = 2
 
 
-def _tree_cpu_s(procs: list[subprocess.Popen]) -> float:
-    """utime + stime of ``procs`` and their child processes (``hdc_multi --processes``)."""
+def _tree_cpu_s(proc: subprocess.Popen) -> float:
+    """utime + stime of ``proc`` and its child processes (``hdc_multi --processes``)."""
     import psutil
 
-    total = 0.0
-    for p in procs:
-        try:
-            kids = psutil.Process(p.pid).children(recursive=True)
-        except psutil.Error:
-            kids = []
-        total += _cpu_s(p.pid) + sum(_cpu_s(k.pid) for k in kids)
-    return total
+    try:
+        kids = psutil.Process(proc.pid).children(recursive=True)
+    except psutil.Error:
+        kids = []
+    return _cpu_s(proc.pid) + sum(_cpu_s(k.pid) for k in kids)
 
 
 def run_setting(
@@ -105,7 +102,6 @@ def run_setting(
     stamps: dict[str, list[int]] = {}
     diags: list[Any] = []
     mono = time.monotonic_ns
-    procs: list[subprocess.Popen] = []
     tmp = tempfile.TemporaryDirectory(prefix="bench_multi_")
     names = [f"{PREFIX}{j}" for j in range(1, count + 1)]  # as hdc_multi numbers them
     params = Path(tmp.name) / "depth.yaml"
@@ -122,7 +118,7 @@ def run_setting(
         "-p", "command_timeout:=0.0", "-p", f"publish_every:={publish_every}",
         "-p", f"thread_priority:={priority}", "--params-file", str(params),
     ]  # fmt: skip
-    procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     for ns in names:
         box: list[int] = []
         got: list[int] = []
@@ -154,9 +150,9 @@ def run_setting(
         for box in (*arrivals.values(), *stamps.values()):
             box.clear()
         diags.clear()
-        cpu0, w0, ticks0 = _tree_cpu_s(procs), time.monotonic(), cpu_ticks()
+        cpu0, w0, ticks0 = _tree_cpu_s(proc), time.monotonic(), cpu_ticks()
         spin_driven(ex, commands, drive, w0, w0 + seconds)  # U = drive(t) to every cylinder
-        cpu1, w1 = _tree_cpu_s(procs), time.monotonic()
+        cpu1, w1 = _tree_cpu_s(proc), time.monotonic()
         steal = steal_pct(ticks0, cpu_ticks())
         period = publish_every / RATE
         late_pct, worst_late_pct = _late_shares(arrivals.values(), period)
@@ -186,7 +182,7 @@ def run_setting(
             steal_pct=steal,
         )
     finally:
-        out["exit_code"] = stop(procs)
+        out["exit_code"] = stop([proc])
         out["load"] = max(load0, os.getloadavg()[0])
         ex.shutdown()
         node.destroy_node()

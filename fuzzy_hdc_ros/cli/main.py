@@ -11,11 +11,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
-import re
 import sys
 import textwrap
 from collections.abc import Sequence
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.cli import help_texts
 from fuzzy_hdc_ros.errors import DivergenceError, FuzzyHdcError
 
@@ -39,41 +39,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 #: sub-commands that run numba kernels in this process (the others start faster without)
 JIT_COMMANDS = frozenset({"simulate", "figures"})
-#: a negative number as an option's value (argparse's own pattern has no exponent, no inf)
-NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$", re.IGNORECASE)
 #: width of the wrapped descriptions
 WIDTH = 88
 
 
 class UsageError(FuzzyHdcError):
     """Bad command-line input: reported in one line, exit code 2."""
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are a single line (no usage dump), exit code 2, and
-    where a negative number after an option that takes one value is that value
-    (``--duration -1``, ``--final -0.5``), also in a parser with an option that looks like a
-    negative number (``command -1``, which argparse would otherwise take it for)."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-    def parse_known_args(self, args=None, namespace=None):  # type: ignore[no-untyped-def]
-        if args is not None:
-            args = self._negative_values_joined(list(args))
-        return super().parse_known_args(args, namespace)
-
-    def _negative_values_joined(self, args: list[str]) -> list[str]:
-        """``OPTION -N`` -> ``OPTION=-N`` where OPTION takes exactly one value."""
-        out: list[str] = []
-        for arg in args:
-            prev = out[-1] if out else ""
-            action = self._option_string_actions.get(prev)
-            if action is not None and action.nargs is None and NEGATIVE_NUMBER.match(arg):
-                out[-1] = f"{prev}={arg}"
-            else:
-                out.append(arg)
-        return out
 
 
 def version() -> str:

@@ -122,7 +122,9 @@ def parse_args(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:
     """Our options (before ``--ros-args``) and the ROS arguments."""
     argv = list(argv)
     cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
-    p = argparse.ArgumentParser(prog="hdc_multi", description=__doc__.split("\n\n")[0])
+    from fuzzy_hdc_ros.arguments import OneLineParser
+
+    p = OneLineParser(prog="hdc_multi", description=__doc__.split("\n\n")[0])
     p.add_argument("--count", type=int, default=2, help="number of cylinders (2)")
     p.add_argument(
         "--processes",

@@ -1,6 +1,6 @@
-"""Command-line parsing shared by the entry points (``fuzzy-hdc``, ``hdc_multi``): errors in
-one line, negative numbers as option values (argparse prints a usage dump and takes
-``-1e-3`` for an option)."""
+"""Command-line parsing shared by the entry points (``fuzzy-hdc``, ``hdc_multi``, the studies'
+scripts): errors in one line, negative numbers as option values (argparse prints a usage
+dump and takes ``-1e-3`` for an option)."""
 
 from __future__ import annotations
 

@@ -6,13 +6,13 @@
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.solver.factory import make_stepper
 from fuzzy_hdc_ros.solver.integrate import Solution, simulate
 from fuzzy_hdc_ros.solver.signals import Signal, parse
@@ -180,7 +180,7 @@ def report(k: int = 11) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = OneLineParser(description=__doc__)
     ap.add_argument("-K", "--levels", type=int, default=11)
     print(report(ap.parse_args().levels))
 

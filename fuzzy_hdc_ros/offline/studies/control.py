@@ -23,7 +23,6 @@ semi-implicit, K = 11 for the bands.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -33,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.device import control_loop as cl
 from fuzzy_hdc_ros.device.control_spec import KD, KI, KP, device_specs
 from fuzzy_hdc_ros.device.params_file import read_params_file
@@ -426,7 +426,7 @@ def plot_step_responses(path: Path, gains: Sequence[float] = (20.0, 40.0, 80.0, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = OneLineParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-o", "--out", default="docs/figures", help="figure directory")
     ap.add_argument("--quick", action="store_true", help="the band study only")
     a = ap.parse_args(argv)

@@ -15,10 +15,9 @@ samples within 0.25 ms of an impact left out: the impact instants differ by up t
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.models.hdc import MODEL, HdcParams, default_initial
 from fuzzy_hdc_ros.offline.studies.sample_reference import SampleReference
 from fuzzy_hdc_ros.solver import sampling
@@ -114,7 +113,7 @@ def table(steps=STEPS) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argparse.ArgumentParser(description=__doc__.split("\n\n")[0]).parse_args(argv)
+    OneLineParser(description=__doc__.split("\n\n")[0]).parse_args(argv)
     names = MODEL.state_names
     print("| scenario | dt s | " + " | ".join(names) + " |")
     print("|---|---|" + "---|" * len(names))

@@ -31,11 +31,11 @@ per method the largest dt of the grid at which every mode decays.
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.models.hdc import HdcParams, balance_pressures
 from fuzzy_hdc_ros.offline.studies.hdc_common import run_hdc
 
@@ -148,7 +148,7 @@ def table(e: float) -> tuple[str, dict[str, float]]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument(
         "--bulk-modulus",
         type=float,

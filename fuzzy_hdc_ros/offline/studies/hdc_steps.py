@@ -21,10 +21,9 @@ branches (ii) that did not exist (the fallback was used), all states.
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.models.hdc import HdcParams
 from fuzzy_hdc_ros.offline.studies.hdc_common import initial, run_hdc
 
@@ -94,7 +93,7 @@ def format_rows(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fallback", choices=("g-difference", "hukuhara"), action="append",
                     help="default: both, the model's default first")  # fmt: skip
     ap.add_argument("--scenario", choices=tuple(SCENARIOS), action="append")

@@ -19,12 +19,12 @@ the cylinder with ``config/hdc_uncertain.yaml`` driven by ``sine:0.5,1`` for 2 s
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from fuzzy_hdc_ros.arguments import OneLineParser
 from fuzzy_hdc_ros.device.params_file import read_params_file
 from fuzzy_hdc_ros.offline.enclosure import cut_gap
 from fuzzy_hdc_ros.resources import share_file
@@ -283,7 +283,7 @@ def markdown(rows: list[dict[str, Any]], digits: int = 3) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = OneLineParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=0, help="extension Sobol samples per level")
     ap.add_argument("--quick", action="store_true", help="the cylinder for 0.5 s only")
     ap.add_argument("--draws", type=int, default=4000, help="Monte Carlo points per level")
